@@ -1,0 +1,47 @@
+//! `magplan`: the command-line layer over the library. Each subcommand lives in its own
+//! file and runs in three stages: parse (clap), validate (into library types, exit 2 on
+//! bad input), work (library calls, exit 1 on internal failure).
+
+mod centerline;
+mod exit;
+mod field;
+mod plan;
+mod shape;
+
+use clap::{Parser, Subcommand};
+
+use exit::Failure;
+
+/// Plans contact-minimising navigation for fully soft continuum magnetic robots.
+#[derive(Debug, Parser)]
+#[command(name = "magplan", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Plan the steps that steer the robot through a phantom (the main job).
+    Plan(plan::Args),
+    /// Extract a phantom's centerline and half-width as CSV.
+    Centerline(centerline::Args),
+    /// Evaluate the field (and gradient) of magnets and the electromagnet at points.
+    Field(field::Args),
+    /// Solve the robot's equilibrium shape under given sources.
+    Shape(shape::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Plan(a) => plan::run(a),
+        Command::Centerline(a) => centerline::run(a),
+        Command::Field(a) => field::run(a),
+        Command::Shape(a) => shape::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(failure) => failure.report(),
+    }
+}

@@ -1,0 +1,1 @@
+//! The shape/TDA database: simulated sweeps of achievable body shapes and queries.

@@ -1,0 +1,1 @@
+//! Phantom images: loading, lumen segmentation, centerline, half-width and walls.

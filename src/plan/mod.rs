@@ -1,0 +1,1 @@
+//! The planner: insertion model, step segmentation and the clearance optimiser.

@@ -1,0 +1,88 @@
+//! Write-then-rename, so a reader never sees a partly written output file.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Failure to write an output file.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// The file (or its temporary sibling) could not be created, written or renamed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The output path the caller asked for.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Writes `path` atomically: `body` fills a temporary file in the same directory, which is
+/// renamed over `path` only when `body` and the flush succeed. On any failure the
+/// temporary file is removed and `path` is left as it was.
+///
+/// ```
+/// use std::io::Write;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("out.csv");
+/// magplan::report::write_atomic(&path, |w| writeln!(w, "a,b")).unwrap();
+/// assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n");
+/// ```
+pub fn write_atomic<F>(path: &Path, body: F) -> Result<(), WriteError>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let io_err = |source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(io_err)?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".magplan-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(io_err)?;
+    {
+        let mut w = BufWriter::with_capacity(1 << 16, tmp.as_file());
+        body(&mut w).map_err(io_err)?;
+        w.flush().map_err(io_err)?;
+    }
+    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    Ok(())
+}
+
+/// [`write_atomic`] for a ready buffer.
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_atomic(path, |w| w.write_all(bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failing_body_leaves_no_file_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plan.csv");
+        let err = write_atomic(&path, |w| {
+            w.write_all(b"half a row")?;
+            Err(std::io::Error::other("simulated failure"))
+        });
+        assert!(err.is_err());
+        assert!(!path.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn replaces_an_existing_file_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.txt");
+        write_atomic_bytes(&path, b"old").unwrap();
+        write_atomic_bytes(&path, b"new contents").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new contents");
+    }
+}

@@ -1,0 +1,1 @@
+//! The rig: robot arms holding permanent magnets, and the electromagnet (`rig.json`).

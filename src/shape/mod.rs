@@ -1,0 +1,1 @@
+//! Shape descriptors of a free-part centerline: tip angle, TDA and body-shape class.
