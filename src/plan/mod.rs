@@ -1,1 +1,4 @@
 //! The planner: insertion model, step segmentation and the clearance optimiser.
+
+pub mod convex;
+pub mod segment;

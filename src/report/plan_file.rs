@@ -1,0 +1,389 @@
+//! `plan.json`, format `magplan.plan/1` (SPEC §6): the serde model, writer and reader.
+//!
+//! Everything in the file is in the file's units (mm, mT, degrees); the robot and rig are
+//! kept as the JSON objects of `robot.json` and `rig.json`, so a plan can be re-read and
+//! re-solved without the files it was made from.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// The format tag of this version.
+pub const PLAN_FORMAT: &str = "magplan.plan/1";
+
+/// A whole plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFile {
+    /// Always [`PLAN_FORMAT`].
+    pub format: String,
+    /// The phantom planned on.
+    pub phantom: PlanPhantom,
+    /// The robot as in `robot.json`, every section spelled out.
+    pub robot: serde_json::Value,
+    /// The rig as in `rig.json`.
+    pub rig: serde_json::Value,
+    /// `em`, `pm1`, `pm2` or `hybrid`.
+    pub strategy: String,
+    /// The steps, in insertion order.
+    pub steps: Vec<PlanStep>,
+    /// Summary figures.
+    pub summary: PlanSummary,
+}
+
+/// The phantom a plan was made on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanPhantom {
+    /// The image path as given.
+    pub image: String,
+    /// Scale.
+    pub mm_per_px: f64,
+    /// Entry, snapped to the centerline.
+    pub entry_mm: [f64; 2],
+    /// Target, snapped to the centerline.
+    pub target_mm: [f64; 2],
+    /// Centerline length from entry to target.
+    pub path_length_mm: f64,
+}
+
+/// A magnet as placed in a step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanMagnet {
+    /// The arm holding it (a name from the rig).
+    pub arm: String,
+    /// Centre in the phantom frame.
+    pub center_mm: [f64; 3],
+    /// Magnetisation direction (unit vector, south to north).
+    pub direction: [f64; 3],
+    /// Diameter.
+    pub diameter_mm: f64,
+    /// Length.
+    pub length_mm: f64,
+    /// Remanence.
+    #[serde(rename = "remanence_T")]
+    pub remanence_t: f64,
+}
+
+/// One predicted equilibrium.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanSample {
+    /// Insertion depth.
+    pub insertion_mm: f64,
+    /// Clamp point of the free part.
+    pub base_mm: [f64; 2],
+    /// Clamp heading.
+    pub base_heading_deg: f64,
+    /// Length of the free part.
+    pub free_length_mm: f64,
+    /// Free-part centerline, base to tip, points at most 1 mm apart.
+    pub centerline_mm: Vec<[f64; 2]>,
+    /// Tip tangent angle in the base frame.
+    pub tip_angle_deg: f64,
+    /// Tip deflection angle (seed eq. 17) in the base frame.
+    pub tda_deg: f64,
+    /// Body-shape class 1..=10 (SPEC §5).
+    pub shape_class: u8,
+    /// Minimum distance from the centerline to the wall.
+    pub min_wall_distance_mm: f64,
+    /// Whether the equilibrium solve converged.
+    pub converged: bool,
+    /// Whether the equilibrium is stable.
+    pub stable: bool,
+}
+
+/// What happens while the magnets move to the next step's condition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanTransition {
+    /// Minimum wall distance during the move.
+    pub min_wall_distance_mm: f64,
+    /// Largest jump of any robot point between simulated increments.
+    pub max_jump_mm: f64,
+}
+
+/// One step: one magnetic condition over a range of insertion depths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanStep {
+    /// 1-based.
+    pub index: usize,
+    /// Insertion range covered.
+    pub insertion_mm: [f64; 2],
+    /// Magnets placed (none for the electromagnet alone).
+    pub magnets: Vec<PlanMagnet>,
+    /// Electromagnet field.
+    #[serde(rename = "em_field_mT")]
+    pub em_field_mt: [f64; 3],
+    /// Predicted equilibria at depths at most 1 mm apart.
+    pub samples: Vec<PlanSample>,
+    /// Minimum over the samples.
+    pub min_wall_distance_mm: f64,
+    /// The move to the next step (`null` on the last step).
+    pub transition: Option<PlanTransition>,
+}
+
+/// Summary figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanSummary {
+    /// Number of steps.
+    pub steps: usize,
+    /// Mean over steps of the per-step minimum wall distance.
+    pub mean_min_wall_distance_mm: f64,
+    /// Worst per-step minimum wall distance.
+    pub worst_min_wall_distance_mm: f64,
+    /// The same mean if the robot lay exactly on the centerline.
+    pub ideal_mean_min_wall_distance_mm: f64,
+    /// Wall-clock planning time.
+    pub planning_time_s: f64,
+}
+
+/// Failure to read a plan file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanFileError {
+    /// The file cannot be read.
+    #[error("cannot read plan file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not valid JSON for this format.
+    #[error("{path}: not a valid magplan.plan/1 file: {source}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// Cause (serde names line and column).
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Another format tag.
+    #[error("{path}: field `format` is {found:?}; this magplan reads {PLAN_FORMAT:?}")]
+    Format {
+        /// The file.
+        path: String,
+        /// The tag found.
+        found: String,
+    },
+}
+
+impl PlanFile {
+    /// The plan as pretty JSON (every number at full precision).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plan values serialise")
+    }
+
+    /// Parses a plan; `origin` names the source in errors.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self, PlanFileError> {
+        let plan: PlanFile = serde_json::from_str(text).map_err(|source| PlanFileError::Parse {
+            path: origin.to_string(),
+            source,
+        })?;
+        if plan.format != PLAN_FORMAT {
+            return Err(PlanFileError::Format {
+                path: origin.to_string(),
+                found: plan.format,
+            });
+        }
+        Ok(plan)
+    }
+
+    /// Reads a plan file.
+    pub fn read(path: &Path) -> Result<Self, PlanFileError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| PlanFileError::Io {
+            path: origin.clone(),
+            source,
+        })?;
+        Self::from_json(&text, &origin)
+    }
+
+    /// Writes the plan atomically.
+    pub fn write(&self, path: &Path) -> Result<(), super::WriteError> {
+        super::write_atomic_bytes(path, self.to_json().as_bytes())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small plan with awkward numbers (used by the CSV tests too).
+    pub(crate) fn example() -> PlanFile {
+        let sample = PlanSample {
+            insertion_mm: 25.0,
+            base_mm: [-35.1, 0.1 + 0.2],
+            base_heading_deg: 1.0 / 3.0,
+            free_length_mm: 25.0,
+            centerline_mm: vec![[-35.1, 0.0], [-34.1, 0.01], [-33.1, 1e-17]],
+            tip_angle_deg: 3.2,
+            tda_deg: -1.1,
+            shape_class: 1,
+            min_wall_distance_mm: 2.71,
+            converged: true,
+            stable: true,
+        };
+        PlanFile {
+            format: PLAN_FORMAT.into(),
+            phantom: PlanPhantom {
+                image: "phantoms/serpentine.png".into(),
+                mm_per_px: 0.1,
+                entry_mm: [-59.9, 0.0],
+                target_mm: [59.9, 0.0],
+                path_length_mm: 144.8,
+            },
+            robot: serde_json::json!({"sections": [{"length_mm": 25.0}]}),
+            rig: serde_json::json!({"arms": [{"name": "arm1"}, {"name": "arm2"}]}),
+            strategy: "hybrid".into(),
+            steps: vec![
+                PlanStep {
+                    index: 1,
+                    insertion_mm: [25.0, 33.0],
+                    magnets: vec![PlanMagnet {
+                        arm: "arm2".into(),
+                        center_mm: [10.0, -20.0, 0.0],
+                        direction: [0.6, 0.8, 0.0],
+                        diameter_mm: 3.5,
+                        length_mm: 7.0,
+                        remanence_t: 1.42,
+                    }],
+                    em_field_mt: [2.0, 0.0, 0.0],
+                    samples: vec![sample.clone()],
+                    min_wall_distance_mm: 2.64,
+                    transition: Some(PlanTransition {
+                        min_wall_distance_mm: 2.5,
+                        max_jump_mm: 0.12,
+                    }),
+                },
+                PlanStep {
+                    index: 2,
+                    insertion_mm: [33.0, 40.0],
+                    magnets: vec![],
+                    em_field_mt: [0.0, 0.0, 0.0],
+                    samples: vec![sample],
+                    min_wall_distance_mm: 2.7,
+                    transition: None,
+                },
+            ],
+            summary: PlanSummary {
+                steps: 2,
+                mean_min_wall_distance_mm: 2.67,
+                worst_min_wall_distance_mm: 2.64,
+                ideal_mean_min_wall_distance_mm: 3.0,
+                planning_time_s: 1.9,
+            },
+        }
+    }
+
+    #[test]
+    fn round_trips_bit_for_bit() {
+        let plan = example();
+        let back = PlanFile::from_json(&plan.to_json(), "test").unwrap();
+        assert_eq!(back, plan);
+        assert_eq!(
+            back.steps[0].samples[0].base_mm[1].to_bits(),
+            (0.1f64 + 0.2).to_bits()
+        );
+    }
+
+    #[test]
+    fn keys_are_the_specs() {
+        let v: serde_json::Value = serde_json::from_str(&example().to_json()).unwrap();
+        let keys = |v: &serde_json::Value| {
+            let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+            k.sort();
+            k
+        };
+        assert_eq!(
+            keys(&v),
+            [
+                "format", "phantom", "rig", "robot", "steps", "strategy", "summary"
+            ]
+        );
+        let step = &v["steps"][0];
+        assert_eq!(
+            keys(step),
+            [
+                "em_field_mT",
+                "index",
+                "insertion_mm",
+                "magnets",
+                "min_wall_distance_mm",
+                "samples",
+                "transition"
+            ]
+        );
+        assert_eq!(
+            keys(&step["magnets"][0]),
+            [
+                "arm",
+                "center_mm",
+                "diameter_mm",
+                "direction",
+                "length_mm",
+                "remanence_T"
+            ]
+        );
+        assert_eq!(
+            keys(&step["samples"][0]),
+            [
+                "base_heading_deg",
+                "base_mm",
+                "centerline_mm",
+                "converged",
+                "free_length_mm",
+                "insertion_mm",
+                "min_wall_distance_mm",
+                "shape_class",
+                "stable",
+                "tda_deg",
+                "tip_angle_deg"
+            ]
+        );
+        assert_eq!(
+            keys(&step["transition"]),
+            ["max_jump_mm", "min_wall_distance_mm"]
+        );
+        assert_eq!(
+            keys(&v["summary"]),
+            [
+                "ideal_mean_min_wall_distance_mm",
+                "mean_min_wall_distance_mm",
+                "planning_time_s",
+                "steps",
+                "worst_min_wall_distance_mm"
+            ]
+        );
+        assert_eq!(
+            keys(&v["phantom"]),
+            [
+                "entry_mm",
+                "image",
+                "mm_per_px",
+                "path_length_mm",
+                "target_mm"
+            ]
+        );
+        assert!(v["steps"][1]["transition"].is_null());
+    }
+
+    #[test]
+    fn another_format_is_refused_by_name() {
+        let text = example().to_json().replace(PLAN_FORMAT, "magplan.plan/9");
+        let err = PlanFile::from_json(&text, "old.json").unwrap_err();
+        assert!(err.to_string().contains("old.json") && err.to_string().contains("plan/9"));
+    }
+
+    #[test]
+    fn writes_atomically_and_reads_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plan.json");
+        example().write(&path).unwrap();
+        assert_eq!(PlanFile::read(&path).unwrap(), example());
+    }
+}
