@@ -17,6 +17,16 @@ pub struct ArmFrame {
     pub base_yaw_deg: f64,
 }
 
+impl From<&crate::rig::Arm> for ArmFrame {
+    fn from(a: &crate::rig::Arm) -> Self {
+        ArmFrame {
+            name: a.name.clone(),
+            base_mm: a.base_mm,
+            base_yaw_deg: a.base_yaw_deg,
+        }
+    }
+}
+
 impl ArmFrame {
     /// A phantom-frame point in this arm's frame: R(−yaw)·(p − base) (SPEC §3).
     ///
