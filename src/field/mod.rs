@@ -5,8 +5,20 @@
 //! `∂B_i/∂x_j` at a point. Magnetic torque and force on a moment follow from those in
 //! [`torque`] and [`force`].
 
+mod cel;
+mod cylinder;
+mod dipole;
+mod dual;
+mod local;
 mod source;
+mod sources;
+mod spec;
 mod uniform;
 
+pub use cylinder::{CylinderMagnet, MagnetError};
+pub use dipole::{Dipole, DipoleError};
+pub use local::{LocalFieldSource, axial_frame};
 pub use source::{FieldSample, FieldSource, force, torque};
+pub use sources::{FieldModel, Sources};
+pub use spec::{MagnetSpec, SourcesSpec, SourcesSpecError};
 pub use uniform::UniformField;

@@ -1,0 +1,191 @@
+//! The rig's sources together: magnets (exact cylinders or their dipoles) plus the
+//! electromagnet's uniform field, superposed.
+
+use nalgebra::{Point3, Vector3};
+
+use super::{CylinderMagnet, Dipole, FieldSample, FieldSource, UniformField};
+
+/// Which model stands for each permanent magnet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FieldModel {
+    /// The exact field of the uniformly magnetised cylinder.
+    #[default]
+    Exact,
+    /// A point dipole of the same moment at the magnet's centre.
+    Dipole,
+}
+
+impl std::str::FromStr for FieldModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "exact" => Ok(Self::Exact),
+            "dipole" => Ok(Self::Dipole),
+            other => Err(format!(
+                "unknown field model `{other}`; use `exact` or `dipole`"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for FieldModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Exact => "exact",
+            Self::Dipole => "dipole",
+        })
+    }
+}
+
+/// Any number of permanent magnets plus the electromagnet, itself a [`FieldSource`].
+///
+/// ```
+/// use magplan::field::{CylinderMagnet, FieldModel, FieldSource, Sources, UniformField};
+/// use nalgebra::{Point3, Vector3};
+/// let magnet = CylinderMagnet::new(Point3::new(0.0, -0.02, 0.0), Vector3::y(), 3.5e-3, 7e-3, 1.42).unwrap();
+/// let em = UniformField::everywhere(Vector3::new(2e-3, 0.0, 0.0));
+/// let rig = Sources::new(vec![magnet.clone()], em, FieldModel::Exact);
+/// let p = Point3::origin();
+/// assert_eq!(rig.field(&p), magnet.field(&p) + em.b);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sources {
+    magnets: Vec<CylinderMagnet>,
+    dipoles: Vec<Dipole>,
+    electromagnet: UniformField,
+    model: FieldModel,
+}
+
+impl Sources {
+    /// The sum of `magnets` (modelled by `model`) and `electromagnet`.
+    pub fn new(magnets: Vec<CylinderMagnet>, electromagnet: UniformField, model: FieldModel) -> Self {
+        let dipoles = magnets.iter().map(Dipole::from).collect();
+        Self {
+            magnets,
+            dipoles,
+            electromagnet,
+            model,
+        }
+    }
+
+    /// The same sources under another magnet model.
+    pub fn with_model(mut self, model: FieldModel) -> Self {
+        self.model = model;
+        self
+    }
+
+    /// The same sources with the electromagnet's uniform region set to the sphere of
+    /// `radius` (m) about `center` (the rig's, SPEC §3).
+    pub fn with_electromagnet_region(mut self, center: Point3<f64>, radius: f64) -> Self {
+        self.electromagnet.center = center;
+        self.electromagnet.radius = radius;
+        self
+    }
+
+    /// The permanent magnets.
+    pub fn magnets(&self) -> &[CylinderMagnet] {
+        &self.magnets
+    }
+
+    /// The electromagnet's uniform field.
+    pub fn electromagnet(&self) -> &UniformField {
+        &self.electromagnet
+    }
+
+    /// The magnet model in use.
+    pub fn model(&self) -> FieldModel {
+        self.model
+    }
+
+    fn magnet_sources(&self) -> Box<dyn Iterator<Item = &dyn FieldSource> + '_> {
+        match self.model {
+            FieldModel::Exact => Box::new(self.magnets.iter().map(|m| m as &dyn FieldSource)),
+            FieldModel::Dipole => Box::new(self.dipoles.iter().map(|d| d as &dyn FieldSource)),
+        }
+    }
+}
+
+impl FieldSource for Sources {
+    fn field(&self, p: &Point3<f64>) -> Vector3<f64> {
+        let mut b = self.electromagnet.b;
+        match self.model {
+            FieldModel::Exact => self.magnets.iter().for_each(|m| b += m.field(p)),
+            FieldModel::Dipole => self.dipoles.iter().for_each(|d| b += d.field(p)),
+        }
+        b
+    }
+
+    fn field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
+        let mut s = self.electromagnet.field_and_gradient(p);
+        match self.model {
+            FieldModel::Exact => self.magnets.iter().for_each(|m| s += m.field_and_gradient(p)),
+            FieldModel::Dipole => self.dipoles.iter().for_each(|d| s += d.field_and_gradient(p)),
+        }
+        s
+    }
+
+    /// Valid where every magnet's model is valid and, if the electromagnet is on, inside
+    /// its uniform sphere.
+    fn is_valid_at(&self, p: &Point3<f64>) -> bool {
+        let em_ok = self.electromagnet.b == Vector3::zeros() || self.electromagnet.is_valid_at(p);
+        em_ok && self.magnet_sources().all(|s| s.is_valid_at(p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_magnets(model: FieldModel) -> Sources {
+        let m1 = CylinderMagnet::new(Point3::new(0.01, 0.0, 0.0), Vector3::y(), 3.5e-3, 7e-3, 1.42).unwrap();
+        let m2 = CylinderMagnet::new(Point3::new(-0.01, 0.0, 0.0), -Vector3::x(), 3.5e-3, 7e-3, 1.42).unwrap();
+        let em = UniformField {
+            b: Vector3::new(0.0, 0.0, 5e-3),
+            center: Point3::origin(),
+            radius: 0.015,
+        };
+        Sources::new(vec![m1, m2], em, model)
+    }
+
+    #[test]
+    fn superposes_each_source_under_the_chosen_model() {
+        let p = Point3::new(0.002, 0.004, 0.001);
+        for model in [FieldModel::Exact, FieldModel::Dipole] {
+            let rig = two_magnets(model);
+            let mut expect = FieldSample {
+                b: rig.electromagnet().b,
+                gradient: nalgebra::Matrix3::zeros(),
+            };
+            for m in rig.magnets() {
+                expect += match model {
+                    FieldModel::Exact => m.field_and_gradient(&p),
+                    FieldModel::Dipole => Dipole::from(m).field_and_gradient(&p),
+                };
+            }
+            assert_eq!(rig.field_and_gradient(&p), expect);
+            // The field-only path runs on plain f64s: the same up to rounding.
+            assert!((rig.field(&p) - expect.b).norm() < 1e-14 * expect.b.norm());
+        }
+        let exact = two_magnets(FieldModel::Exact).field(&p);
+        assert_ne!(exact, two_magnets(FieldModel::Dipole).field(&p));
+    }
+
+    #[test]
+    fn validity_combines_the_em_sphere_and_the_magnets() {
+        let rig = two_magnets(FieldModel::Exact);
+        assert!(rig.is_valid_at(&Point3::origin()));
+        assert!(!rig.is_valid_at(&Point3::new(0.0, 0.02, 0.0)), "outside the EM sphere");
+        assert!(!rig.is_valid_at(&Point3::new(0.01 + 1.75e-3, 0.0, 0.0)), "magnet surface");
+        let em_off = Sources::new(rig.magnets().to_vec(), UniformField::everywhere(Vector3::zeros()), FieldModel::Exact)
+            .with_electromagnet_region(Point3::origin(), 0.001);
+        assert!(em_off.is_valid_at(&Point3::new(0.0, 0.02, 0.0)));
+    }
+
+    #[test]
+    fn model_names_parse_and_print() {
+        for m in [FieldModel::Exact, FieldModel::Dipole] {
+            assert_eq!(m.to_string().parse::<FieldModel>().unwrap(), m);
+        }
+        assert!("solenoid".parse::<FieldModel>().unwrap_err().contains("exact"));
+    }
+}
