@@ -120,8 +120,14 @@ mod tests {
                 let (r, a) = cylinder_cels(kc, gamma);
                 let r_ref = reference(kc, 1.0, 1.0, -1.0) / (kc - 1.0);
                 let a_ref = reference(kc, gamma * gamma, 1.0, gamma);
-                assert!((r - r_ref).abs() <= 1e-13 * r_ref.abs(), "kc {kc}: {r} vs {r_ref}");
-                assert!((a - a_ref).abs() <= 1e-13 * a_ref.abs(), "kc {kc} γ {gamma}: {a} vs {a_ref}");
+                assert!(
+                    (r - r_ref).abs() <= 1e-13 * r_ref.abs(),
+                    "kc {kc}: {r} vs {r_ref}"
+                );
+                assert!(
+                    (a - a_ref).abs() <= 1e-13 * a_ref.abs(),
+                    "kc {kc} γ {gamma}: {a} vs {a_ref}"
+                );
             }
         }
     }

@@ -272,7 +272,11 @@ mod tests {
             // Far away the two end terms cancel: the relative error grows like (z/a)³ ulp.
             let tol = 1e-14 + 1e-16 * (z / 1.75e-3).abs().powi(3);
             let err = (b.z - expect).abs() / expect.abs();
-            assert!(err <= tol, "z {z_mm} mm: {} vs {expect}, relative error {err:e}", b.z);
+            assert!(
+                err <= tol,
+                "z {z_mm} mm: {} vs {expect}, relative error {err:e}",
+                b.z
+            );
             assert_eq!((b.x, b.y), (0.0, 0.0));
         }
     }
@@ -287,7 +291,10 @@ mod tests {
         assert!((on.b.z - near.b.z).abs() < 1e-12 * on.b.z);
         for i in 0..3 {
             let (g0, g1) = (on.gradient[(i, i)], near.gradient[(i, i)]);
-            assert!((g0 - g1).abs() < 1e-10 * g0.abs(), "diagonal {i}: {g0} vs {g1}");
+            assert!(
+                (g0 - g1).abs() < 1e-10 * g0.abs(),
+                "diagonal {i}: {g0} vs {g1}"
+            );
         }
         assert!((near.b.x / 1e-9 - on.gradient[(0, 0)]).abs() < 1e-10 * on.gradient[(0, 0)].abs());
         // On the axis, ∂Bx/∂x = ∂By/∂y = −½ ∂Bz/∂z (div B = 0, axisymmetry).
@@ -344,12 +351,28 @@ mod tests {
     #[test]
     fn rejects_bad_parameters() {
         let c = Point3::origin();
-        let bad = |d: Vector3<f64>, dia: f64, len: f64, br: f64| CylinderMagnet::new(c, d, dia, len, br);
-        assert!(matches!(bad(Vector3::zeros(), 1.0, 1.0, 1.0), Err(MagnetError::Direction(_))));
-        assert!(matches!(bad(Vector3::new(f64::NAN, 0.0, 1.0), 1.0, 1.0, 1.0), Err(MagnetError::Direction(_))));
-        assert!(matches!(bad(Vector3::z(), 0.0, 1.0, 1.0), Err(MagnetError::Diameter(_))));
-        assert!(matches!(bad(Vector3::z(), 1.0, -1.0, 1.0), Err(MagnetError::Length(_))));
-        assert!(matches!(bad(Vector3::z(), 1.0, 1.0, f64::INFINITY), Err(MagnetError::Remanence(_))));
+        let bad =
+            |d: Vector3<f64>, dia: f64, len: f64, br: f64| CylinderMagnet::new(c, d, dia, len, br);
+        assert!(matches!(
+            bad(Vector3::zeros(), 1.0, 1.0, 1.0),
+            Err(MagnetError::Direction(_))
+        ));
+        assert!(matches!(
+            bad(Vector3::new(f64::NAN, 0.0, 1.0), 1.0, 1.0, 1.0),
+            Err(MagnetError::Direction(_))
+        ));
+        assert!(matches!(
+            bad(Vector3::z(), 0.0, 1.0, 1.0),
+            Err(MagnetError::Diameter(_))
+        ));
+        assert!(matches!(
+            bad(Vector3::z(), 1.0, -1.0, 1.0),
+            Err(MagnetError::Length(_))
+        ));
+        assert!(matches!(
+            bad(Vector3::z(), 1.0, 1.0, f64::INFINITY),
+            Err(MagnetError::Remanence(_))
+        ));
         assert!(matches!(
             CylinderMagnet::new(Point3::new(f64::NAN, 0.0, 0.0), Vector3::z(), 1.0, 1.0, 1.0),
             Err(MagnetError::Center(_))

@@ -144,7 +144,9 @@ mod tests {
     #[test]
     fn gradient_is_symmetric_and_traceless() {
         let d = Dipole::new(Point3::origin(), Vector3::new(0.3, -1.0, 2.0)).unwrap();
-        let g = d.field_and_gradient(&Point3::new(0.02, 0.01, -0.03)).gradient;
+        let g = d
+            .field_and_gradient(&Point3::new(0.02, 0.01, -0.03))
+            .gradient;
         assert!((g - g.transpose()).norm() < 1e-12 * g.norm());
         assert!(g.trace().abs() < 1e-12 * g.norm());
     }

@@ -58,7 +58,11 @@ pub struct Sources {
 
 impl Sources {
     /// The sum of `magnets` (modelled by `model`) and `electromagnet`.
-    pub fn new(magnets: Vec<CylinderMagnet>, electromagnet: UniformField, model: FieldModel) -> Self {
+    pub fn new(
+        magnets: Vec<CylinderMagnet>,
+        electromagnet: UniformField,
+        model: FieldModel,
+    ) -> Self {
         let dipoles = magnets.iter().map(Dipole::from).collect();
         Self {
             magnets,
@@ -118,8 +122,14 @@ impl FieldSource for Sources {
     fn field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
         let mut s = self.electromagnet.field_and_gradient(p);
         match self.model {
-            FieldModel::Exact => self.magnets.iter().for_each(|m| s += m.field_and_gradient(p)),
-            FieldModel::Dipole => self.dipoles.iter().for_each(|d| s += d.field_and_gradient(p)),
+            FieldModel::Exact => self
+                .magnets
+                .iter()
+                .for_each(|m| s += m.field_and_gradient(p)),
+            FieldModel::Dipole => self
+                .dipoles
+                .iter()
+                .for_each(|d| s += d.field_and_gradient(p)),
         }
         s
     }
@@ -137,8 +147,22 @@ mod tests {
     use super::*;
 
     fn two_magnets(model: FieldModel) -> Sources {
-        let m1 = CylinderMagnet::new(Point3::new(0.01, 0.0, 0.0), Vector3::y(), 3.5e-3, 7e-3, 1.42).unwrap();
-        let m2 = CylinderMagnet::new(Point3::new(-0.01, 0.0, 0.0), -Vector3::x(), 3.5e-3, 7e-3, 1.42).unwrap();
+        let m1 = CylinderMagnet::new(
+            Point3::new(0.01, 0.0, 0.0),
+            Vector3::y(),
+            3.5e-3,
+            7e-3,
+            1.42,
+        )
+        .unwrap();
+        let m2 = CylinderMagnet::new(
+            Point3::new(-0.01, 0.0, 0.0),
+            -Vector3::x(),
+            3.5e-3,
+            7e-3,
+            1.42,
+        )
+        .unwrap();
         let em = UniformField {
             b: Vector3::new(0.0, 0.0, 5e-3),
             center: Point3::origin(),
@@ -174,10 +198,20 @@ mod tests {
     fn validity_combines_the_em_sphere_and_the_magnets() {
         let rig = two_magnets(FieldModel::Exact);
         assert!(rig.is_valid_at(&Point3::origin()));
-        assert!(!rig.is_valid_at(&Point3::new(0.0, 0.02, 0.0)), "outside the EM sphere");
-        assert!(!rig.is_valid_at(&Point3::new(0.01 + 1.75e-3, 0.0, 0.0)), "magnet surface");
-        let em_off = Sources::new(rig.magnets().to_vec(), UniformField::everywhere(Vector3::zeros()), FieldModel::Exact)
-            .with_electromagnet_region(Point3::origin(), 0.001);
+        assert!(
+            !rig.is_valid_at(&Point3::new(0.0, 0.02, 0.0)),
+            "outside the EM sphere"
+        );
+        assert!(
+            !rig.is_valid_at(&Point3::new(0.01 + 1.75e-3, 0.0, 0.0)),
+            "magnet surface"
+        );
+        let em_off = Sources::new(
+            rig.magnets().to_vec(),
+            UniformField::everywhere(Vector3::zeros()),
+            FieldModel::Exact,
+        )
+        .with_electromagnet_region(Point3::origin(), 0.001);
         assert!(em_off.is_valid_at(&Point3::new(0.0, 0.02, 0.0)));
     }
 
@@ -186,6 +220,11 @@ mod tests {
         for m in [FieldModel::Exact, FieldModel::Dipole] {
             assert_eq!(m.to_string().parse::<FieldModel>().unwrap(), m);
         }
-        assert!("solenoid".parse::<FieldModel>().unwrap_err().contains("exact"));
+        assert!(
+            "solenoid"
+                .parse::<FieldModel>()
+                .unwrap_err()
+                .contains("exact")
+        );
     }
 }

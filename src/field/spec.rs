@@ -227,7 +227,10 @@ mod tests {
         let m = &s.magnets()[0];
         assert_eq!(m.center(), Point3::new(0.01, -0.02, 0.0));
         assert_eq!(m.direction().into_inner(), Vector3::y());
-        assert_eq!((m.diameter(), m.length(), m.remanence()), (3.5e-3, 7e-3, 1.42));
+        assert_eq!(
+            (m.diameter(), m.length(), m.remanence()),
+            (3.5e-3, 7e-3, 1.42)
+        );
         assert_eq!(s.electromagnet().b, Vector3::new(2e-3, 0.0, 0.0));
         assert!(s.is_valid_at(&Point3::new(5.0, 5.0, 5.0)));
     }
@@ -245,7 +248,8 @@ mod tests {
     #[test]
     fn round_trips_through_json_and_from_magnet() {
         let spec = SourcesSpec::from_json(STEP).unwrap();
-        let again: SourcesSpec = serde_json::from_str(&serde_json::to_string(&spec).unwrap()).unwrap();
+        let again: SourcesSpec =
+            serde_json::from_str(&serde_json::to_string(&spec).unwrap()).unwrap();
         assert_eq!(again, spec);
         let m = spec.magnets().unwrap().remove(0);
         let back = MagnetSpec::from_magnet(&m, Some("arm1".into()));
@@ -255,17 +259,32 @@ mod tests {
     #[test]
     fn bad_values_name_the_magnet_the_key_and_the_fix() {
         let cases = [
-            ("\"direction\": [0.0, 2.0, 0.0]", "\"direction\": [0, 0, 0]", "`direction`"),
-            ("\"diameter_mm\": 3.5", "\"diameter_mm\": 0", "`diameter_mm`"),
+            (
+                "\"direction\": [0.0, 2.0, 0.0]",
+                "\"direction\": [0, 0, 0]",
+                "`direction`",
+            ),
+            (
+                "\"diameter_mm\": 3.5",
+                "\"diameter_mm\": 0",
+                "`diameter_mm`",
+            ),
             ("\"length_mm\": 7.0", "\"length_mm\": -7", "`length_mm`"),
-            ("\"remanence_T\": 1.42", "\"remanence_T\": -1.42", "`remanence_T`"),
+            (
+                "\"remanence_T\": 1.42",
+                "\"remanence_T\": -1.42",
+                "`remanence_T`",
+            ),
         ];
         for (from, to, key) in cases {
-            let err = SourcesSpec::from_json(&STEP.replace(from, to)).unwrap_err().to_string();
+            let err = SourcesSpec::from_json(&STEP.replace(from, to))
+                .unwrap_err()
+                .to_string();
             assert!(err.starts_with("magnets[0] (arm `arm1`): "), "{err}");
             assert!(err.contains(key) && err.contains("give"), "{err}");
         }
-        let err = SourcesSpec::from_json(&STEP.replace("\"length_mm\"", "\"lenght_mm\"")).unwrap_err();
+        let err =
+            SourcesSpec::from_json(&STEP.replace("\"length_mm\"", "\"lenght_mm\"")).unwrap_err();
         assert!(err.to_string().contains("lenght_mm"), "{err}");
         let err = SourcesSpec::from_json("{\"magnets\": 3}").unwrap_err();
         assert!(err.to_string().contains("line 1"), "{err}");
