@@ -54,7 +54,7 @@ pub struct MagnetSpec {
 #[derive(Debug, thiserror::Error)]
 pub enum SourcesSpecError {
     /// The file could not be read.
-    #[error("cannot read sources file {path}: {source}")]
+    #[error("cannot read sources file {path}")]
     Io {
         /// The file.
         path: PathBuf,
