@@ -1,0 +1,245 @@
+//! A magnet's body as a solid finite cylinder, and exact distances from it to points and
+//! to the robot's centerline.
+//!
+//! Written by hand: the closed form is a few lines, and parry's 3-D crate (which has it)
+//! is not a dependency.
+
+use nalgebra::{Point2, Point3, Unit, Vector3};
+
+/// A solid circular cylinder (SI: m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cylinder {
+    /// Centre of the cylinder, m.
+    pub center: Point3<f64>,
+    /// Unit vector along the axis (for a magnet: its magnetisation direction).
+    pub axis: Unit<Vector3<f64>>,
+    /// Radius, m.
+    pub radius: f64,
+    /// Half the length along the axis, m.
+    pub half_length: f64,
+}
+
+/// The closest approach of a polyline to a cylinder's surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Approach {
+    /// Signed distance from the surface, m: negative where the polyline enters the body.
+    pub distance: f64,
+    /// The polyline's point of closest approach, m.
+    pub point: Point3<f64>,
+    /// Index of the segment it lies on (segment i joins points i and i + 1).
+    pub segment: usize,
+}
+
+impl Cylinder {
+    /// Exact signed distance from `p` to the surface, m: positive outside, negative inside.
+    ///
+    /// ```
+    /// use magplan::rig::Cylinder;
+    /// use nalgebra::{Point3, Vector3};
+    /// let magnet = Cylinder {
+    ///     center: Point3::origin(),
+    ///     axis: Vector3::x_axis(),
+    ///     radius: 1.75e-3,
+    ///     half_length: 3.5e-3,
+    /// };
+    /// // Beyond the rim: the nearest surface point is the cap's edge.
+    /// let d = magnet.signed_distance(&Point3::new(6.5e-3, 5.75e-3, 0.0));
+    /// assert!((d - 5e-3).abs() < 1e-15);
+    /// assert!((magnet.signed_distance(&Point3::origin()) + 1.75e-3).abs() < 1e-15);
+    /// ```
+    pub fn signed_distance(&self, p: &Point3<f64>) -> f64 {
+        let (axial, radial) = self.local(p);
+        let over_cap = axial.abs() - self.half_length;
+        let over_side = radial - self.radius;
+        if over_cap <= 0.0 && over_side <= 0.0 {
+            over_cap.max(over_side)
+        } else {
+            over_cap.max(0.0).hypot(over_side.max(0.0))
+        }
+    }
+
+    /// The closest approach of the robot's centerline (points in the plane z = 0, joined by
+    /// straight segments) to the surface, or `None` for no points. The signed distance of a
+    /// convex body is convex along a segment, so each segment's minimum is found exactly
+    /// (to 10⁻¹² m) by golden-section search; segments that cannot beat the best so far are
+    /// skipped (the distance is 1-Lipschitz).
+    pub fn approach(&self, polyline: &[Point2<f64>]) -> Option<Approach> {
+        let at = |p: &Point2<f64>| Point3::new(p.x, p.y, 0.0);
+        let first = at(polyline.first()?);
+        let mut best = Approach {
+            distance: self.signed_distance(&first),
+            point: first,
+            segment: 0,
+        };
+        for (i, w) in polyline.windows(2).enumerate() {
+            let (a, b) = (at(&w[0]), at(&w[1]));
+            let (da, db) = (self.signed_distance(&a), self.signed_distance(&b));
+            let len = (b - a).norm();
+            if 0.5 * (da + db - len) >= best.distance {
+                continue;
+            }
+            let (t, d) = self.minimise_on_segment(&a, &b, len);
+            let candidates = [(0.0, da), (1.0, db), (t, d)];
+            for (t, d) in candidates {
+                if d < best.distance {
+                    best = Approach {
+                        distance: d,
+                        point: a + (b - a) * t,
+                        segment: i,
+                    };
+                }
+            }
+        }
+        Some(best)
+    }
+
+    /// Axial coordinate and radial distance of `p` in the cylinder's frame.
+    fn local(&self, p: &Point3<f64>) -> (f64, f64) {
+        let rel = p - self.center;
+        let axial = rel.dot(&self.axis);
+        let radial = (rel - self.axis.into_inner() * axial).norm();
+        (axial, radial)
+    }
+
+    /// Golden-section search of the convex signed distance on segment ab.
+    fn minimise_on_segment(&self, a: &Point3<f64>, b: &Point3<f64>, len: f64) -> (f64, f64) {
+        const INV_PHI: f64 = 0.618_033_988_749_894_9;
+        let f = |t: f64| self.signed_distance(&(a + (b - a) * t));
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut x1 = hi - INV_PHI * (hi - lo);
+        let mut x2 = lo + INV_PHI * (hi - lo);
+        let (mut f1, mut f2) = (f(x1), f(x2));
+        while (hi - lo) * len > 1e-12 {
+            if f1 <= f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - INV_PHI * (hi - lo);
+                f1 = f(x1);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + INV_PHI * (hi - lo);
+                f2 = f(x2);
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        (t, f(t))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::TAU;
+
+    /// The surface sampled on a grid: side (angle × axial) and both caps (rings).
+    fn surface_samples(c: &Cylinder, n: usize) -> Vec<Point3<f64>> {
+        let u = c.axis.into_inner();
+        let helper = if u.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let e1 = u.cross(&helper).normalize();
+        let e2 = u.cross(&e1);
+        let ring = |k: usize| {
+            let t = TAU * k as f64 / n as f64;
+            e1 * t.cos() + e2 * t.sin()
+        };
+        let mut pts = Vec::new();
+        for k in 0..n {
+            let r = ring(k);
+            for j in 0..=n {
+                let z = -c.half_length + 2.0 * c.half_length * j as f64 / n as f64;
+                pts.push(c.center + u * z + r * c.radius);
+            }
+            for j in 0..n {
+                let rho = c.radius * j as f64 / n as f64;
+                pts.push(c.center + u * c.half_length + r * rho);
+                pts.push(c.center - u * c.half_length + r * rho);
+            }
+        }
+        pts
+    }
+
+    fn cylinder() -> impl Strategy<Value = Cylinder> {
+        (
+            (-0.01..0.01f64, -0.01..0.01f64, -0.005..0.005f64),
+            (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64),
+            (0.5e-3..3e-3f64, 0.5e-3..5e-3f64),
+        )
+            .prop_filter("axis must not vanish", |(_, a, _)| {
+                a.0 * a.0 + a.1 * a.1 + a.2 * a.2 > 0.01
+            })
+            .prop_map(|(c, a, (radius, half_length))| Cylinder {
+                center: Point3::new(c.0, c.1, c.2),
+                axis: Unit::new_normalize(Vector3::new(a.0, a.1, a.2)),
+                radius,
+                half_length,
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn point_distance_matches_a_sampled_surface(
+            c in cylinder(),
+            p in (-0.015..0.015f64, -0.015..0.015f64, -0.01..0.01f64),
+        ) {
+            let n = 120;
+            let p = Point3::new(p.0, p.1, p.2);
+            let brute = surface_samples(&c, n)
+                .iter()
+                .map(|s| (s - p).norm())
+                .fold(f64::INFINITY, f64::min);
+            // Grid spacing bounds how far the nearest sample can be from the true nearest
+            // surface point.
+            let spacing = (TAU * c.radius / n as f64).hypot(2.0 * c.half_length / n as f64)
+                .max(c.radius / n as f64);
+            let exact = c.signed_distance(&p).abs();
+            prop_assert!(exact <= brute + 1e-15, "exact {exact} brute {brute}");
+            prop_assert!(brute - exact <= spacing, "exact {exact} brute {brute} h {spacing}");
+        }
+
+        #[test]
+        fn polyline_approach_matches_dense_sampling(
+            c in cylinder(),
+            pts in prop::collection::vec((-0.015..0.015f64, -0.015..0.015f64), 2..6),
+        ) {
+            let line: Vec<_> = pts.iter().map(|&(x, y)| Point2::new(x, y)).collect();
+            let found = c.approach(&line).unwrap();
+            let mut brute = f64::INFINITY;
+            for w in line.windows(2) {
+                for k in 0..=2000 {
+                    let t = k as f64 / 2000.0;
+                    let q = w[0] + (w[1] - w[0]) * t;
+                    brute = brute.min(c.signed_distance(&Point3::new(q.x, q.y, 0.0)));
+                }
+            }
+            let step = line.windows(2).map(|w| (w[1] - w[0]).norm()).fold(0.0, f64::max) / 2000.0;
+            prop_assert!(found.distance <= brute + 1e-12, "found {} brute {brute}", found.distance);
+            prop_assert!(brute - found.distance <= step, "found {} brute {brute}", found.distance);
+            let at = c.signed_distance(&found.point);
+            prop_assert!((at - found.distance).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn distances_in_each_region() {
+        let c = Cylinder {
+            center: Point3::new(1.0, 2.0, 0.5),
+            axis: Vector3::z_axis(),
+            radius: 1.0,
+            half_length: 2.0,
+        };
+        let d = |x: f64, y: f64, z: f64| c.signed_distance(&Point3::new(1.0 + x, 2.0 + y, 0.5 + z));
+        assert!((d(3.0, 0.0, 1.0) - 2.0).abs() < 1e-15); // side
+        assert!((d(0.0, 0.5, -5.0) - 3.0).abs() < 1e-15); // cap
+        assert!((d(4.0, 0.0, 6.0) - 5.0).abs() < 1e-15); // rim: 3-4-5
+        assert!((d(0.0, 0.5, 1.9) + 0.1).abs() < 1e-12); // inside, near the cap
+        assert!((d(0.0, 0.7, 0.0) + 0.3).abs() < 1e-12); // inside, near the side
+        assert!(c.approach(&[]).is_none());
+    }
+}
