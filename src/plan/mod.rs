@@ -1,4 +1,15 @@
 //! The planner: insertion model, step segmentation and the clearance optimiser.
 
+pub mod condition;
 pub mod convex;
+pub mod evaluate;
+pub mod export;
+pub mod insertion;
+pub mod planner;
+pub mod refine;
+pub mod search;
 pub mod segment;
+pub mod transition;
+
+pub use condition::{Condition, PlacedMagnet, Strategy};
+pub use planner::{NoProgress, Plan, PlanError, PlanSettings, PlannedStep, Progress, plan};

@@ -1,14 +1,223 @@
-//! `magplan plan` (SPEC §7).
+//! `magplan plan` (SPEC §7): parse, validate (bad input → exit 2, nothing written), plan,
+//! then write plan.json, plan.csv and the pictures, and print a table.
 
-use crate::exit::{Failure, internal};
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressStyle};
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::{PlanSettings, Progress, Strategy, plan};
+use magplan::report::pictures::{Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture};
+use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+
+use crate::exit::{Failure, bad_input, internal};
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Phantom image (PNG or JPEG); default: the shipped phantoms/serpentine.png.
+    image: Option<PathBuf>,
+    /// Output directory (default: out/<image stem>/).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Robot description (robot.json); default: the built-in robot.
+    #[arg(long, value_name = "FILE")]
+    robot: Option<PathBuf>,
+    /// Rig description (rig.json); default: the seed's rig.
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
+    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
+    #[arg(long, default_value = "hybrid", value_parser = parse_strategy)]
+    strategy: Strategy,
+    /// Largest number of steps.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    max_steps: usize,
+    /// Image scale (overrides the sidecar).
+    #[arg(long, value_name = "X")]
+    mm_per_px: Option<f64>,
+    /// Entry point X,Y in mm (overrides the sidecar).
+    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    entry: Option<[f64; 2]>,
+    /// Target point X,Y in mm (overrides the sidecar).
+    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    target: Option<[f64; 2]>,
+}
+
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    s.parse()
+}
+
+fn parse_xy(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<&str> = s.split(',').collect();
+    let num = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{t}` is not a number; write X,Y in mm, e.g. -59.9,0"))
+    };
+    match v.as_slice() {
+        [x, y] => Ok([num(x)?, num(y)?]),
+        _ => Err(format!("`{s}` is not X,Y; write two numbers in mm separated by a comma, e.g. -59.9,0")),
+    }
+}
+
+/// The shipped default phantom, looked up in the working directory, then in the source tree.
+fn default_image() -> PathBuf {
+    let local = PathBuf::from("phantoms/serpentine.png");
+    if local.exists() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/serpentine.png")
+}
+
+/// An indicatif bar per stage (hidden when stderr is not a terminal).
+struct Bar(ProgressBar);
+
+impl Progress for Bar {
+    fn stage(&self, name: &str, total: u64) {
+        self.0.set_length(total);
+        self.0.set_position(0);
+        self.0.set_message(name.to_string());
+    }
+    fn tick(&self) {
+        self.0.inc(1);
+    }
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> Result<(), Failure> {
-    Err(internal(anyhow::anyhow!(
-        "`magplan plan` is not implemented yet"
-    )))
+pub fn run(args: Args) -> Result<(), Failure> {
+    // Validate everything before any work.
+    if args.max_steps == 0 {
+        return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
+    }
+    if let Some(x) = args.mm_per_px {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(bad_input(anyhow!("--mm-per-px is {x}; give a positive scale in mm per pixel")));
+        }
+    }
+    let image = args.image.clone().unwrap_or_else(default_image);
+    let robot = match &args.robot {
+        None => Robot::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
+            Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", p.display())))?
+        }
+    };
+    let rig = match &args.rig {
+        None => Rig::default(),
+        Some(p) => Rig::from_file(p).map_err(bad_input)?,
+    };
+    let overrides = PhantomOverrides { mm_per_px: args.mm_per_px, entry_mm: args.entry, target_mm: args.target };
+    let phantom = Phantom::load(&image, &overrides).map_err(bad_input)?;
+    let settings = PlanSettings { strategy: args.strategy, max_steps: args.max_steps, ..PlanSettings::default() };
+    magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
+
+    // Work.
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len} {elapsed}")
+            .map_err(|e| internal(anyhow!("progress bar template: {e}")))?
+            .progress_chars("=> "),
+    );
+    let progress = Bar(bar);
+    let result = plan(&phantom, &robot, &rig, &settings, &progress);
+    progress.0.finish_and_clear();
+    let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
+    let info = PhantomInfo {
+        image: image.display().to_string(),
+        mm_per_px: phantom.mm_per_px(),
+        entry: phantom.entry(),
+        target: phantom.target(),
+        path_length: phantom.centerline().length(),
+    };
+    let file = to_plan_file(&planned, &info, &robot, &rig);
+
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stem = image.file_stem().map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from("out").join(stem)
+    });
+    let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
+    write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
+    let gray = image::open(&image).map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?.to_luma8();
+    let backdrop = Backdrop { image: &gray, mm_per_px: phantom.mm_per_px() };
+    let field_at = |step: &PlanStep, p: [f64; 2]| step_field_mt(&rig, step, p);
+    let pics = PictureSettings::default();
+    let ideal: Vec<f64> = planned.steps.iter().map(|s| s.ideal_min_clearance * 1e3).collect();
+    let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
+    write_atomic_bytes(&out.join("overview.png"), &png(overview_picture(&backdrop, &file, &field_at, &pics))?).map_err(internal)?;
+    write_atomic_bytes(&out.join("clearance.png"), &png(clearance_picture(&file, &ideal))?).map_err(internal)?;
+    for k in 0..file.steps.len() {
+        let name = format!("step_{:02}.png", k + 1);
+        write_atomic_bytes(&out.join(name), &png(step_picture(&backdrop, &file, k, &field_at, &pics))?).map_err(internal)?;
+    }
+    // plan.json last: its presence means the whole output is there.
+    file.write(&out.join("plan.json")).map_err(internal)?;
+
+    println!("step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  transition_min/jump_mm");
+    for s in &file.steps {
+        let mags: Vec<String> = s
+            .magnets
+            .iter()
+            .map(|m| format!("{}({:.0},{:.0})", m.arm, m.center_mm[0], m.center_mm[1]))
+            .collect();
+        let last = s.samples.last();
+        let tr = s.transition.map_or("-".to_string(), |t| format!("{:.2}/{:.2}", t.min_wall_distance_mm, t.max_jump_mm));
+        println!(
+            "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {}",
+            s.index,
+            s.insertion_mm[0],
+            s.insertion_mm[1],
+            mags.join(" "),
+            s.em_field_mt[0],
+            s.em_field_mt[1],
+            last.map_or(0, |x| x.shape_class),
+            last.map_or(f64::NAN, |x| x.tda_deg),
+            s.min_wall_distance_mm,
+            tr
+        );
+    }
+    if std::env::var_os("MAGPLAN_STAGE_TIMES").is_some() {
+        for (name, t) in &planned.stage_times_s {
+            eprintln!("{name}: {t:.2} s");
+        }
+    }
+    let sm = &file.summary;
+    println!(
+        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
+        sm.steps,
+        file.strategy,
+        sm.mean_min_wall_distance_mm,
+        sm.ideal_mean_min_wall_distance_mm,
+        sm.worst_min_wall_distance_mm,
+        sm.planning_time_s,
+        out.display()
+    );
+    Ok(())
+}
+
+/// The in-plane field (mT) of a plan step at a point (mm), for the pictures' arrows.
+fn step_field_mt(rig: &Rig, step: &PlanStep, p: [f64; 2]) -> [f64; 2] {
+    use magplan::field::{FieldModel, FieldSource, Sources};
+    let magnets = step
+        .magnets
+        .iter()
+        .filter_map(|m| {
+            magplan::field::CylinderMagnet::new(
+                nalgebra::Point3::new(m.center_mm[0] * 1e-3, m.center_mm[1] * 1e-3, m.center_mm[2] * 1e-3),
+                nalgebra::Vector3::from(m.direction),
+                m.diameter_mm * 1e-3,
+                m.length_mm * 1e-3,
+                m.remanence_t,
+            )
+            .ok()
+        })
+        .collect();
+    let em = rig.electromagnet.field(nalgebra::Vector3::from(step.em_field_mt) * 1e-3);
+    let b = Sources::new(magnets, em, FieldModel::Exact).field(&nalgebra::Point3::new(p[0] * 1e-3, p[1] * 1e-3, 0.0));
+    [b.x * 1e3, b.y * 1e3]
 }

@@ -1,0 +1,53 @@
+//! Plans a phantom with each strategy and prints the figures and stage times.
+//!
+//! `cargo run --release --example plan_timing [IMAGE] [STRATEGY...]`
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::{PlanSettings, Progress, Strategy, plan};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+
+/// Prints each stage as it starts.
+struct Print(Instant, AtomicU64);
+
+impl Progress for Print {
+    fn stage(&self, name: &str, total: u64) {
+        eprintln!("{:7.2} s  {name} ({total})", self.0.elapsed().as_secs_f64());
+        self.1.store(0, Ordering::Relaxed);
+    }
+    fn tick(&self) {
+        let k = self.1.fetch_add(1, Ordering::Relaxed) + 1;
+        if k % 10 == 0 {
+            eprintln!("{:7.2} s    {k}", self.0.elapsed().as_secs_f64());
+        }
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().unwrap_or_else(|| "phantoms/serpentine.png".into());
+    let strategies: Vec<Strategy> = args.map(|s| s.parse().unwrap()).collect();
+    let strategies = if strategies.is_empty() { Strategy::ALL.to_vec() } else { strategies };
+    let phantom = Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
+    let (robot, rig) = (Robot::default(), Rig::default());
+    println!("| strategy | steps | mean min wall mm | worst mm | ideal mm | time s |");
+    println!("|---|---|---|---|---|---|");
+    for strategy in strategies {
+        let settings = PlanSettings { strategy, ..PlanSettings::default() };
+        let p = plan(&phantom, &robot, &rig, &settings, &Print(Instant::now(), AtomicU64::new(0))).expect("plan");
+        for s in &p.steps {
+            eprintln!(
+                "  step {:?} coarse {:.2} refined {:.2} final {:.2} mm, {} magnets, em {:.1} mT",
+                s.range, s.coarse_score * 1e3, s.refined_score * 1e3, s.min_clearance * 1e3, s.condition.magnets.len(), s.condition.em.norm() * 1e3
+            );
+        }
+        eprintln!("  stages: {:?}", p.stage_times_s);
+        println!(
+            "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.1} |",
+            p.steps.len(), p.mean_min_clearance() * 1e3, p.worst_min_clearance() * 1e3, p.ideal_mean_min_clearance() * 1e3, p.planning_time_s
+        );
+    }
+}

@@ -1,0 +1,185 @@
+//! Evaluating a condition: equilibria along the insertion (continuation), their clearance
+//! to the walls and the rig limits they meet.
+
+use nalgebra::Point2;
+
+use super::condition::Condition;
+use super::insertion::{InsertionModel, Lumen, SamplePose};
+use crate::field::{FieldModel, Sources};
+use crate::rig::Rig;
+use crate::rod::{BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve_discrete};
+
+/// One predicted equilibrium and what it means for the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleState {
+    /// Where the free part is clamped.
+    pub pose: SamplePose,
+    /// The equilibrium.
+    pub eq: Equilibrium,
+    /// Wall distance of each centerline node, m.
+    pub node_clearance: Vec<f64>,
+    /// Their minimum, m.
+    pub clearance: f64,
+    /// Smallest magnet-surface-to-robot distance minus the rig's minimum gap, m (≥ 0 is
+    /// allowed; +∞ without magnets).
+    pub gap_margin: f64,
+    /// Whether every node lies inside the electromagnet's uniform sphere.
+    pub inside_em: bool,
+}
+
+impl SampleState {
+    /// Whether the solver's answer can be used (converged to a stable equilibrium).
+    pub fn is_sound(&self) -> bool {
+        self.eq.converged && self.eq.stable
+    }
+}
+
+/// Everything needed to evaluate conditions on one phantom.
+#[derive(Clone, Copy)]
+pub struct Evaluator<'a> {
+    /// The whole robot.
+    pub robot: &'a Robot,
+    /// The rig.
+    pub rig: &'a Rig,
+    /// The phantom.
+    pub lumen: &'a dyn Lumen,
+    /// Where the free part is clamped.
+    pub insertion: InsertionModel,
+    /// Rod solver settings.
+    pub solver: SolverSettings,
+    /// Magnet field model.
+    pub model: FieldModel,
+}
+
+impl std::fmt::Debug for Evaluator<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Evaluator").field("insertion", &self.insertion).finish_non_exhaustive()
+    }
+}
+
+impl<'a> Evaluator<'a> {
+    /// The clamp at depth `d` (m).
+    pub fn pose(&self, d: f64) -> SamplePose {
+        self.insertion.pose(self.lumen.centerline(), d)
+    }
+
+    /// The discretised free part at a pose.
+    pub fn rod(&self, pose: &SamplePose) -> (Robot, DiscreteRod) {
+        let free = self
+            .robot
+            .free_part(pose.free_length)
+            .expect("free length within the robot");
+        let rod = DiscreteRod::new(&free, &self.solver.discretisation);
+        (free, rod)
+    }
+
+    /// Element angles of the free part lying on the centerline (unwrapped from the base
+    /// heading): the centred start.
+    pub fn centred_angles(&self, pose: &SamplePose, rod: &DiscreteRod) -> Vec<f64> {
+        let c = self.lumen.centerline();
+        let mut prev = pose.heading;
+        rod.element_midpoints_s()
+            .iter()
+            .map(|s| {
+                let h = c.heading_at((pose.base_s + s).min(c.length()));
+                let d = (h - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                prev += d;
+                prev
+            })
+            .collect()
+    }
+
+    /// Solves one equilibrium and measures it. `start = None` starts centred.
+    pub fn sample(&self, cond: &Condition, sources: &Sources, pose: &SamplePose, start: Option<&Equilibrium>) -> SampleState {
+        let (free, rod) = self.rod(pose);
+        let problem = RodProblem {
+            robot: &free,
+            base: BasePose::new(pose.base, pose.heading),
+            field: sources,
+        };
+        let eq = match start {
+            Some(e) => solve_discrete(&rod, &problem, &self.solver, Start::Warm(e)),
+            None => {
+                let a = self.centred_angles(pose, &rod);
+                solve_discrete(&rod, &problem, &self.solver, Start::Angles(&a))
+            }
+        };
+        self.measure(cond, pose, eq)
+    }
+
+    /// Clearance, gap and EM-sphere facts of an equilibrium.
+    pub fn measure(&self, cond: &Condition, pose: &SamplePose, eq: Equilibrium) -> SampleState {
+        let node_clearance: Vec<f64> = eq.centerline.iter().map(|p| self.lumen.wall_distance(p)).collect();
+        let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
+        let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
+        let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
+        SampleState {
+            pose: *pose,
+            eq,
+            node_clearance,
+            clearance,
+            gap_margin,
+            inside_em,
+        }
+    }
+
+    /// The robot's radius at its tip, m.
+    pub fn robot_radius(&self) -> f64 {
+        self.robot.sections.last().map_or(0.0, |s| s.diameter_mm * 0.5e-3)
+    }
+
+    /// Smallest magnet-robot surface distance minus the minimum gap, m, over the free part
+    /// and the last 40 mm of body behind it (on the centerline).
+    pub fn gap_margin(&self, cond: &Condition, pose: &SamplePose, free: &[Point2<f64>]) -> f64 {
+        if cond.magnets.is_empty() {
+            return f64::INFINITY;
+        }
+        let c = self.lumen.centerline();
+        let body_from = (pose.base_s - 0.04).max(0.0);
+        let n = ((pose.base_s - body_from) / 1e-3).ceil() as usize;
+        let body: Vec<Point2<f64>> = (0..n).map(|i| c.point_at(body_from + i as f64 * 1e-3)).collect();
+        let mut g = f64::INFINITY;
+        for m in &cond.magnets {
+            let body_cyl = m.body(&self.rig.arms[m.arm]);
+            g = g
+                .min(self.rig.gap_margin(&body_cyl, free))
+                .min(self.rig.gap_margin(&body_cyl, &body));
+        }
+        // The gap is to the robot's skin: its radius off the centerline.
+        g - self.robot_radius()
+    }
+
+    /// [`Evaluator::run`] with the walls' say: the rod model has no contact, so where the
+    /// continued equilibrium would cross a wall (negative clearance), which the real walls
+    /// forbid, the equilibrium reached from the centred shape is taken if it lies deeper in
+    /// the lumen.
+    pub fn run_in_lumen(&self, cond: &Condition, poses: &[SamplePose], first: Option<&Equilibrium>) -> Vec<SampleState> {
+        let sources = cond.sources(self.rig, self.model);
+        let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
+        for pose in poses {
+            let start = out.last().map(|s| &s.eq).or(first);
+            let mut s = self.sample(cond, &sources, pose, start);
+            if s.clearance < 0.0 || !s.is_sound() {
+                let c = self.sample(cond, &sources, pose, None);
+                if c.is_sound() && (c.clearance > s.clearance || !s.is_sound()) {
+                    s = c;
+                }
+            }
+            out.push(s);
+        }
+        out
+    }
+
+    /// Equilibria at `poses` in insertion order under one condition, each warm-started from
+    /// the one before (continuation along the insertion); the first from `first` or centred.
+    pub fn run(&self, cond: &Condition, poses: &[SamplePose], first: Option<&Equilibrium>) -> Vec<SampleState> {
+        let sources = cond.sources(self.rig, self.model);
+        let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
+        for pose in poses {
+            let start = out.last().map(|s| &s.eq).or(first);
+            let s = self.sample(cond, &sources, pose, start);
+            out.push(s);
+        }
+        out
+    }
+}

@@ -1,0 +1,113 @@
+//! From a [`Plan`] to the file model of `plan.json` (mm, mT, degrees).
+
+use nalgebra::Point2;
+
+use super::planner::Plan;
+use crate::report::{PLAN_FORMAT, PlanFile, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary, PlanTransition};
+use crate::rig::Rig;
+use crate::rod::Robot;
+use crate::shape::describe;
+use crate::units::{m_to_mm, t_to_mt};
+
+/// What the file says about the phantom besides the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhantomInfo {
+    /// The image path as given.
+    pub image: String,
+    /// Scale.
+    pub mm_per_px: f64,
+    /// Entry, m.
+    pub entry: Point2<f64>,
+    /// Target, m.
+    pub target: Point2<f64>,
+    /// Path length, m.
+    pub path_length: f64,
+}
+
+fn mm2(p: &Point2<f64>) -> [f64; 2] {
+    [m_to_mm(p.x), m_to_mm(p.y)]
+}
+
+/// The plan as `plan.json`'s model.
+pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig) -> PlanFile {
+    let steps = plan
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(k, step)| {
+            let magnets = step
+                .condition
+                .magnets
+                .iter()
+                .map(|m| {
+                    let arm = &rig.arms[m.arm];
+                    let d = m.direction();
+                    PlanMagnet {
+                        arm: arm.name.clone(),
+                        center_mm: [m_to_mm(m.center.x), m_to_mm(m.center.y), m_to_mm(m.center.z)],
+                        direction: [d.x, d.y, d.z],
+                        diameter_mm: arm.magnet.diameter_mm,
+                        length_mm: arm.magnet.length_mm,
+                        remanence_t: arm.magnet.remanence_t,
+                    }
+                })
+                .collect();
+            let samples = step
+                .samples
+                .iter()
+                .map(|s| {
+                    let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
+                        Ok(d) => (d.tip_angle_rad.to_degrees(), d.tda_rad.to_degrees(), d.class.number()),
+                        Err(_) => (f64::NAN, f64::NAN, 10),
+                    };
+                    PlanSample {
+                        insertion_mm: m_to_mm(s.pose.insertion),
+                        base_mm: mm2(&s.pose.base),
+                        base_heading_deg: s.pose.heading.to_degrees(),
+                        free_length_mm: m_to_mm(s.pose.free_length),
+                        centerline_mm: s.eq.centerline.iter().map(mm2).collect(),
+                        tip_angle_deg: tip,
+                        tda_deg: tda,
+                        shape_class: class,
+                        min_wall_distance_mm: m_to_mm(s.clearance),
+                        converged: s.eq.converged,
+                        stable: s.eq.stable,
+                    }
+                })
+                .collect();
+            PlanStep {
+                index: k + 1,
+                insertion_mm: [m_to_mm(plan.depths[step.range.0]), m_to_mm(plan.depths[step.range.1])],
+                magnets,
+                em_field_mt: [t_to_mt(step.condition.em.x), t_to_mt(step.condition.em.y), 0.0],
+                samples,
+                min_wall_distance_mm: m_to_mm(step.min_clearance),
+                transition: step.transition.as_ref().map(|t| PlanTransition {
+                    min_wall_distance_mm: m_to_mm(t.min_clearance),
+                    max_jump_mm: m_to_mm(t.max_jump),
+                }),
+            }
+        })
+        .collect();
+    PlanFile {
+        format: PLAN_FORMAT.into(),
+        phantom: PlanPhantom {
+            image: phantom.image.clone(),
+            mm_per_px: phantom.mm_per_px,
+            entry_mm: mm2(&phantom.entry),
+            target_mm: mm2(&phantom.target),
+            path_length_mm: m_to_mm(phantom.path_length),
+        },
+        robot: serde_json::to_value(robot).expect("a robot serialises"),
+        rig: serde_json::to_value(rig).expect("a rig serialises"),
+        strategy: plan.strategy.to_string(),
+        steps,
+        summary: PlanSummary {
+            steps: plan.steps.len(),
+            mean_min_wall_distance_mm: m_to_mm(plan.mean_min_clearance()),
+            worst_min_wall_distance_mm: m_to_mm(plan.worst_min_clearance()),
+            ideal_mean_min_wall_distance_mm: m_to_mm(plan.ideal_mean_min_clearance()),
+            planning_time_s: plan.planning_time_s,
+        },
+    }
+}

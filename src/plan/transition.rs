@@ -1,0 +1,260 @@
+//! Transitions: the magnets move from one step's condition to the next at a fixed insertion
+//! depth. The move is simulated in small increments, each equilibrium warm-started from the
+//! last (continuation), so a snap-through shows as a jump of the robot between increments.
+//! Jumps over the limit are bisected; if one stays, the sources are moved one at a time
+//! (magnets in arm order, then the electromagnet; and the reverse) and the order with the
+//! smallest jump is kept.
+
+use nalgebra::Point3;
+
+use super::condition::{Condition, PlacedMagnet};
+use super::evaluate::{Evaluator, SampleState};
+use super::insertion::SamplePose;
+
+/// Settings of [`simulate`] (m, rad, T).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransitionSettings {
+    /// Largest magnet displacement per increment, m.
+    pub max_move: f64,
+    /// Largest magnet rotation per increment, rad.
+    pub max_turn: f64,
+    /// Largest electromagnet change per increment, T.
+    pub max_em_change: f64,
+    /// A larger movement of any robot point between increments is a jump, m.
+    pub max_jump: f64,
+    /// Bisections of an increment with a jump.
+    pub bisections: usize,
+    /// Height above its place a magnet is lifted to when its arm has none in one of the
+    /// two conditions, m.
+    pub park_height: f64,
+}
+
+impl Default for TransitionSettings {
+    fn default() -> Self {
+        Self {
+            max_move: 2e-3,
+            max_turn: 10f64.to_radians(),
+            max_em_change: 1e-3,
+            max_jump: 1e-3,
+            bisections: 2,
+            park_height: 0.06,
+        }
+    }
+}
+
+/// What happened during a move.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransitionResult {
+    /// Minimum wall distance over all increments, m.
+    pub min_clearance: f64,
+    /// Largest movement of any robot node between increments, m.
+    pub max_jump: f64,
+    /// Increments simulated.
+    pub increments: usize,
+    /// The order sources were moved in (`None`: all together); indices into
+    /// [`Transition::movers`].
+    pub order: Option<Vec<usize>>,
+    /// The equilibrium at the end (under the new condition).
+    pub end: SampleState,
+    /// Whether every increment's equilibrium converged and was stable.
+    pub sound: bool,
+}
+
+/// The sources that move between two conditions, and the condition at any mix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    from: Condition,
+    to: Condition,
+    /// (arm, start, end) of each magnet, a missing one parked above the other's place.
+    magnets: Vec<(usize, PlacedMagnet, PlacedMagnet)>,
+}
+
+impl Transition {
+    /// The move from `from` to `to`.
+    pub fn new(from: &Condition, to: &Condition, park_height: f64) -> Self {
+        let mut arms: Vec<usize> = from.magnets.iter().chain(&to.magnets).map(|m| m.arm).collect();
+        arms.sort_unstable();
+        arms.dedup();
+        let park = |m: &PlacedMagnet| PlacedMagnet {
+            center: Point3::new(m.center.x, m.center.y, m.center.z + park_height),
+            ..*m
+        };
+        let magnets = arms
+            .into_iter()
+            .map(|arm| {
+                let a = from.magnets.iter().find(|m| m.arm == arm);
+                let b = to.magnets.iter().find(|m| m.arm == arm);
+                match (a, b) {
+                    (Some(a), Some(b)) => (arm, *a, *b),
+                    (Some(a), None) => (arm, *a, park(a)),
+                    (None, Some(b)) => (arm, park(b), *b),
+                    (None, None) => unreachable!("arm came from one of the conditions"),
+                }
+            })
+            .collect();
+        Self { from: from.clone(), to: to.clone(), magnets }
+    }
+
+    /// Number of independently moving sources: the magnets, then the electromagnet.
+    pub fn movers(&self) -> usize {
+        self.magnets.len() + 1
+    }
+
+    /// The condition with mover k at fraction `t[k]` of its move. A magnet that ends
+    /// parked is absent at `t = 1`; one that starts parked is absent at `t = 0`.
+    pub fn at(&self, t: &[f64]) -> Condition {
+        let mut magnets = Vec::new();
+        for (k, (arm, a, b)) in self.magnets.iter().enumerate() {
+            let s = t[k];
+            let parked_end = !self.to.magnets.iter().any(|m| m.arm == *arm);
+            let parked_start = !self.from.magnets.iter().any(|m| m.arm == *arm);
+            if (parked_end && s >= 1.0) || (parked_start && s <= 0.0) {
+                continue;
+            }
+            let d = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            magnets.push(PlacedMagnet {
+                arm: *arm,
+                center: a.center + (b.center - a.center) * s,
+                angle: a.angle + d * s,
+            });
+        }
+        let se = t[self.magnets.len()];
+        Condition { magnets, em: self.from.em + (self.to.em - self.from.em) * se }
+    }
+
+    /// Increments a mover needs.
+    fn increments(&self, k: usize, s: &TransitionSettings) -> usize {
+        let n = if k < self.magnets.len() {
+            let (_, a, b) = &self.magnets[k];
+            let turn = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            ((b.center - a.center).norm() / s.max_move).max(turn.abs() / s.max_turn)
+        } else {
+            (self.to.em - self.from.em).norm() / s.max_em_change
+        };
+        n.ceil() as usize
+    }
+}
+
+fn max_jump(a: &SampleState, b: &SampleState) -> f64 {
+    a.eq.centerline
+        .iter()
+        .zip(&b.eq.centerline)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
+}
+
+/// Simulates the move along the schedule `ts` (fractions per mover, from all-0 to all-1),
+/// bisecting increments that jump.
+fn follow(ev: &Evaluator, tr: &Transition, pose: &SamplePose, start: &SampleState, ts: &[Vec<f64>], s: &TransitionSettings) -> TransitionResult {
+    let mut prev = start.clone();
+    let mut min_clearance = start.clearance;
+    let mut jump: f64 = 0.0;
+    let mut count = 0;
+    let mut sound = true;
+    let solve = |t: &[f64], from: &SampleState| {
+        let c = tr.at(t);
+        let src = c.sources(ev.rig, ev.model);
+        ev.sample(&c, &src, pose, Some(&from.eq))
+    };
+    for w in ts.windows(2) {
+        let mut next = solve(&w[1], &prev);
+        count += 1;
+        let mut j = max_jump(&prev, &next);
+        if j > s.max_jump {
+            // Bisect: walk the increment in 2^b sub-steps.
+            for b in 1..=s.bisections {
+                let n = 1usize << b;
+                let mut p = prev.clone();
+                let mut worst: f64 = 0.0;
+                let mut lo = p.clearance;
+                for i in 1..=n {
+                    let f = i as f64 / n as f64;
+                    let t: Vec<f64> = w[0].iter().zip(&w[1]).map(|(a, b)| a + (b - a) * f).collect();
+                    let q = solve(&t, &p);
+                    count += 1;
+                    worst = worst.max(max_jump(&p, &q));
+                    lo = lo.min(q.clearance);
+                    sound &= q.is_sound();
+                    p = q;
+                }
+                next = p;
+                j = worst;
+                min_clearance = min_clearance.min(lo);
+                if j <= s.max_jump {
+                    break;
+                }
+            }
+        }
+        sound &= next.is_sound();
+        jump = jump.max(j);
+        min_clearance = min_clearance.min(next.clearance);
+        prev = next;
+    }
+    TransitionResult { min_clearance, max_jump: jump, increments: count, order: None, end: prev, sound }
+}
+
+/// Simulates moving from `from` to `to` with the robot at `pose`, starting in `start`
+/// (the equilibrium under `from`).
+pub fn simulate(ev: &Evaluator, from: &Condition, to: &Condition, pose: &SamplePose, start: &SampleState, s: &TransitionSettings) -> TransitionResult {
+    let tr = Transition::new(from, to, s.park_height);
+    let m = tr.movers();
+    let together = (0..m).map(|k| tr.increments(k, s)).max().unwrap_or(1).max(1);
+    let schedule: Vec<Vec<f64>> = (0..=together).map(|i| vec![i as f64 / together as f64; m]).collect();
+    let mut best = follow(ev, &tr, pose, start, &schedule, s);
+    if best.max_jump <= s.max_jump {
+        return best;
+    }
+    // Reorder: one source at a time, in the given order and reversed.
+    let forward: Vec<usize> = (0..m).collect();
+    let backward: Vec<usize> = (0..m).rev().collect();
+    for order in [forward, backward] {
+        let mut t = vec![0.0; m];
+        let mut schedule = vec![t.clone()];
+        for &k in &order {
+            let n = tr.increments(k, s).max(1);
+            for i in 1..=n {
+                t[k] = i as f64 / n as f64;
+                schedule.push(t.clone());
+            }
+        }
+        let mut r = follow(ev, &tr, pose, start, &schedule, s);
+        r.order = Some(order);
+        if r.max_jump < best.max_jump {
+            best = r;
+            if best.max_jump <= s.max_jump {
+                break;
+            }
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn the_mix_runs_from_one_condition_to_the_other() {
+        let a = Condition {
+            magnets: vec![PlacedMagnet { arm: 0, center: Point3::new(0.0, 0.02, 0.0), angle: 3.0 }],
+            em: Vector2::new(1e-3, 0.0),
+        };
+        let b = Condition {
+            magnets: vec![PlacedMagnet { arm: 1, center: Point3::new(0.01, -0.02, 0.0), angle: -3.0 }],
+            em: Vector2::zeros(),
+        };
+        let tr = Transition::new(&a, &b, 0.06);
+        assert_eq!(tr.movers(), 3);
+        assert_eq!(tr.at(&[0.0, 0.0, 0.0]), a);
+        assert_eq!(tr.at(&[1.0, 1.0, 1.0]), b);
+        // Halfway, arm 0 is lifted 30 mm, arm 1 is coming down, both present.
+        let mid = tr.at(&[0.5, 0.5, 0.5]);
+        assert_eq!(mid.magnets.len(), 2);
+        assert!((mid.magnets[0].center.z - 0.03).abs() < 1e-15);
+        // Angles turn the short way round (3 → −3 rad crosses π).
+        let c = Transition::new(&a, &Condition { magnets: vec![PlacedMagnet { angle: -3.0, ..a.magnets[0] }], em: a.em }, 0.06);
+        let h = c.at(&[0.5, 0.5]);
+        assert!((h.magnets[0].angle - std::f64::consts::PI).abs() < 1e-12);
+    }
+}
