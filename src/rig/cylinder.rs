@@ -54,40 +54,75 @@ impl Cylinder {
         if over_cap <= 0.0 && over_side <= 0.0 {
             over_cap.max(over_side)
         } else {
-            over_cap.max(0.0).hypot(over_side.max(0.0))
+            let (a, r) = (over_cap.max(0.0), over_side.max(0.0));
+            (a * a + r * r).sqrt()
+        }
+    }
+
+    /// Gradient of [`Cylinder::signed_distance`] with respect to `p`: the unit outward
+    /// normal of the nearest surface point (outside) or of the nearest face (inside). Moving
+    /// the cylinder by δ changes the distance by −gradient·δ, which linearises the
+    /// magnet-robot gap for an optimiser. On the axis inside, where the side's normal is
+    /// not unique, it is the cap's normal.
+    pub fn distance_gradient(&self, p: &Point3<f64>) -> Vector3<f64> {
+        let u = self.axis.into_inner();
+        let rel = p - self.center;
+        let axial = rel.dot(&u);
+        let radial_vec = rel - u * axial;
+        let radial = radial_vec.norm();
+        let over_cap = axial.abs() - self.half_length;
+        let over_side = radial - self.radius;
+        let cap_normal = u * axial.signum();
+        if radial == 0.0 {
+            return cap_normal;
+        }
+        let side_normal = radial_vec / radial;
+        if over_cap <= 0.0 && over_side <= 0.0 {
+            if over_cap >= over_side {
+                cap_normal
+            } else {
+                side_normal
+            }
+        } else {
+            let (a, r) = (over_cap.max(0.0), over_side.max(0.0));
+            (cap_normal * a + side_normal * r) / a.hypot(r)
         }
     }
 
     /// The closest approach of the robot's centerline (points in the plane z = 0, joined by
     /// straight segments) to the surface, or `None` for no points. The signed distance of a
     /// convex body is convex along a segment, so each segment's minimum is found exactly
-    /// (to 10⁻¹² m) by golden-section search; segments that cannot beat the best so far are
+    /// (to 10⁻¹⁰ m) by golden-section search; segments that cannot beat the best so far are
     /// skipped (the distance is 1-Lipschitz).
     pub fn approach(&self, polyline: &[Point2<f64>]) -> Option<Approach> {
         let at = |p: &Point2<f64>| Point3::new(p.x, p.y, 0.0);
-        let first = at(polyline.first()?);
+        let vertex: Vec<f64> = polyline
+            .iter()
+            .map(|p| self.signed_distance(&at(p)))
+            .collect();
+        // Start from the nearest vertex, so that far segments are skipped at once.
+        let (k, &d) = vertex
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))?;
         let mut best = Approach {
-            distance: self.signed_distance(&first),
-            point: first,
-            segment: 0,
+            distance: d,
+            point: at(&polyline[k]),
+            segment: k.min(polyline.len().saturating_sub(2)),
         };
         for (i, w) in polyline.windows(2).enumerate() {
             let (a, b) = (at(&w[0]), at(&w[1]));
-            let (da, db) = (self.signed_distance(&a), self.signed_distance(&b));
             let len = (b - a).norm();
-            if 0.5 * (da + db - len) >= best.distance {
+            if 0.5 * (vertex[i] + vertex[i + 1] - len) >= best.distance {
                 continue;
             }
             let (t, d) = self.minimise_on_segment(&a, &b, len);
-            let candidates = [(0.0, da), (1.0, db), (t, d)];
-            for (t, d) in candidates {
-                if d < best.distance {
-                    best = Approach {
-                        distance: d,
-                        point: a + (b - a) * t,
-                        segment: i,
-                    };
-                }
+            if d < best.distance {
+                best = Approach {
+                    distance: d,
+                    point: a + (b - a) * t,
+                    segment: i,
+                };
             }
         }
         Some(best)
@@ -109,7 +144,7 @@ impl Cylinder {
         let mut x1 = hi - INV_PHI * (hi - lo);
         let mut x2 = lo + INV_PHI * (hi - lo);
         let (mut f1, mut f2) = (f(x1), f(x2));
-        while (hi - lo) * len > 1e-12 {
+        while (hi - lo) * len > 1e-10 {
             if f1 <= f2 {
                 hi = x2;
                 (x2, f2) = (x1, f1);
@@ -219,10 +254,38 @@ mod tests {
                 }
             }
             let step = line.windows(2).map(|w| (w[1] - w[0]).norm()).fold(0.0, f64::max) / 2000.0;
-            prop_assert!(found.distance <= brute + 1e-12, "found {} brute {brute}", found.distance);
+            prop_assert!(found.distance <= brute + 1e-10, "found {} brute {brute}", found.distance);
             prop_assert!(brute - found.distance <= step, "found {} brute {brute}", found.distance);
             let at = c.signed_distance(&found.point);
             prop_assert!((at - found.distance).abs() < 1e-15);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn gradient_matches_finite_differences(
+            c in cylinder(),
+            p in (-0.015..0.015f64, -0.015..0.015f64, -0.01..0.01f64),
+        ) {
+            let p = Point3::new(p.0, p.1, p.2);
+            let g = c.distance_gradient(&p);
+            prop_assert!((g.norm() - 1.0).abs() < 1e-12);
+            let h = 1e-8;
+            let fd = Vector3::from_fn(|i, _| {
+                let mut dp = Vector3::zeros();
+                dp[i] = h;
+                (c.signed_distance(&(p + dp)) - c.signed_distance(&(p - dp))) / (2.0 * h)
+            });
+            // Away from the kinks of the signed distance (inside, where two faces are
+            // equally near), central differences agree to O(h).
+            let (axial, radial) = c.local(&p);
+            let kink = (axial.abs() - c.half_length - (radial - c.radius)).abs() < 1e-6
+                && axial.abs() < c.half_length && radial < c.radius;
+            if !kink && radial > 1e-6 {
+                prop_assert!((g - fd).norm() < 1e-6, "g {g} fd {fd}");
+            }
         }
     }
 

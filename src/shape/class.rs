@@ -63,48 +63,117 @@ pub struct Run {
     pub length: f64,
 }
 
-/// Runs after the SPEC §5 merging, base to tip, with no two neighbours of equal mark.
-///
-/// Curvature at interior point i is the discrete curvature κᵢ = φᵢ / ((hᵢ₋₁ + hᵢ)/2): the
-/// turning angle φᵢ between the segments beside the point over their mean length (exact to
-/// O((κh)²) on a sampled circle). Point i owns the arc from the middle of segment i − 1 to
-/// the middle of segment i; the first interior point also owns the first half segment and
-/// the last one the last half segment, so the runs cover the whole free length. A
-/// centerline of one segment has no interior point and is one linear run.
-///
-/// Merging: while more than one run is left and some run is shorter than 15% of the free
-/// length, the shortest one (the base-most of equally short ones) joins its longer
-/// neighbour (the base-side one when both are equally long, the only one at either end)
-/// and equal neighbours are joined. "Equally long" means within 10⁻⁹ of the free length.
-/// Cost: O(n) to mark and join, then O(r) per merge for r runs (r is small for any shape
-/// that is not noise).
+/// Runs after the SPEC §5 merging, base to tip (see [`shape_class`] for the rules).
 pub(crate) fn merged_runs(line: &Polyline) -> Vec<Run> {
-    let mut runs = raw_runs(line);
-    let eps = LENGTH_TIE_FRACTION * line.length;
-    let threshold = MIN_RUN_FRACTION * line.length - eps;
-    while runs.len() > 1 {
-        let mut shortest: Option<usize> = None;
-        for (i, run) in runs.iter().enumerate() {
-            let shorter = shortest.is_none_or(|s| run.length < runs[s].length - eps);
-            if run.length < threshold && shorter {
-                shortest = Some(i);
-            }
+    merge_short_runs(raw_runs(line), line.length)
+}
+
+/// SPEC §5's merge loop in O(r log r) for r runs: a min-segment-tree over the runs finds
+/// the shortest (and the base-most of equally short ones) and a linked list keeps the
+/// neighbours. Every merge removes a run, so there are fewer than r of them.
+fn merge_short_runs(mut runs: Vec<Run>, free_length: f64) -> Vec<Run> {
+    let eps = LENGTH_TIE_FRACTION * free_length;
+    let threshold = MIN_RUN_FRACTION * free_length - eps;
+    let n = runs.len();
+    let mut prev: Vec<Option<usize>> = (0..n).map(|i| i.checked_sub(1)).collect();
+    let mut next: Vec<Option<usize>> = (0..n).map(|i| Some(i + 1).filter(|&j| j < n)).collect();
+    let mut head = 0;
+    let mut alive = n;
+    let mut tree = MinTree::new(runs.iter().map(|r| r.length));
+    let mut unlink = |i: usize, prev: &mut [Option<usize>], next: &mut [Option<usize>]| {
+        if let Some(p) = prev[i] {
+            next[p] = next[i];
+        } else if let Some(nx) = next[i] {
+            head = nx;
         }
-        let Some(i) = shortest else { break };
-        let into = if i == 0 {
-            1
-        } else if i == runs.len() - 1 || runs[i + 1].length <= runs[i - 1].length + eps {
-            i - 1
-        } else {
-            i + 1
+        if let Some(nx) = next[i] {
+            prev[nx] = prev[i];
+        }
+    };
+    while alive > 1 {
+        let shortest = tree.min();
+        if shortest >= threshold {
+            break;
+        }
+        let i = tree.leftmost_at_most(shortest + eps);
+        let (into, other) = match (prev[i], next[i]) {
+            (Some(p), Some(nx)) if runs[nx].length > runs[p].length + eps => (nx, Some(p)),
+            (Some(p), nx) => (p, nx),
+            (None, Some(nx)) => (nx, None),
+            (None, None) => unreachable!("more than one run is alive"),
         };
-        let absorbed = runs.remove(i);
-        let target = if into > i { into - 1 } else { into };
-        runs[target].length += absorbed.length;
-        runs[target].start = runs[target].start.min(absorbed.start);
-        join_equal_neighbours(&mut runs);
+        absorb(&mut runs, into, i);
+        unlink(i, &mut prev, &mut next);
+        tree.set(i, f64::INFINITY);
+        alive -= 1;
+        // The run beyond the absorbed one is now `into`'s neighbour: join if equal.
+        if let Some(o) = other.filter(|&o| runs[o].mark == runs[into].mark) {
+            absorb(&mut runs, into, o);
+            unlink(o, &mut prev, &mut next);
+            tree.set(o, f64::INFINITY);
+            alive -= 1;
+        }
+        tree.set(into, runs[into].length);
     }
-    runs
+    let mut out = Vec::with_capacity(alive);
+    let mut at = Some(head);
+    while let Some(i) = at {
+        out.push(runs[i]);
+        at = next[i];
+    }
+    out
+}
+
+/// Adds run `from` (adjacent to `into`) to run `into`.
+fn absorb(runs: &mut [Run], into: usize, from: usize) {
+    runs[into].length += runs[from].length;
+    runs[into].start = runs[into].start.min(runs[from].start);
+}
+
+/// Minimum over slots with point updates and "leftmost slot at most x" queries, O(log n).
+struct MinTree {
+    leaves: usize,
+    nodes: Vec<f64>,
+}
+
+impl MinTree {
+    fn new(values: impl ExactSizeIterator<Item = f64>) -> Self {
+        let leaves = values.len().next_power_of_two();
+        let mut nodes = vec![f64::INFINITY; 2 * leaves];
+        for (i, v) in values.enumerate() {
+            nodes[leaves + i] = v;
+        }
+        for k in (1..leaves).rev() {
+            nodes[k] = nodes[2 * k].min(nodes[2 * k + 1]);
+        }
+        Self { leaves, nodes }
+    }
+
+    fn min(&self) -> f64 {
+        self.nodes[1]
+    }
+
+    fn set(&mut self, i: usize, v: f64) {
+        let mut k = self.leaves + i;
+        self.nodes[k] = v;
+        while k > 1 {
+            k /= 2;
+            self.nodes[k] = self.nodes[2 * k].min(self.nodes[2 * k + 1]);
+        }
+    }
+
+    /// The leftmost slot whose value is ≤ `bound`; call only when `min() ≤ bound`.
+    fn leftmost_at_most(&self, bound: f64) -> usize {
+        let mut k = 1;
+        while k < self.leaves {
+            k = if self.nodes[2 * k] <= bound {
+                2 * k
+            } else {
+                2 * k + 1
+            };
+        }
+        k - self.leaves
+    }
 }
 
 /// Marks of the interior points joined into runs (before merging).
@@ -141,16 +210,6 @@ fn raw_runs(line: &Polyline) -> Vec<Run> {
         start += arc;
     }
     runs
-}
-
-fn join_equal_neighbours(runs: &mut Vec<Run>) {
-    runs.dedup_by(|next, kept| {
-        let same = next.mark == kept.mark;
-        if same {
-            kept.length += next.length;
-        }
-        same
-    });
 }
 
 /// One of the ten body-shape classes of SPEC §5 (seed 000 Fig. 4). Serialised, and
@@ -298,6 +357,20 @@ pub(crate) fn pattern_text(runs: &[Run]) -> String {
 
 /// The body-shape class of a free-part centerline (SPEC §5), base first, in metres.
 ///
+/// Curvature at interior point i is the discrete curvature κᵢ = φᵢ / ((hᵢ₋₁ + hᵢ)/2): the
+/// turning angle φᵢ between the segments beside the point over their mean length (exact to
+/// O((κh)²) on a sampled circle). Point i owns the arc from the middle of segment i − 1 to
+/// the middle of segment i; the first interior point also owns the first half segment and
+/// the last one the last half segment, so the runs cover the whole free length. A
+/// centerline of one segment has no interior point and is one linear run.
+///
+/// Merging: while more than one run is left and some run is shorter than 15% of the free
+/// length, the shortest one (the base-most of equally short ones) joins its longer
+/// neighbour (the base-side one when both are equally long, the only one at either end)
+/// and equal neighbours are joined. "Equally long" means within 10⁻⁹ of the free length.
+/// A point is linear when |κ| < 20 m⁻¹ (so exactly 20 m⁻¹ is curved). Cost: O(n) to mark
+/// the points, O(r log r) to merge r runs.
+///
 /// ```
 /// use magplan::shape::{ShapeClass, shape_class};
 /// use nalgebra::Point2;
@@ -320,6 +393,67 @@ pub fn shape_class(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// SPEC §5's loop written plainly (O(r²)): the slow reference for the fast merge.
+    fn merge_reference(mut runs: Vec<Run>, free_length: f64) -> Vec<Run> {
+        let eps = LENGTH_TIE_FRACTION * free_length;
+        let threshold = MIN_RUN_FRACTION * free_length - eps;
+        while runs.len() > 1 {
+            let min = runs.iter().map(|r| r.length).fold(f64::INFINITY, f64::min);
+            if min >= threshold {
+                break;
+            }
+            let i = runs.iter().position(|r| r.length <= min + eps).unwrap();
+            let into = if i == 0 {
+                1
+            } else if i == runs.len() - 1 || runs[i + 1].length <= runs[i - 1].length + eps {
+                i - 1
+            } else {
+                i + 1
+            };
+            let absorbed = runs.remove(i);
+            let target = if into > i { into - 1 } else { into };
+            runs[target].length += absorbed.length;
+            runs[target].start = runs[target].start.min(absorbed.start);
+            runs.dedup_by(|next, kept| {
+                let same = next.mark == kept.mark;
+                if same {
+                    kept.length += next.length;
+                }
+                same
+            });
+        }
+        runs
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn fast_merge_matches_the_plain_loop(
+            // Integer lengths: ties are exact, other differences far above the tolerance.
+            raw in prop::collection::vec((0..3u8, 1..12u32), 1..60),
+        ) {
+            let mut runs: Vec<Run> = Vec::new();
+            let mut start = 0.0;
+            for (m, len) in raw {
+                let mark = [Mark::Linear, Mark::CurvedPositive, Mark::CurvedNegative][m as usize];
+                let length = len as f64;
+                match runs.last_mut() {
+                    Some(r) if r.mark == mark => r.length += length,
+                    _ => runs.push(Run { mark, start, length }),
+                }
+                start += length;
+            }
+            let total = start;
+            let fast = merge_short_runs(runs.clone(), total);
+            let slow = merge_reference(runs, total);
+            prop_assert_eq!(&fast, &slow);
+            let covered: f64 = fast.iter().map(|r| r.length).sum();
+            prop_assert_eq!(covered, total);
+        }
+    }
 
     #[test]
     fn class_serialises_as_its_number() {
