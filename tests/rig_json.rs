@@ -175,6 +175,12 @@ fn malformed_json_is_a_parse_error_with_its_position() {
         ("\"reach_mm\"", "\"reach\"", "unknown field `reach`"),
         ("\"continuous\"", "\"any\"", "\"continuous\""),
         ("[-150.0, -150.0, 0.0]", "[-150.0, -150.0]", "line 3"),
+        (
+            "\"magnet_height_mm\"",
+            "\"magnet_height\"",
+            "unknown field `magnet_height`",
+        ),
+        ("\"radius_mm\"", "\"radius\"", "unknown field `radius`"),
     ];
     for (from, to, needle) in cases {
         let err = Rig::from_json_str(&SPEC_DEFAULT.replacen(from, to, 1), "r.json").unwrap_err();
