@@ -49,6 +49,11 @@ pub enum MagnetError {
 /// of the size of the surface. The gradient is exact (forward-mode dual numbers through
 /// the elliptic integrals).
 ///
+/// Accuracy: about 1e-15 relative near the magnet (checked against magpylib and the
+/// on-axis closed form); far away the two end terms cancel and the relative error grows
+/// like 1e-16 (r/a)³, about 1e-11 at 100 mm from the rig's magnets. Cost: about 70 ns per
+/// point for B and 220 ns for B and its gradient on one core (BENCHMARKS.md).
+///
 /// ```
 /// use magplan::field::{CylinderMagnet, FieldSource};
 /// use nalgebra::{Point3, Vector3};
@@ -137,7 +142,7 @@ impl CylinderMagnet {
     /// outside, negative inside.
     pub fn surface_distance(&self, p: &Point3<f64>) -> f64 {
         let q = self.frame.inverse_transform_point(p);
-        let d_rho = q.x.hypot(q.y) - 0.5 * self.diameter;
+        let d_rho = (q.x * q.x + q.y * q.y).sqrt() - 0.5 * self.diameter;
         let d_z = q.z.abs() - 0.5 * self.length;
         d_rho.max(0.0).hypot(d_z.max(0.0)) + d_rho.max(d_z).min(0.0)
     }
@@ -190,7 +195,7 @@ impl LocalFieldSource for CylinderMagnet {
 
     #[inline]
     fn local_field(&self, p: &Point3<f64>) -> Vector3<f64> {
-        let rho = p.x.hypot(p.y);
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
         match self.cylindrical(rho, p.z) {
             Some((g, bz)) => Vector3::new(g * p.x, g * p.y, bz),
             None => Vector3::zeros(),
@@ -199,7 +204,7 @@ impl LocalFieldSource for CylinderMagnet {
 
     #[inline]
     fn local_field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
-        let rho = p.x.hypot(p.y);
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
         let Some((g, bz)) = self.cylindrical(Dual2::var(rho, 0), Dual2::var(p.z, 1)) else {
             return FieldSample::zero();
         };
@@ -231,7 +236,7 @@ impl LocalFieldSource for CylinderMagnet {
         let a = 0.5 * self.diameter;
         let b = 0.5 * self.length;
         let tol = SURFACE_TOLERANCE * a.max(b);
-        let d_rho = p.x.hypot(p.y) - a;
+        let d_rho = (p.x * p.x + p.y * p.y).sqrt() - a;
         let d_z = p.z.abs() - b;
         let on_side = d_rho.abs() <= tol && d_z <= tol;
         let on_face = d_z.abs() <= tol && d_rho <= tol;
