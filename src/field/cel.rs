@@ -142,6 +142,10 @@ mod tests {
         let direct = r * (-m / (1.0 + kc));
         let series = -std::f64::consts::PI * m / 16.0 * (1.0 + 3.0 * m / 4.0);
         assert!((direct - series).abs() < 1e-14 * series.abs());
+        // The unfactored integral (ellip's) keeps only about 16 − 9 digits here: the
+        // reason this module exists.
+        let unfactored = reference(kc, 1.0, 1.0, -1.0);
+        assert!((unfactored - series).abs() > 1e-9 * series.abs());
     }
 
     #[test]
