@@ -1,0 +1,373 @@
+//! The discretised rod: the free part cut into elements of constant tangent angle, its
+//! energy, exact gradient and Hessian in a field.
+//!
+//! Unknowns are the absolute tangent angles θ_j of N elements (lengths h_j, base first).
+//! Nodes are x_0 = base and x_{j+1} = x_j + h_j t(θ_j), t = (cos θ, sin θ). The energy is
+//!
+//! Π(θ) = Σ_j k_j/2 (θ_j − θ_{j−1})² − λ Σ_j m_j(θ_j)·B(p_j(θ)),
+//!
+//! with θ_{−1} the clamped base heading, k_j the rotational stiffness joining the middles
+//! of elements j−1 and j (series springs: 1/k_j = h_{j−1}/(2EI_{j−1}) + h_j/(2EI_j), and
+//! k_0 = 2EI_0/h_0 to the clamp), m_j = A M h_j (cos(θ_j+α_j), sin(θ_j+α_j)) the element's
+//! moment, p_j = x_j + h_j/2 t(θ_j) its midpoint (midpoint quadrature) and λ a load scale
+//! for continuation (1 is the physical load). This is the cell-centred finite-difference
+//! scheme of the elastica: second order in h. Because p_j depends on all θ_i with i ≤ j, the
+//! magnetic force (m·∇)B enters the gradient and the Hessian is dense.
+//!
+//! Hessian: every term is exact except ∇∇(m·B), which the field sources do not provide;
+//! it is taken by central differences of their exact gradient with a step δ (default
+//! 10 µm). With field length scales ℓ ≥ 1 mm (the rig keeps magnets ≥ 3 mm from the
+//! robot) the truncation error is (δ/ℓ)² ≲ 1e-4 of that one term and round-off ~1e-9; the
+//! gradient, which decides the solution, stays exact, so the error only slows Newton's
+//! quadratic convergence imperceptibly and cannot shift an equilibrium.
+
+use nalgebra::{DMatrix, DVector, Matrix2, Point2, Point3, Vector2};
+
+use super::Robot;
+use crate::field::FieldSource;
+
+/// The clamp at the base of the free part: position (m) and tangent heading (rad, CCW from
+/// +x), in the phantom frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BasePose {
+    /// Position of the clamp, m.
+    pub position: Point2<f64>,
+    /// Heading of the tangent at the clamp, rad.
+    pub heading_rad: f64,
+}
+
+impl BasePose {
+    /// A base at `position` (m) with heading `heading_rad`.
+    pub fn new(position: Point2<f64>, heading_rad: f64) -> Self {
+        Self {
+            position,
+            heading_rad,
+        }
+    }
+}
+
+/// How finely to cut the free part into elements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Discretisation {
+    /// Longest element, m (default 0.5 mm: the tip angle of a 25 mm tip is then within
+    /// ~0.01° of the continuum for q ≲ 10, and the centerline is ≤ 1 mm apart, SPEC §6).
+    pub max_element_length_m: f64,
+    /// Fewest elements over the whole free part (default 16), for short free parts.
+    pub min_elements: usize,
+}
+
+impl Default for Discretisation {
+    fn default() -> Self {
+        Self {
+            max_element_length_m: 0.5e-3,
+            min_elements: 16,
+        }
+    }
+}
+
+/// A field, the base clamp and a load scale: what the rod is loaded by.
+#[derive(Debug, Clone, Copy)]
+pub struct Loading<'a> {
+    /// The field sources (phantom frame, SI).
+    pub field: &'a dyn FieldSource,
+    /// The clamp.
+    pub base: BasePose,
+    /// Multiplies the magnetic energy; 1 is the physical load, smaller for continuation.
+    pub load_scale: f64,
+}
+
+/// The free part of a robot cut into elements (see the module documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscreteRod {
+    h: Vec<f64>,
+    k: Vec<f64>,
+    moment: Vec<f64>,
+    alpha: Vec<f64>,
+    bending: Vec<f64>,
+}
+
+/// Energy, gradient and (optionally) Hessian at one configuration.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// Π, J.
+    pub energy: f64,
+    /// ∂Π/∂θ_j, N·m.
+    pub gradient: DVector<f64>,
+    /// ∂²Π/∂θ_j∂θ_k, N·m (empty 0×0 when not requested).
+    pub hessian: DMatrix<f64>,
+}
+
+/// Per-element field data at a configuration.
+struct Kinematics {
+    tangent: Vec<Vector2<f64>>,
+    midpoint: Vec<Point2<f64>>,
+}
+
+#[inline]
+fn plane(p: &Point2<f64>) -> Point3<f64> {
+    Point3::new(p.x, p.y, 0.0)
+}
+
+/// In-plane part of ∂(m·B)/∂x: f_a = Σ_c m_c ∂B_c/∂x_a (the magnetic force when ∇×B = 0).
+#[inline]
+fn in_plane_force(field: &dyn FieldSource, p: &Point2<f64>, m: &Vector2<f64>) -> Vector2<f64> {
+    let g = field.field_and_gradient(&plane(p)).gradient;
+    Vector2::new(
+        m.x * g[(0, 0)] + m.y * g[(1, 0)],
+        m.x * g[(0, 1)] + m.y * g[(1, 1)],
+    )
+}
+
+impl DiscreteRod {
+    /// Cuts `robot` (the free part, base first) into elements that respect section ends.
+    pub fn new(robot: &Robot, disc: &Discretisation) -> DiscreteRod {
+        let total = robot.total_length_m();
+        let h_max = disc
+            .max_element_length_m
+            .min(total / disc.min_elements.max(1) as f64);
+        let mut rod = DiscreteRod {
+            h: Vec::new(),
+            k: Vec::new(),
+            moment: Vec::new(),
+            alpha: Vec::new(),
+            bending: Vec::new(),
+        };
+        for s in &robot.sections {
+            let n = ((s.length_m() / h_max) - 1e-9).ceil().max(1.0) as usize;
+            let h = s.length_m() / n as f64;
+            for _ in 0..n {
+                rod.h.push(h);
+                rod.bending.push(s.bending_stiffness_nm2());
+                rod.moment.push(s.moment_per_length_am() * h);
+                rod.alpha.push(s.magnetization_angle_rad());
+            }
+        }
+        let n = rod.h.len();
+        rod.k = (0..n)
+            .map(|j| {
+                let own = rod.h[j] / (2.0 * rod.bending[j]);
+                let prev = if j == 0 {
+                    0.0
+                } else {
+                    rod.h[j - 1] / (2.0 * rod.bending[j - 1])
+                };
+                1.0 / (own + prev)
+            })
+            .collect();
+        rod
+    }
+
+    /// Number of elements N.
+    pub fn elements(&self) -> usize {
+        self.h.len()
+    }
+
+    /// Element lengths, m, base first.
+    pub fn element_lengths(&self) -> &[f64] {
+        &self.h
+    }
+
+    /// Arc length of each element's middle from the base, m.
+    pub fn element_midpoints_s(&self) -> Vec<f64> {
+        let mut s = 0.0;
+        self.h
+            .iter()
+            .map(|h| {
+                s += h;
+                s - h / 2.0
+            })
+            .collect()
+    }
+
+    /// Diagonal of the elastic Hessian, N·m/rad: the stiffness holding each angle.
+    pub fn elastic_diagonal(&self) -> Vec<f64> {
+        let n = self.elements();
+        (0..n)
+            .map(|j| self.k[j] + if j + 1 < n { self.k[j + 1] } else { 0.0 })
+            .collect()
+    }
+
+    /// The nodes x_0 (base) .. x_N (tip), m.
+    pub fn centerline(&self, base: &BasePose, theta: &[f64]) -> Vec<Point2<f64>> {
+        let mut x = base.position;
+        let mut out = Vec::with_capacity(theta.len() + 1);
+        out.push(x);
+        for (h, t) in self.h.iter().zip(theta) {
+            x += *h * Vector2::new(t.cos(), t.sin());
+            out.push(x);
+        }
+        out
+    }
+
+    fn kinematics(&self, base: &BasePose, theta: &[f64]) -> Kinematics {
+        let n = self.elements();
+        let mut tangent = Vec::with_capacity(n);
+        let mut midpoint = Vec::with_capacity(n);
+        let mut x = base.position;
+        for (h, t) in self.h.iter().zip(theta) {
+            let tv = Vector2::new(t.cos(), t.sin());
+            midpoint.push(x + 0.5 * h * tv);
+            x += *h * tv;
+            tangent.push(tv);
+        }
+        Kinematics { tangent, midpoint }
+    }
+
+    fn moment_vector(&self, j: usize, theta: f64) -> Vector2<f64> {
+        let a = theta + self.alpha[j];
+        self.moment[j] * Vector2::new(a.cos(), a.sin())
+    }
+
+    fn elastic_energy(&self, heading: f64, theta: &[f64]) -> f64 {
+        let mut prev = heading;
+        let mut e = 0.0;
+        for (k, t) in self.k.iter().zip(theta) {
+            e += 0.5 * k * (t - prev) * (t - prev);
+            prev = *t;
+        }
+        e
+    }
+
+    /// Π(θ), J. Needs only the field, not its gradient (used by line searches).
+    pub fn energy(&self, load: &Loading, theta: &[f64]) -> f64 {
+        let kin = self.kinematics(&load.base, theta);
+        let mut mag = 0.0;
+        for (j, (t, p)) in theta.iter().zip(&kin.midpoint).enumerate() {
+            if self.moment[j] != 0.0 {
+                let b = load.field.field(&plane(p));
+                let m = self.moment_vector(j, *t);
+                mag += m.x * b.x + m.y * b.y;
+            }
+        }
+        self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag
+    }
+
+    /// Π, ∇Π and, when `hessian_fd_step_m` is `Some(δ)`, the Hessian (∇∇(m·B) by central
+    /// differences of step δ of the exact field gradient; see the module documentation).
+    pub fn evaluate(
+        &self,
+        load: &Loading,
+        theta: &[f64],
+        hessian_fd_step_m: Option<f64>,
+    ) -> Evaluation {
+        let n = self.elements();
+        let lam = load.load_scale;
+        let kin = self.kinematics(&load.base, theta);
+        let mut grad = DVector::zeros(n);
+
+        // Elastic part.
+        let mut prev = load.base.heading_rad;
+        for j in 0..n {
+            let d = self.k[j] * (theta[j] - prev);
+            grad[j] += d;
+            if j > 0 {
+                grad[j - 1] -= d;
+            }
+            prev = theta[j];
+        }
+        let mut energy = self.elastic_energy(load.base.heading_rad, theta);
+
+        // Magnetic part: per element B, f = Gᵀm, v = Gᵀm', and (for the Hessian) K = ∇∇(m·B).
+        let mut mb = vec![0.0; n]; // m·B
+        let mut mpb = vec![0.0; n]; // m'·B
+        let mut f = vec![Vector2::zeros(); n];
+        let mut v = vec![Vector2::zeros(); n];
+        let mut kk = vec![Matrix2::zeros(); n];
+        for j in 0..n {
+            if self.moment[j] == 0.0 {
+                continue;
+            }
+            let s = load.field.field_and_gradient(&plane(&kin.midpoint[j]));
+            let m = self.moment_vector(j, theta[j]);
+            let mp = Vector2::new(-m.y, m.x);
+            let g = s.gradient;
+            mb[j] = m.x * s.b.x + m.y * s.b.y;
+            mpb[j] = mp.x * s.b.x + mp.y * s.b.y;
+            f[j] = Vector2::new(
+                m.x * g[(0, 0)] + m.y * g[(1, 0)],
+                m.x * g[(0, 1)] + m.y * g[(1, 1)],
+            );
+            v[j] = Vector2::new(
+                mp.x * g[(0, 0)] + mp.y * g[(1, 0)],
+                mp.x * g[(0, 1)] + mp.y * g[(1, 1)],
+            );
+            if let Some(delta) = hessian_fd_step_m {
+                let p = kin.midpoint[j];
+                let mut k = Matrix2::zeros();
+                for b in 0..2 {
+                    let mut e = Vector2::zeros();
+                    e[b] = delta;
+                    let col = (in_plane_force(load.field, &(p + e), &m)
+                        - in_plane_force(load.field, &(p - e), &m))
+                        / (2.0 * delta);
+                    k.set_column(b, &col);
+                }
+                kk[j] = 0.5 * (k + k.transpose());
+            }
+            energy -= lam * mb[j];
+        }
+
+        // Suffix sums of the forces (and curvatures) distal to each element.
+        let mut f_after = vec![Vector2::zeros(); n]; // Σ_{i>j} f_i
+        let mut k_after = vec![Matrix2::zeros(); n]; // Σ_{i>j} K_i
+        for j in (0..n.saturating_sub(1)).rev() {
+            f_after[j] = f_after[j + 1] + f[j + 1];
+            k_after[j] = k_after[j + 1] + kk[j + 1];
+        }
+        let normal: Vec<Vector2<f64>> = kin
+            .tangent
+            .iter()
+            .map(|t| Vector2::new(-t.y, t.x))
+            .collect();
+        for j in 0..n {
+            let lever = 0.5 * f[j] + f_after[j];
+            grad[j] -= lam * (mpb[j] + self.h[j] * normal[j].dot(&lever));
+        }
+
+        let hessian = if hessian_fd_step_m.is_some() {
+            let mut hm = DMatrix::zeros(n, n);
+            for j in 0..n {
+                hm[(j, j)] += self.k[j];
+                if j + 1 < n {
+                    hm[(j, j)] += self.k[j + 1];
+                    hm[(j, j + 1)] -= self.k[j + 1];
+                    hm[(j + 1, j)] -= self.k[j + 1];
+                }
+            }
+            for j in 0..n {
+                // (a) m''·B and (d) f·∂²p/∂θ_j² on the diagonal.
+                let lever = 0.5 * f[j] + f_after[j];
+                hm[(j, j)] += lam * (mb[j] + self.h[j] * kin.tangent[j].dot(&lever));
+                // (b) mixed m'·G ∂p/∂θ_k: row j (element j's moment), columns k ≤ j.
+                if self.moment[j] != 0.0 {
+                    hm[(j, j)] -= lam * self.h[j] * v[j].dot(&normal[j]);
+                    for k in 0..j {
+                        let c = -lam * self.h[k] * v[j].dot(&normal[k]);
+                        hm[(j, k)] += c;
+                        hm[(k, j)] += c;
+                    }
+                }
+            }
+            // (c) ∇∇(m·B)[∂p/∂θ_j, ∂p/∂θ_k]: Σ_{i ≥ max(j,k)} c_ij c_ik h_j h_k n_jᵀ K_i n_k.
+            for k in 0..n {
+                let w_off = 0.5 * kk[k] + k_after[k];
+                let w_diag = 0.25 * kk[k] + k_after[k];
+                let wn = w_off * normal[k];
+                for j in 0..k {
+                    let c = -lam * self.h[j] * self.h[k] * normal[j].dot(&wn);
+                    hm[(j, k)] += c;
+                    hm[(k, j)] += c;
+                }
+                hm[(k, k)] -= lam * self.h[k] * self.h[k] * normal[k].dot(&(w_diag * normal[k]));
+            }
+            hm
+        } else {
+            DMatrix::zeros(0, 0)
+        };
+        Evaluation {
+            energy,
+            gradient: grad,
+            hessian,
+        }
+    }
+}

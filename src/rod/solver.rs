@@ -1,0 +1,461 @@
+//! The equilibrium solver: a damped Newton minimisation of the rod's energy, with warm
+//! starts, escape from saddles and load-stepping continuation.
+//!
+//! Each iteration factors H + µD (Cholesky; D the elastic diagonal, µ = 0 unless H is not
+//! positive definite, then raised tenfold until it is), takes the step d = −(H + µD)⁻¹∇Π,
+//! caps it at [`SolverSettings::max_step_rad`] and backtracks until the Armijo condition
+//! holds, so the energy never increases along accepted steps. It stops when every element's
+//! unbalanced moment, divided by the stiffness holding that element, is below
+//! [`SolverSettings::tolerance_rad`] (the residual is thus an angle). At a stationary point
+//! whose Hessian is not positive definite (the straight rod in an antiparallel field above
+//! buckling) it steps along the most negative curvature direction and goes on, so the
+//! result is a local minimum; with `escape_saddles = false` it reports the saddle as
+//! unstable instead. When a direct solve fails it restarts from the straight rod and raises
+//! the load in adaptive steps, each warm-started from the last.
+
+use nalgebra::{DVector, Point2};
+
+use super::Robot;
+use super::discrete::{BasePose, DiscreteRod, Discretisation, Loading};
+use crate::field::FieldSource;
+
+/// Solver settings (angles in rad, lengths in m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// How finely to cut the free part.
+    pub discretisation: Discretisation,
+    /// Converged when max_j |∂Π/∂θ_j| / (stiffness holding θ_j) < this, rad (default 1e-10).
+    pub tolerance_rad: f64,
+    /// Newton iterations allowed in one solve (default 100).
+    pub max_iterations: usize,
+    /// Largest change of any element angle in one step, rad (default 0.5).
+    pub max_step_rad: f64,
+    /// Step of the central differences for ∇∇(m·B) in the Hessian, m (default 10 µm).
+    pub hessian_fd_step_m: f64,
+    /// Leave a saddle along negative curvature instead of stopping there (default true).
+    pub escape_saddles: bool,
+    /// Load-step from zero load when a direct solve fails (default true).
+    pub continuation: bool,
+    /// Most load steps in one continuation (default 200).
+    pub max_load_steps: usize,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            discretisation: Discretisation::default(),
+            tolerance_rad: 1e-10,
+            max_iterations: 100,
+            max_step_rad: 0.5,
+            hessian_fd_step_m: 1e-5,
+            escape_saddles: true,
+            continuation: true,
+            max_load_steps: 200,
+        }
+    }
+}
+
+/// Where a solve starts.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// Straight along the base heading.
+    Straight,
+    /// From a previous equilibrium (resampled by distance from the tip and rotated with
+    /// the base heading, so it also serves when the free length or base changed).
+    Warm(&'a Equilibrium),
+    /// From given element angles (absolute, rad); must have one per element.
+    Angles(&'a [f64]),
+}
+
+/// A rod equilibrium and how the solver reached it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
+    /// The clamp the rod was solved for.
+    pub base: BasePose,
+    /// Nodes from the base (the clamp) to the tip, m.
+    pub centerline: Vec<Point2<f64>>,
+    /// Absolute tangent angle of each element, rad, base first.
+    pub theta: Vec<f64>,
+    /// Arc length of each element's middle from the base, m.
+    pub s_m: Vec<f64>,
+    /// Π at the solution, J.
+    pub energy_j: f64,
+    /// Whether the residual fell below the tolerance.
+    pub converged: bool,
+    /// Whether the Hessian is positive definite at the solution (a strict local minimum).
+    pub stable: bool,
+    /// Newton iterations, over all load steps.
+    pub iterations: usize,
+    /// max_j |∂Π/∂θ_j| / (stiffness holding θ_j), rad.
+    pub residual_rad: f64,
+    /// Load steps taken (0 for a direct solve).
+    pub load_steps: usize,
+    /// Saddles left along negative curvature.
+    pub saddle_escapes: usize,
+    /// Π after each accepted step, J (non-increasing within a solve).
+    pub energy_history_j: Vec<f64>,
+}
+
+impl Equilibrium {
+    /// Tip tangent angle relative to the base heading, rad.
+    pub fn tip_angle_rad(&self) -> f64 {
+        self.theta.last().copied().unwrap_or(self.base.heading_rad) - self.base.heading_rad
+    }
+
+    /// The tip position, m.
+    pub fn tip(&self) -> Point2<f64> {
+        *self.centerline.last().expect("a centerline has the base")
+    }
+}
+
+/// The rod problem: the free part of a robot, clamped at a base pose, in a field.
+#[derive(Debug, Clone, Copy)]
+pub struct RodProblem<'a> {
+    /// The free part, base first (see [`Robot::free_part`]).
+    pub robot: &'a Robot,
+    /// The clamp.
+    pub base: BasePose,
+    /// The field sources.
+    pub field: &'a dyn FieldSource,
+}
+
+/// Outcome of one Newton run at a fixed load.
+struct Run {
+    theta: Vec<f64>,
+    energy: f64,
+    converged: bool,
+    stable: bool,
+    iterations: usize,
+    residual: f64,
+    escapes: usize,
+}
+
+/// Finds a stable equilibrium of `problem`, starting from `start`.
+///
+/// ```
+/// use magplan::field::UniformField;
+/// use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+/// use nalgebra::{Point2, Vector3};
+///
+/// let tip = Robot::default().free_part(0.025).unwrap();
+/// let field = UniformField::everywhere(Vector3::new(0.0, 0.01, 0.0)); // 10 mT along +y
+/// let base = BasePose::new(Point2::origin(), 0.0);
+/// let problem = RodProblem { robot: &tip, base, field: &field };
+/// let eq = solve(&problem, &SolverSettings::default(), Start::Straight);
+/// assert!(eq.converged && eq.stable);
+/// assert!(eq.tip_angle_rad() > 0.5 && eq.tip_angle_rad() < std::f64::consts::FRAC_PI_2);
+/// ```
+pub fn solve(problem: &RodProblem, settings: &SolverSettings, start: Start) -> Equilibrium {
+    let rod = DiscreteRod::new(problem.robot, &settings.discretisation);
+    solve_discrete(&rod, problem, settings, start)
+}
+
+/// [`solve`] on an already discretised rod (saves re-cutting it in sweeps).
+pub fn solve_discrete(
+    rod: &DiscreteRod,
+    problem: &RodProblem,
+    settings: &SolverSettings,
+    start: Start,
+) -> Equilibrium {
+    let base = problem.base;
+    let theta0 = initial_angles(rod, &base, start);
+    let load = Loading {
+        field: problem.field,
+        base,
+        load_scale: 1.0,
+    };
+    let mut history = Vec::new();
+    let mut run = newton(rod, &load, theta0, settings, &mut history);
+    let mut load_steps = 0;
+    let mut iterations = run.iterations;
+    let mut escapes = run.escapes;
+    if !run.converged && settings.continuation {
+        let (cont, steps, its, esc, hist) = continuation(rod, &load, settings);
+        iterations += its;
+        escapes += esc;
+        load_steps = steps;
+        if cont.converged || cont.energy < run.energy {
+            run = cont;
+            history = hist;
+        }
+    }
+    Equilibrium {
+        base,
+        centerline: rod.centerline(&base, &run.theta),
+        s_m: rod.element_midpoints_s(),
+        theta: run.theta,
+        energy_j: run.energy,
+        converged: run.converged,
+        stable: run.stable,
+        iterations,
+        residual_rad: run.residual,
+        load_steps,
+        saddle_escapes: escapes,
+        energy_history_j: history,
+    }
+}
+
+/// Raises the load from 0 to 1 in adaptive steps from the straight rod.
+fn continuation(
+    rod: &DiscreteRod,
+    load: &Loading,
+    settings: &SolverSettings,
+) -> (Run, usize, usize, usize, Vec<f64>) {
+    let mut theta = vec![load.base.heading_rad; rod.elements()];
+    let mut lam: f64 = 0.0;
+    let mut step: f64 = 0.125;
+    let mut steps = 0;
+    let mut iterations = 0;
+    let mut escapes = 0;
+    let mut last: Option<Run> = None;
+    let mut history = Vec::new();
+    while steps < settings.max_load_steps && step > 1e-6 {
+        let target = (lam + step).min(1.0);
+        let l = Loading {
+            load_scale: target,
+            ..*load
+        };
+        history.clear();
+        let r = newton(rod, &l, theta.clone(), settings, &mut history);
+        steps += 1;
+        iterations += r.iterations;
+        escapes += r.escapes;
+        if r.converged {
+            lam = target;
+            theta.clone_from(&r.theta);
+            step *= 2.0;
+            let done = lam >= 1.0;
+            last = Some(r);
+            if done {
+                break;
+            }
+        } else {
+            step *= 0.25;
+            if target >= 1.0 {
+                last = Some(r);
+            }
+        }
+    }
+    let run = match last {
+        Some(r) if lam >= 1.0 || !r.converged => r,
+        // Stopped below full load: report the full-load attempt from the last good shape.
+        _ => {
+            history.clear();
+            newton(rod, load, theta, settings, &mut history)
+        }
+    };
+    (run, steps, iterations, escapes, history)
+}
+
+/// Damped Newton with Armijo backtracking at a fixed load.
+fn newton(
+    rod: &DiscreteRod,
+    load: &Loading,
+    mut theta: Vec<f64>,
+    settings: &SolverSettings,
+    history: &mut Vec<f64>,
+) -> Run {
+    let n = rod.elements();
+    let diag = DVector::from_vec(rod.elastic_diagonal());
+    let fd = Some(settings.hessian_fd_step_m);
+    let mut iterations = 0;
+    let mut escapes = 0;
+    let mut mu = 0.0;
+    loop {
+        let ev = rod.evaluate(load, &theta, fd);
+        let residual = ev
+            .gradient
+            .iter()
+            .zip(diag.iter())
+            .map(|(g, d)| (g / d).abs())
+            .fold(0.0, f64::max);
+        if residual.is_nan() {
+            return Run {
+                theta,
+                energy: ev.energy,
+                converged: false,
+                stable: false,
+                iterations,
+                residual,
+                escapes,
+            };
+        }
+        if residual < settings.tolerance_rad {
+            let stable = ev.hessian.clone().cholesky().is_some();
+            if stable || !settings.escape_saddles || escapes >= 4 {
+                return Run {
+                    theta,
+                    energy: ev.energy,
+                    converged: true,
+                    stable,
+                    iterations,
+                    residual,
+                    escapes,
+                };
+            }
+            // A saddle: move along the most negative curvature (in the D metric).
+            let dinv: DVector<f64> = diag.map(|d| 1.0 / d.sqrt());
+            let scaled = ev
+                .hessian
+                .clone()
+                .component_mul(&(&dinv * dinv.transpose()));
+            let eig = scaled.symmetric_eigen();
+            let (imin, _) =
+                eig.eigenvalues
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, f64::INFINITY),
+                        |a, (i, &v)| if v < a.1 { (i, v) } else { a },
+                    );
+            let dir = eig.eigenvectors.column(imin).component_mul(&dinv);
+            let scale = settings.max_step_rad * 0.2 / dir.amax();
+            // Both signs are equivalent at a symmetric saddle; keep the lower energy.
+            let plus: Vec<f64> = theta
+                .iter()
+                .zip(dir.iter())
+                .map(|(t, d)| t + scale * d)
+                .collect();
+            let minus: Vec<f64> = theta
+                .iter()
+                .zip(dir.iter())
+                .map(|(t, d)| t - scale * d)
+                .collect();
+            theta = if rod.energy(load, &plus) <= rod.energy(load, &minus) {
+                plus
+            } else {
+                minus
+            };
+            escapes += 1;
+            history.push(rod.energy(load, &theta));
+            continue;
+        }
+        if iterations >= settings.max_iterations {
+            return Run {
+                theta,
+                energy: ev.energy,
+                converged: false,
+                stable: false,
+                iterations,
+                residual,
+                escapes,
+            };
+        }
+        iterations += 1;
+
+        // Factor H + µD, raising µ until positive definite.
+        mu *= 0.1;
+        if mu < 1e-8 {
+            mu = 0.0;
+        }
+        let chol = loop {
+            let mut hm = ev.hessian.clone();
+            if mu > 0.0 {
+                for j in 0..n {
+                    hm[(j, j)] += mu * diag[j];
+                }
+            }
+            if let Some(c) = hm.cholesky() {
+                break Some(c);
+            }
+            mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
+            if mu > 1e12 {
+                break None;
+            }
+        };
+        let Some(chol) = chol else {
+            return Run {
+                theta,
+                energy: ev.energy,
+                converged: false,
+                stable: false,
+                iterations,
+                residual,
+                escapes,
+            };
+        };
+        let mut d = -chol.solve(&ev.gradient);
+        let big = d.amax();
+        if big > settings.max_step_rad {
+            d *= settings.max_step_rad / big;
+        }
+        let slope = ev.gradient.dot(&d);
+        let mut t = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let trial: Vec<f64> = theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect();
+            let e = rod.energy(load, &trial);
+            if e <= ev.energy + 1e-4 * t * slope {
+                accepted = Some((trial, e));
+                break;
+            }
+            t *= 0.5;
+        }
+        match accepted {
+            Some((trial, e)) => {
+                theta = trial;
+                history.push(e);
+                if t < 1.0 {
+                    mu = mu.max(1e-4) * 10.0;
+                }
+            }
+            None => {
+                // No decrease along the Newton direction: at round-off level the gradient
+                // cannot be reduced further; report what was reached.
+                return Run {
+                    theta,
+                    energy: ev.energy,
+                    converged: false,
+                    stable: false,
+                    iterations,
+                    residual,
+                    escapes,
+                };
+            }
+        }
+    }
+}
+
+/// Initial element angles for a start.
+fn initial_angles(rod: &DiscreteRod, base: &BasePose, start: Start) -> Vec<f64> {
+    let n = rod.elements();
+    match start {
+        Start::Straight => vec![base.heading_rad; n],
+        Start::Angles(a) if a.len() == n => a.to_vec(),
+        Start::Angles(_) => vec![base.heading_rad; n],
+        Start::Warm(eq) => {
+            // Resample relative angles by distance from the tip (the tip material stays the
+            // tip as the robot is pushed), then rotate with the base heading.
+            let old_total = old_total_length(eq);
+            let from_tip: Vec<f64> = eq.s_m.iter().map(|s| old_total - s).collect();
+            let rel: Vec<f64> = eq.theta.iter().map(|t| t - eq.base.heading_rad).collect();
+            let total: f64 = rod.element_lengths().iter().sum();
+            rod.element_midpoints_s()
+                .iter()
+                .map(|s| base.heading_rad + interpolate_desc(&from_tip, &rel, total - s))
+                .collect()
+        }
+    }
+}
+
+fn old_total_length(eq: &Equilibrium) -> f64 {
+    eq.centerline.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// Linear interpolation in `x` (decreasing) of `y`, held constant beyond either end.
+fn interpolate_desc(x: &[f64], y: &[f64], at: f64) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    if at >= x[0] {
+        return y[0];
+    }
+    let last = x.len() - 1;
+    if at <= x[last] {
+        return y[last];
+    }
+    let i = x.partition_point(|v| *v > at);
+    let (x0, x1) = (x[i - 1], x[i]);
+    let w = (x0 - at) / (x0 - x1);
+    y[i - 1] * (1.0 - w) + y[i] * w
+}

@@ -1,0 +1,107 @@
+//! The discrete energy's gradient and Hessian against finite differences, in a field with
+//! strong gradients (point dipoles + a uniform field) on a multi-section robot.
+
+mod rod_support;
+
+use magplan::field::UniformField;
+use magplan::rod::{BasePose, DiscreteRod, Discretisation, Loading, Robot};
+use nalgebra::{DMatrix, Point2, Point3, Vector3};
+use rod_support::{Dipole, Sum, section};
+
+fn magnets() -> Sum {
+    // Two N50 3.5 x 7 mm magnets as dipoles (m = B_r V / µ0 ≈ 0.076 A·m²) and 5 mT.
+    Sum(vec![
+        Box::new(Dipole {
+            at: Point3::new(0.012, 0.011, 0.0),
+            m: Vector3::new(0.0, -0.076, 0.0),
+        }),
+        Box::new(Dipole {
+            at: Point3::new(0.030, -0.009, 0.0),
+            m: Vector3::new(0.054, 0.054, 0.0),
+        }),
+        Box::new(UniformField::everywhere(Vector3::new(0.0, 0.005, 0.0))),
+    ])
+}
+
+fn robot() -> Robot {
+    let mut tip = section(0.012, 1e-9, 5e-3);
+    tip.magnetization_angle_deg = 30.0;
+    Robot {
+        sections: vec![section(0.005, 4e-9, 0.0), tip, section(0.008, 0.6e-9, 3e-3)],
+    }
+}
+
+#[test]
+fn gradient_and_hessian_match_finite_differences() {
+    let robot = robot();
+    let rod = DiscreteRod::new(
+        &robot,
+        &Discretisation {
+            max_element_length_m: 1e-3,
+            min_elements: 1,
+        },
+    );
+    let field = magnets();
+    let load = Loading {
+        field: &field,
+        base: BasePose::new(Point2::new(-0.001, 0.002), 0.2),
+        load_scale: 0.8,
+    };
+    let n = rod.elements();
+    let theta: Vec<f64> = (0..n)
+        .map(|j| 0.2 + 0.9 * (j as f64 / n as f64).powi(2))
+        .collect();
+    let ev = rod.evaluate(&load, &theta, Some(1e-5));
+    assert!((ev.energy - rod.energy(&load, &theta)).abs() <= 1e-15 * ev.energy.abs());
+
+    let eps = 1e-6;
+    let shifted = |k: usize, by: f64| {
+        let mut t = theta.clone();
+        t[k] += by;
+        t
+    };
+    let gmax = ev.gradient.amax();
+    for k in 0..n {
+        let fd = (rod.energy(&load, &shifted(k, eps)) - rod.energy(&load, &shifted(k, -eps)))
+            / (2.0 * eps);
+        assert!(
+            (fd - ev.gradient[k]).abs() < 1e-6 * gmax,
+            "gradient {k}: {fd} vs {}",
+            ev.gradient[k]
+        );
+    }
+    let mut fd_h = DMatrix::zeros(n, n);
+    for k in 0..n {
+        let gp = rod.evaluate(&load, &shifted(k, eps), None).gradient;
+        let gm = rod.evaluate(&load, &shifted(k, -eps), None).gradient;
+        fd_h.set_column(k, &((gp - gm) / (2.0 * eps)));
+    }
+    let diff = (&fd_h - &ev.hessian).amax();
+    // The magnetic part alone, to show the tolerance is tight against what is checked.
+    let hmag = rod
+        .evaluate(
+            &Loading {
+                load_scale: 0.0,
+                ..load
+            },
+            &theta,
+            Some(1e-5),
+        )
+        .hessian;
+    let mag_scale = (&ev.hessian - hmag).amax();
+    assert!(
+        mag_scale > 1e-3 * ev.hessian.amax(),
+        "the field must matter in this test"
+    );
+    // Everything is exact but ∇∇(m·B), by central differences of step δ: error O(δ²).
+    assert!(
+        diff < 1e-4 * mag_scale,
+        "Hessian off by {diff} (magnetic part {mag_scale})"
+    );
+    let finer = (&fd_h - rod.evaluate(&load, &theta, Some(2.5e-6)).hessian).amax();
+    assert!(
+        diff / finer > 10.0,
+        "δ/4 should cut the error ~16x: {diff} -> {finer}"
+    );
+    assert!((&ev.hessian - ev.hessian.transpose()).amax() < 1e-12 * ev.hessian.amax());
+}
