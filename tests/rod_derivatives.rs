@@ -51,7 +51,7 @@ fn gradient_and_hessian_match_finite_differences() {
     let theta: Vec<f64> = (0..n)
         .map(|j| 0.2 + 0.9 * (j as f64 / n as f64).powi(2))
         .collect();
-    let ev = rod.evaluate(&load, &theta, Some(1e-5));
+    let ev = rod.evaluate(&load, &theta, Some(1e-7));
     assert!((ev.energy - rod.energy(&load, &theta)).abs() <= 1e-15 * ev.energy.abs());
 
     let eps = 1e-6;
@@ -85,7 +85,7 @@ fn gradient_and_hessian_match_finite_differences() {
                 ..load
             },
             &theta,
-            Some(1e-5),
+            Some(1e-7),
         )
         .hessian;
     let mag_scale = (&ev.hessian - hmag).amax();
@@ -93,15 +93,15 @@ fn gradient_and_hessian_match_finite_differences() {
         mag_scale > 1e-3 * ev.hessian.amax(),
         "the field must matter in this test"
     );
-    // Everything is exact but ∇∇(m·B), by central differences of step δ: error O(δ²).
+    // Everything is exact but ∇∇(m·B), by forward differences of step δ: error O(δ).
     assert!(
         diff < 1e-4 * mag_scale,
         "Hessian off by {diff} (magnetic part {mag_scale})"
     );
-    let finer = (&fd_h - rod.evaluate(&load, &theta, Some(2.5e-6)).hessian).amax();
+    let finer = (&fd_h - rod.evaluate(&load, &theta, Some(2.5e-8)).hessian).amax();
     assert!(
-        diff / finer > 10.0,
-        "δ/4 should cut the error ~16x: {diff} -> {finer}"
+        diff / finer > 3.0,
+        "δ/4 should cut the error ~4x: {diff} -> {finer}"
     );
     assert!((&ev.hessian - ev.hessian.transpose()).amax() < 1e-12 * ev.hessian.amax());
 }

@@ -187,7 +187,10 @@ fn energy_never_increases_along_accepted_steps() {
     let eq = solve_uniform(&uniform_rod(300.0, B), 3.0, 100);
     assert!(eq.converged);
     assert!(eq.energy_history_j.len() > 3);
+    // Non-increasing up to the energy sum's round-off (the solver's 1e-12 relative).
     for w in eq.energy_history_j.windows(2) {
-        assert!(w[1] <= w[0], "energy rose: {:?}", w);
+        assert!(w[1] <= w[0] + 1e-12 * w[0].abs(), "energy rose: {:?}", w);
     }
+    let (first, last) = (eq.energy_history_j[0], *eq.energy_history_j.last().unwrap());
+    assert!(last < first);
 }

@@ -15,11 +15,13 @@
 //! magnetic force (m·∇)B enters the gradient and the Hessian is dense.
 //!
 //! Hessian: every term is exact except ∇∇(m·B), which the field sources do not provide;
-//! it is taken by central differences of their exact gradient with a step δ (default
-//! 10 µm). With field length scales ℓ ≥ 1 mm (the rig keeps magnets ≥ 3 mm from the
-//! robot) the truncation error is (δ/ℓ)² ≲ 1e-4 of that one term and round-off ~1e-9; the
+//! it is taken by forward differences of their exact gradient with a step δ (default
+//! 0.1 µm), two extra gradient evaluations per element. With field length scales ℓ ≥ 1 mm
+//! (the rig keeps magnets ≥ 3 mm from the robot) the truncation error is δ/ℓ ≲ 1e-4 of
+//! that one term and the round-off ε_field·ℓ/δ ≲ 1e-6 for fields accurate to 1e-13; the
 //! gradient, which decides the solution, stays exact, so the error only slows Newton's
-//! quadratic convergence imperceptibly and cannot shift an equilibrium.
+//! quadratic convergence imperceptibly and cannot shift an equilibrium. (Central
+//! differences would cost four evaluations for an accuracy no decision here needs.)
 
 use nalgebra::{DMatrix, DVector, Matrix2, Point2, Point3, Vector2};
 
@@ -187,6 +189,27 @@ impl DiscreteRod {
             .collect()
     }
 
+    /// The rotation (rad) by which the unbalanced moments `gradient` would turn each
+    /// element of the rod without its magnetic stiffness, max over elements: ‖H_el⁻¹ g‖_∞,
+    /// with H_el the clamped–free spring chain (O(N) by suffix and prefix sums). It bounds
+    /// the angle error of a near-converged solution, tip included.
+    pub fn residual_rad(&self, gradient: &[f64]) -> f64 {
+        let n = self.elements();
+        let mut suffix = vec![0.0; n];
+        let mut acc = 0.0;
+        for j in (0..n).rev() {
+            acc += gradient[j];
+            suffix[j] = acc;
+        }
+        let mut turn = 0.0;
+        let mut worst: f64 = 0.0;
+        for j in 0..n {
+            turn += suffix[j] / self.k[j];
+            worst = worst.max(turn.abs());
+        }
+        worst
+    }
+
     /// The nodes x_0 (base) .. x_N (tip), m.
     pub fn centerline(&self, base: &BasePose, theta: &[f64]) -> Vec<Point2<f64>> {
         let mut x = base.position;
@@ -242,7 +265,7 @@ impl DiscreteRod {
         self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag
     }
 
-    /// Π, ∇Π and, when `hessian_fd_step_m` is `Some(δ)`, the Hessian (∇∇(m·B) by central
+    /// Π, ∇Π and, when `hessian_fd_step_m` is `Some(δ)`, the Hessian (∇∇(m·B) by forward
     /// differences of step δ of the exact field gradient; see the module documentation).
     pub fn evaluate(
         &self,
@@ -297,9 +320,7 @@ impl DiscreteRod {
                 for b in 0..2 {
                     let mut e = Vector2::zeros();
                     e[b] = delta;
-                    let col = (in_plane_force(load.field, &(p + e), &m)
-                        - in_plane_force(load.field, &(p - e), &m))
-                        / (2.0 * delta);
+                    let col = (in_plane_force(load.field, &(p + e), &m) - f[j]) / delta;
                     k.set_column(b, &col);
                 }
                 kk[j] = 0.5 * (k + k.transpose());

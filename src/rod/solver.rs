@@ -4,10 +4,10 @@
 //! Each iteration factors H + µD (Cholesky; D the elastic diagonal, µ = 0 unless H is not
 //! positive definite, then raised tenfold until it is), takes the step d = −(H + µD)⁻¹∇Π,
 //! caps it at [`SolverSettings::max_step_rad`] and backtracks until the Armijo condition
-//! holds, so the energy never increases along accepted steps. It stops when every element's
-//! unbalanced moment, divided by the stiffness holding that element, is below
-//! [`SolverSettings::tolerance_rad`] (the residual is thus an angle). At a stationary point
-//! whose Hessian is not positive definite (the straight rod in an antiparallel field above
+//! holds, so the energy never increases along accepted steps. It stops when the unbalanced
+//! moments would turn no element by more than [`SolverSettings::tolerance_rad`] against
+//! the elastic stiffness (the residual is an angle, a bound on the tip angle's error). At a
+//! stationary point whose Hessian is not positive definite (the straight rod in an antiparallel field above
 //! buckling) it steps along the most negative curvature direction and goes on, so the
 //! result is a local minimum; with `escape_saddles = false` it reports the saddle as
 //! unstable instead. When a direct solve fails it restarts from the straight rod and raises
@@ -24,13 +24,15 @@ use crate::field::FieldSource;
 pub struct SolverSettings {
     /// How finely to cut the free part.
     pub discretisation: Discretisation,
-    /// Converged when max_j |∂Π/∂θ_j| / (stiffness holding θ_j) < this, rad (default 1e-10).
+    /// Converged when the unbalanced moments would turn no element by more than this
+    /// against the elastic stiffness alone ([`DiscreteRod::residual_rad`]), rad
+    /// (default 1e-9).
     pub tolerance_rad: f64,
     /// Newton iterations allowed in one solve (default 100).
     pub max_iterations: usize,
     /// Largest change of any element angle in one step, rad (default 0.5).
     pub max_step_rad: f64,
-    /// Step of the central differences for ∇∇(m·B) in the Hessian, m (default 10 µm).
+    /// Step of the forward differences for ∇∇(m·B) in the Hessian, m (default 0.1 µm).
     pub hessian_fd_step_m: f64,
     /// Leave a saddle along negative curvature instead of stopping there (default true).
     pub escape_saddles: bool,
@@ -44,10 +46,10 @@ impl Default for SolverSettings {
     fn default() -> Self {
         Self {
             discretisation: Discretisation::default(),
-            tolerance_rad: 1e-10,
+            tolerance_rad: 1e-9,
             max_iterations: 100,
             max_step_rad: 0.5,
-            hessian_fd_step_m: 1e-5,
+            hessian_fd_step_m: 1e-7,
             escape_saddles: true,
             continuation: true,
             max_load_steps: 200,
@@ -86,13 +88,14 @@ pub struct Equilibrium {
     pub stable: bool,
     /// Newton iterations, over all load steps.
     pub iterations: usize,
-    /// max_j |∂Π/∂θ_j| / (stiffness holding θ_j), rad.
+    /// The rotation the unbalanced moments would cause ([`DiscreteRod::residual_rad`]), rad.
     pub residual_rad: f64,
     /// Load steps taken (0 for a direct solve).
     pub load_steps: usize,
     /// Saddles left along negative curvature.
     pub saddle_escapes: usize,
-    /// Π after each accepted step, J (non-increasing within a solve).
+    /// Π after each accepted step, J (non-increasing within a solve, up to the energy's
+    /// round-off of ~1e-12 relative in the last steps).
     pub energy_history_j: Vec<f64>,
 }
 
@@ -248,6 +251,11 @@ fn continuation(
 }
 
 /// Damped Newton with Armijo backtracking at a fixed load.
+///
+/// The Hessian is formed only where a step is taken. At the converged point stability is
+/// read from the unshifted factorisation one step back when that step was below
+/// [`STABILITY_REUSE_STEP_RAD`] (the Hessian moves by O(step), far below any eigenvalue
+/// that decides stability robustly); otherwise the Hessian is formed again.
 fn newton(
     rod: &DiscreteRod,
     load: &Loading,
@@ -258,121 +266,83 @@ fn newton(
     let n = rod.elements();
     let diag = DVector::from_vec(rod.elastic_diagonal());
     let fd = Some(settings.hessian_fd_step_m);
+    let residual_of = |g: &DVector<f64>| rod.residual_rad(g.as_slice());
     let mut iterations = 0;
     let mut escapes = 0;
-    let mut mu = 0.0;
+    let mut mu: f64 = 0.0;
+    let mut ev = rod.evaluate(load, &theta, fd);
+    // Whether the Hessian one step back was positive definite unshifted, and that step.
+    let mut previous: Option<(bool, f64)> = None;
+    let stop = |theta: Vec<f64>, energy, converged, stable, iterations, residual, escapes| Run {
+        theta,
+        energy,
+        converged,
+        stable,
+        iterations,
+        residual,
+        escapes,
+    };
     loop {
-        let ev = rod.evaluate(load, &theta, fd);
-        let residual = ev
-            .gradient
-            .iter()
-            .zip(diag.iter())
-            .map(|(g, d)| (g / d).abs())
-            .fold(0.0, f64::max);
-        if residual.is_nan() {
-            return Run {
-                theta,
-                energy: ev.energy,
-                converged: false,
-                stable: false,
-                iterations,
-                residual,
-                escapes,
-            };
+        let residual = residual_of(&ev.gradient);
+        if residual.is_nan() || !ev.energy.is_finite() {
+            return stop(
+                theta, ev.energy, false, false, iterations, residual, escapes,
+            );
         }
         if residual < settings.tolerance_rad {
-            let stable = ev.hessian.clone().cholesky().is_some();
-            if stable || !settings.escape_saddles || escapes >= 4 {
-                return Run {
-                    theta,
-                    energy: ev.energy,
-                    converged: true,
-                    stable,
-                    iterations,
-                    residual,
-                    escapes,
-                };
-            }
-            // A saddle: move along the most negative curvature (in the D metric).
-            let dinv: DVector<f64> = diag.map(|d| 1.0 / d.sqrt());
-            let scaled = ev
-                .hessian
-                .clone()
-                .component_mul(&(&dinv * dinv.transpose()));
-            let eig = scaled.symmetric_eigen();
-            let (imin, _) =
-                eig.eigenvalues
-                    .iter()
-                    .enumerate()
-                    .fold(
-                        (0, f64::INFINITY),
-                        |a, (i, &v)| if v < a.1 { (i, v) } else { a },
-                    );
-            let dir = eig.eigenvectors.column(imin).component_mul(&dinv);
-            let scale = settings.max_step_rad * 0.2 / dir.amax();
-            // Both signs are equivalent at a symmetric saddle; keep the lower energy.
-            let plus: Vec<f64> = theta
-                .iter()
-                .zip(dir.iter())
-                .map(|(t, d)| t + scale * d)
-                .collect();
-            let minus: Vec<f64> = theta
-                .iter()
-                .zip(dir.iter())
-                .map(|(t, d)| t - scale * d)
-                .collect();
-            theta = if rod.energy(load, &plus) <= rod.energy(load, &minus) {
-                plus
-            } else {
-                minus
+            let stable = match previous {
+                _ if ev.hessian.nrows() == n => ev.hessian.clone().cholesky().is_some(),
+                Some((pd, step)) if step < STABILITY_REUSE_STEP_RAD => pd,
+                _ => {
+                    ev = rod.evaluate(load, &theta, fd);
+                    ev.hessian.clone().cholesky().is_some()
+                }
             };
+            if stable || !settings.escape_saddles || escapes >= 4 {
+                return stop(
+                    theta, ev.energy, true, stable, iterations, residual, escapes,
+                );
+            }
+            if ev.hessian.nrows() != n {
+                ev = rod.evaluate(load, &theta, fd);
+            }
+            theta = escape_direction(rod, load, &theta, &ev.hessian, &diag, settings);
             escapes += 1;
-            history.push(rod.energy(load, &theta));
+            ev = rod.evaluate(load, &theta, fd);
+            history.push(ev.energy);
+            previous = None;
             continue;
         }
         if iterations >= settings.max_iterations {
-            return Run {
-                theta,
-                energy: ev.energy,
-                converged: false,
-                stable: false,
-                iterations,
-                residual,
-                escapes,
-            };
+            return stop(
+                theta, ev.energy, false, false, iterations, residual, escapes,
+            );
         }
         iterations += 1;
+        if ev.hessian.nrows() != n {
+            ev = rod.evaluate(load, &theta, fd);
+        }
 
         // Factor H + µD, raising µ until positive definite.
-        mu *= 0.1;
-        if mu < 1e-8 {
-            mu = 0.0;
-        }
+        let mut unshifted_pd = None;
         let chol = loop {
             let mut hm = ev.hessian.clone();
-            if mu > 0.0 {
-                for j in 0..n {
-                    hm[(j, j)] += mu * diag[j];
-                }
+            for j in 0..n {
+                hm[(j, j)] += mu * diag[j];
             }
-            if let Some(c) = hm.cholesky() {
-                break Some(c);
+            let c = hm.cholesky();
+            if mu == 0.0 {
+                unshifted_pd = Some(c.is_some());
+            }
+            if c.is_some() || mu > 1e12 {
+                break c;
             }
             mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
-            if mu > 1e12 {
-                break None;
-            }
         };
         let Some(chol) = chol else {
-            return Run {
-                theta,
-                energy: ev.energy,
-                converged: false,
-                stable: false,
-                iterations,
-                residual,
-                escapes,
-            };
+            return stop(
+                theta, ev.energy, false, false, iterations, residual, escapes,
+            );
         };
         let mut d = -chol.solve(&ev.gradient);
         let big = d.amax();
@@ -380,39 +350,88 @@ fn newton(
             d *= settings.max_step_rad / big;
         }
         let slope = ev.gradient.dot(&d);
-        let mut t = 1.0;
-        let mut accepted = None;
-        for _ in 0..40 {
-            let trial: Vec<f64> = theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect();
-            let e = rod.energy(load, &trial);
-            if e <= ev.energy + 1e-4 * t * slope {
-                accepted = Some((trial, e));
-                break;
-            }
-            t *= 0.5;
-        }
-        match accepted {
-            Some((trial, e)) => {
-                theta = trial;
-                history.push(e);
-                if t < 1.0 {
-                    mu = mu.max(1e-4) * 10.0;
+        let armijo = |t: f64, e: f64| e <= ev.energy + 1e-4 * t * slope;
+        let step_to =
+            |t: f64| -> Vec<f64> { theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect() };
+        // The full step is usually accepted: evaluate its gradient along with its energy.
+        // When the predicted decrease is below the energy's round-off (the last steps of a
+        // converging solve), a full step that lowers the residual is accepted instead.
+        let full = step_to(1.0);
+        let trial = rod.evaluate(load, &full, None);
+        let noise = ENERGY_ROUND_OFF * ev.energy.abs();
+        let lost_in_round_off = -slope < noise
+            && trial.energy <= ev.energy + noise
+            && residual_of(&trial.gradient) < residual;
+        let accepted = if armijo(1.0, trial.energy) || lost_in_round_off {
+            Some((full, trial, 1.0))
+        } else {
+            let mut t = 0.5;
+            let mut found = None;
+            for _ in 0..40 {
+                let th = step_to(t);
+                let e = rod.energy(load, &th);
+                if armijo(t, e) {
+                    found = Some((th.clone(), rod.evaluate(load, &th, None), t));
+                    break;
                 }
+                t *= 0.5;
             }
-            None => {
-                // No decrease along the Newton direction: at round-off level the gradient
-                // cannot be reduced further; report what was reached.
-                return Run {
-                    theta,
-                    energy: ev.energy,
-                    converged: false,
-                    stable: false,
-                    iterations,
-                    residual,
-                    escapes,
-                };
-            }
-        }
+            found
+        };
+        let Some((new_theta, new_ev, t)) = accepted else {
+            // No decrease along a descent direction: round-off level, report what was reached.
+            return stop(
+                theta, ev.energy, false, false, iterations, residual, escapes,
+            );
+        };
+        mu = if t < 1.0 {
+            mu.max(1e-4) * 10.0
+        } else if mu < 1e-6 {
+            0.0
+        } else {
+            mu * 0.01
+        };
+        previous = unshifted_pd.map(|pd| (pd, t * d.amax()));
+        theta = new_theta;
+        ev = new_ev;
+        history.push(ev.energy);
+    }
+}
+
+/// Relative round-off of the energy sum, below which decreases are not resolved.
+const ENERGY_ROUND_OFF: f64 = 1e-12;
+
+/// Largest last step (rad) after which stability is read from the previous factorisation.
+const STABILITY_REUSE_STEP_RAD: f64 = 1e-4;
+
+/// A point a little way from a saddle along its most negative curvature (in the metric of
+/// the elastic diagonal D), on the side of lower energy.
+fn escape_direction(
+    rod: &DiscreteRod,
+    load: &Loading,
+    theta: &[f64],
+    hessian: &nalgebra::DMatrix<f64>,
+    diag: &DVector<f64>,
+    settings: &SolverSettings,
+) -> Vec<f64> {
+    let dinv: DVector<f64> = diag.map(|d| 1.0 / d.sqrt());
+    let scaled = hessian.component_mul(&(&dinv * dinv.transpose()));
+    let eig = scaled.symmetric_eigen();
+    let imin = eig.eigenvalues.imin();
+    let dir = eig.eigenvectors.column(imin).component_mul(&dinv);
+    let scale = settings.max_step_rad * 0.2 / dir.amax();
+    let shifted = |sign: f64| -> Vec<f64> {
+        theta
+            .iter()
+            .zip(dir.iter())
+            .map(|(t, d)| t + sign * scale * d)
+            .collect()
+    };
+    let (plus, minus) = (shifted(1.0), shifted(-1.0));
+    if rod.energy(load, &plus) <= rod.energy(load, &minus) {
+        plus
+    } else {
+        minus
     }
 }
 
