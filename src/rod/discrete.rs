@@ -203,8 +203,8 @@ impl DiscreteRod {
         }
         let mut turn = 0.0;
         let mut worst: f64 = 0.0;
-        for j in 0..n {
-            turn += suffix[j] / self.k[j];
+        for (moment, k) in suffix.iter().zip(&self.k) {
+            turn += moment / k;
             worst = worst.max(turn.abs());
         }
         worst
