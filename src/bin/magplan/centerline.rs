@@ -1,14 +1,96 @@
-//! `magplan centerline` (SPEC §7).
+//! `magplan centerline IMAGE [--out FILE]` (SPEC §7): the phantom's centerline and
+//! half-width as CSV `s_mm,x_mm,y_mm,half_width_mm`, entry to target.
 
-use crate::exit::{Failure, internal};
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::report::{push_f64_mm_from_m, write_atomic, write_atomic_bytes};
+
+use crate::exit::{Failure, bad_input, internal};
 
 /// Arguments of `magplan centerline`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Phantom image (PNG or JPEG); a sidecar `IMAGE.json` beside it is read if present.
+    pub image: PathBuf,
+    /// Output CSV; standard output if omitted.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Image scale, mm per pixel (overrides the sidecar; default: the image is 120 mm wide).
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub mm_per_px: Option<f64>,
+    /// Entry point X,Y in mm, phantom frame (default: the leftmost border opening).
+    #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
+    pub entry: Option<[f64; 2]>,
+    /// Target point X,Y in mm, phantom frame (default: the opening farthest along the lumen).
+    #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
+    pub target: Option<[f64; 2]>,
+    /// Also write a PNG of the image with lumen, skeleton, path and walls drawn over it.
+    #[arg(long, value_name = "PNG")]
+    pub picture: Option<PathBuf>,
+}
+
+/// Parses `X,Y` (mm).
+pub fn parse_point_mm(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || format!("expected two numbers in mm as X,Y (e.g. -59.9,0), got {s:?}");
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    let x: f64 = parts[0].parse().map_err(|_| bad())?;
+    let y: f64 = parts[1].parse().map_err(|_| bad())?;
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad());
+    }
+    Ok([x, y])
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> Result<(), Failure> {
-    Err(internal(anyhow::anyhow!(
-        "`magplan centerline` is not implemented yet"
-    )))
+pub fn run(args: Args) -> Result<(), Failure> {
+    let overrides = PhantomOverrides {
+        mm_per_px: args.mm_per_px,
+        entry_mm: args.entry,
+        target_mm: args.target,
+    };
+    let phantom = Phantom::load(&args.image, &overrides).map_err(bad_input)?;
+    let csv = centerline_csv(&phantom);
+    match &args.out {
+        Some(path) => write_atomic_bytes(path, csv.as_bytes()).map_err(internal)?,
+        None => std::io::stdout()
+            .lock()
+            .write_all(csv.as_bytes())
+            .context("writing to standard output")
+            .map_err(internal)?,
+    }
+    if let Some(path) = &args.picture {
+        let pic = phantom.picture();
+        write_atomic(path, |w| {
+            let mut buf = Vec::new();
+            pic.write_to(&mut std::io::Cursor::new(&mut buf), image::ImageFormat::Png)
+                .map_err(std::io::Error::other)?;
+            w.write_all(&buf)
+        })
+        .map_err(internal)?;
+    }
+    Ok(())
+}
+
+/// The CSV text, full precision.
+fn centerline_csv(phantom: &Phantom) -> String {
+    let c = phantom.centerline();
+    let mut out = String::with_capacity(80 * c.len());
+    out.push_str("s_mm,x_mm,y_mm,half_width_mm\n");
+    for ((s, p), w) in c.s().iter().zip(c.points()).zip(c.half_width()) {
+        push_f64_mm_from_m(&mut out, *s);
+        out.push(',');
+        push_f64_mm_from_m(&mut out, p.x);
+        out.push(',');
+        push_f64_mm_from_m(&mut out, p.y);
+        out.push(',');
+        push_f64_mm_from_m(&mut out, *w);
+        out.push('\n');
+    }
+    out
 }

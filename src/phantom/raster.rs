@@ -1,0 +1,211 @@
+//! A plain row-major raster and the pixel/phantom-frame mapping (SPEC §2).
+
+use nalgebra::Point2;
+
+/// A row-major `width × height` raster.
+#[derive(Debug, Clone)]
+pub(crate) struct Grid<T> {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<T>,
+}
+
+impl<T: Copy> Grid<T> {
+    pub fn new(width: usize, height: usize, value: T) -> Self {
+        Grid {
+            width,
+            height,
+            data: vec![value; width * height],
+        }
+    }
+
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> T {
+        self.data[y * self.width + x]
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, v: T) {
+        self.data[y * self.width + x] = v;
+    }
+
+    /// A copy padded by `pad` pixels on every side, replicating the edge pixels, so a
+    /// lumen that leaves the image continues straight on beyond the border.
+    pub fn padded_replicate(&self, pad: usize) -> Grid<T> {
+        let (w, h) = (self.width + 2 * pad, self.height + 2 * pad);
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            let sy = y.saturating_sub(pad).min(self.height - 1);
+            let row = &self.data[sy * self.width..(sy + 1) * self.width];
+            data.extend(std::iter::repeat_n(row[0], pad));
+            data.extend_from_slice(row);
+            data.extend(std::iter::repeat_n(row[self.width - 1], pad));
+        }
+        Grid {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+}
+
+impl Grid<f32> {
+    /// Bilinear sample at a real position (pixel centres at integers), clamped to the grid.
+    #[inline]
+    pub fn bilinear(&self, x: f64, y: f64) -> f64 {
+        let xm = (self.width - 1) as f64;
+        let ym = (self.height - 1) as f64;
+        let x = x.clamp(0.0, xm);
+        let y = y.clamp(0.0, ym);
+        let x0 = (x.floor() as usize).min(self.width.saturating_sub(2));
+        let y0 = (y.floor() as usize).min(self.height.saturating_sub(2));
+        let fx = x - x0 as f64;
+        let fy = y - y0 as f64;
+        let i = y0 * self.width + x0;
+        let (a, b) = (self.data[i] as f64, self.data[i + 1] as f64);
+        let (c, d) = (
+            self.data[i + self.width] as f64,
+            self.data[i + self.width + 1] as f64,
+        );
+        (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
+    }
+
+    /// Separable Gaussian blur with standard deviation `sigma` pixels (edges clamped).
+    pub fn gaussian_blur(&self, sigma: f64) -> Grid<f32> {
+        if sigma <= 0.0 {
+            return self.clone();
+        }
+        let r = (3.0 * sigma).ceil() as usize;
+        let mut k: Vec<f32> = (0..=2 * r)
+            .map(|i| {
+                let d = i as f64 - r as f64;
+                (-0.5 * d * d / (sigma * sigma)).exp() as f32
+            })
+            .collect();
+        let sum: f32 = k.iter().sum();
+        k.iter_mut().for_each(|v| *v /= sum);
+        let (w, h) = (self.width, self.height);
+        // Horizontal pass.
+        let mut tmp = vec![0f32; w * h];
+        let mut line = vec![0f32; w + 2 * r];
+        for y in 0..h {
+            let row = &self.data[y * w..(y + 1) * w];
+            line[..r].fill(row[0]);
+            line[r..r + w].copy_from_slice(row);
+            line[r + w..].fill(row[w - 1]);
+            let out = &mut tmp[y * w..(y + 1) * w];
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = k
+                    .iter()
+                    .zip(&line[x..x + 2 * r + 1])
+                    .map(|(a, b)| a * b)
+                    .sum();
+            }
+        }
+        // Vertical pass, row by row so the inner loop runs along contiguous memory.
+        let mut out = vec![0f32; w * h];
+        for y in 0..h {
+            let o = &mut out[y * w..(y + 1) * w];
+            for (j, kj) in k.iter().enumerate() {
+                let sy = (y + j).saturating_sub(r).min(h - 1);
+                let src = &tmp[sy * w..(sy + 1) * w];
+                for (a, b) in o.iter_mut().zip(src) {
+                    *a += kj * b;
+                }
+            }
+        }
+        Grid {
+            width: w,
+            height: h,
+            data: out,
+        }
+    }
+}
+
+/// Maps pixel coordinates of the padded working raster to the phantom frame (SPEC §2).
+///
+/// Working coordinates `(a, b)` are pixel units with pixel centres at integers:
+/// image pixel `(col, row)` sits at `(col + pad, row + pad)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Frame {
+    pub width: usize,
+    pub height: usize,
+    pub mm_per_px: f64,
+    pub pad: usize,
+}
+
+impl Frame {
+    /// Metres per pixel.
+    #[inline]
+    pub fn m_per_px(&self) -> f64 {
+        self.mm_per_px * 1e-3
+    }
+
+    /// Working pixel coordinates to the phantom frame, metres.
+    #[inline]
+    pub fn to_m(&self, a: f64, b: f64) -> Point2<f64> {
+        let col = a - self.pad as f64;
+        let row = b - self.pad as f64;
+        Point2::new(
+            (col + 0.5 - self.width as f64 / 2.0) * self.m_per_px(),
+            (self.height as f64 / 2.0 - row - 0.5) * self.m_per_px(),
+        )
+    }
+
+    /// Phantom frame (metres) to working pixel coordinates.
+    #[inline]
+    pub fn to_px(&self, p: &Point2<f64>) -> [f64; 2] {
+        let s = self.m_per_px();
+        [
+            p.x / s - 0.5 + self.width as f64 / 2.0 + self.pad as f64,
+            self.height as f64 / 2.0 - p.y / s - 0.5 + self.pad as f64,
+        ]
+    }
+
+    /// Whether working coordinates fall inside the image (not the padding).
+    #[inline]
+    pub fn inside_image(&self, a: f64, b: f64) -> bool {
+        let p = self.pad as f64;
+        a >= p - 0.5
+            && b >= p - 0.5
+            && a <= p + self.width as f64 - 0.5
+            && b <= p + self.height as f64 - 0.5
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_matches_spec_pixel_mapping() {
+        let f = Frame {
+            width: 1200,
+            height: 800,
+            mm_per_px: 0.1,
+            pad: 7,
+        };
+        // SPEC §2: x = (col + 0.5 − W/2)·s, y = (H/2 − row − 0.5)·s.
+        let p = f.to_m(7.0, 7.0);
+        assert!((p.x - (-59.95e-3)).abs() < 1e-15);
+        assert!((p.y - 39.95e-3).abs() < 1e-15);
+        let back = f.to_px(&p);
+        assert!((back[0] - 7.0).abs() < 1e-9 && (back[1] - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn blur_preserves_a_constant_and_the_mean() {
+        let mut g = Grid::new(20, 10, 0.25f32);
+        assert!(
+            g.gaussian_blur(1.3)
+                .data
+                .iter()
+                .all(|v| (v - 0.25).abs() < 1e-6)
+        );
+        g.set(10, 5, 1.0);
+        let b = g.gaussian_blur(1.0);
+        let s0: f32 = g.data.iter().sum();
+        let s1: f32 = b.data.iter().sum();
+        assert!((s0 - s1).abs() < 1e-4);
+    }
+}

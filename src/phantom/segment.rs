@@ -1,0 +1,321 @@
+//! Lumen segmentation: grey image → lumen-ness field whose 0.5 level is the wall.
+//!
+//! Works for clean masks of either polarity and for camera photos of a print: a local
+//! threshold and contrast (Otsu per block, interpolated) corrects uneven lighting, a
+//! light Gaussian removes noise, and the lumen is the connected component holding the
+//! entry, with small holes filled and every other speck dropped.
+
+use super::raster::Grid;
+
+/// Settings of the segmentation. Lengths in pixels unless named otherwise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentationSettings {
+    /// Side of the blocks in which the local threshold is estimated, pixels. Larger than
+    /// the lumen is wide, smaller than the scale of the lighting changes.
+    pub block_px: usize,
+    /// Standard deviation of the Gaussian smoothing applied before thresholding, pixels.
+    pub smoothing_px: f64,
+    /// Lumen/background contrast below which the image has no lumen (fraction of the
+    /// 0-255 range).
+    pub min_contrast: f64,
+    /// Holes in the lumen smaller than this are filled, mm²; larger ones are islands
+    /// (walls).
+    pub max_hole_mm2: f64,
+}
+
+impl Default for SegmentationSettings {
+    fn default() -> Self {
+        SegmentationSettings {
+            block_px: 96,
+            smoothing_px: 1.0,
+            min_contrast: 0.08,
+            max_hole_mm2: 4.0,
+        }
+    }
+}
+
+/// Why segmentation found no lumen.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum SegmentFailure {
+    /// The image is (nearly) uniform.
+    NoContrast { contrast: f64 },
+}
+
+/// The lumen-ness field `f` (0 background, 1 lumen, 0.5 at the wall) before choosing
+/// the component, on the unpadded image; and whether the lumen is the bright class.
+pub(crate) struct Field {
+    pub f: Grid<f32>,
+    pub lumen_bright: bool,
+}
+
+/// Otsu threshold of a 256-bin histogram: (threshold bin, mean below, mean above,
+/// count below, count above). Means in bin units.
+fn otsu(hist: &[u32; 256]) -> (usize, f64, f64, f64, f64) {
+    let total: f64 = hist.iter().map(|&c| c as f64).sum();
+    let sum: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64)
+        .sum();
+    let (mut w0, mut s0) = (0.0, 0.0);
+    let mut best = (0usize, -1.0f64);
+    for (t, &c) in hist.iter().enumerate() {
+        w0 += c as f64;
+        s0 += t as f64 * c as f64;
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let m0 = s0 / w0;
+        let m1 = (sum - s0) / w1;
+        let between = w0 * w1 * (m0 - m1) * (m0 - m1);
+        if between > best.1 {
+            best = (t, between);
+        }
+    }
+    if best.1 < 0.0 {
+        // A single grey level: no split.
+        let m = if total > 0.0 { sum / total } else { 0.0 };
+        return (m as usize, m, m, total, 0.0);
+    }
+    let t = best.0;
+    let (mut w0, mut s0) = (0.0, 0.0);
+    for (i, &c) in hist.iter().enumerate().take(t + 1) {
+        w0 += c as f64;
+        s0 += i as f64 * c as f64;
+    }
+    let w1 = total - w0;
+    let m0 = if w0 > 0.0 { s0 / w0 } else { t as f64 };
+    let m1 = if w1 > 0.0 { (sum - s0) / w1 } else { t as f64 };
+    (t, m0, m1, w0, w1)
+}
+
+/// Computes the lumen-ness field. The lumen is the minority class (bright or dark) of
+/// the image, as a vessel is in a phantom.
+pub(crate) fn lumen_field(
+    gray: &image::GrayImage,
+    settings: &SegmentationSettings,
+) -> Result<Field, SegmentFailure> {
+    let (w, h) = (gray.width() as usize, gray.height() as usize);
+    let px = gray.as_raw();
+    let mut hist = [0u32; 256];
+    px.iter().for_each(|&v| hist[v as usize] += 1);
+    let (_, m0, m1, n0, n1) = otsu(&hist);
+    let contrast = (m1 - m0) / 255.0;
+    if contrast < settings.min_contrast {
+        return Err(SegmentFailure::NoContrast { contrast });
+    }
+    let lumen_bright = n1 < n0;
+
+    // Local threshold and contrast per block; blocks without both classes borrow from
+    // their neighbours.
+    let bs = settings.block_px.max(8);
+    let (bw, bh) = (w.div_ceil(bs), h.div_ceil(bs));
+    let mut thr = vec![f64::NAN; bw * bh];
+    let mut con = vec![f64::NAN; bw * bh];
+    for by in 0..bh {
+        for bx in 0..bw {
+            let mut hb = [0u32; 256];
+            for y in by * bs..((by + 1) * bs).min(h) {
+                for &v in &px[y * w + bx * bs..y * w + ((bx + 1) * bs).min(w)] {
+                    hb[v as usize] += 1;
+                }
+            }
+            let (_, b0, b1, c0, c1) = otsu(&hb);
+            let n = c0 + c1;
+            if b1 - b0 >= 0.5 * (m1 - m0) && c0 >= 0.01 * n && c1 >= 0.01 * n {
+                thr[by * bw + bx] = 0.5 * (b0 + b1);
+                con[by * bw + bx] = b1 - b0;
+            }
+        }
+    }
+    if thr.iter().all(|v| v.is_nan()) {
+        thr.fill(0.5 * (m0 + m1));
+        con.fill(m1 - m0);
+    }
+    fill_missing(&mut thr, &mut con, bw, bh);
+
+    // Per-pixel interpolation between block centres.
+    let sign = if lumen_bright { 1.0 } else { -1.0 };
+    let mut f = Grid::new(w, h, 0f32);
+    let bpos = |p: usize, nb: usize| -> (usize, usize, f64) {
+        // Linear between block centres, extrapolated linearly beyond the outer ones.
+        if nb == 1 {
+            return (0, 0, 0.0);
+        }
+        let u = (p as f64 + 0.5) / bs as f64 - 0.5;
+        let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
+        (i0, i0 + 1, u - i0 as f64)
+    };
+    let xs: Vec<_> = (0..w).map(|x| bpos(x, bw)).collect();
+    for y in 0..h {
+        let (y0, y1, fy) = bpos(y, bh);
+        for (x, &(x0, x1, fx)) in xs.iter().enumerate() {
+            let lerp = |a: &[f64]| {
+                let top = a[y0 * bw + x0] * (1.0 - fx) + a[y0 * bw + x1] * fx;
+                let bot = a[y1 * bw + x0] * (1.0 - fx) + a[y1 * bw + x1] * fx;
+                top * (1.0 - fy) + bot * fy
+            };
+            let v = px[y * w + x] as f64;
+            let val = 0.5 + sign * (v - lerp(&thr)) / lerp(&con);
+            f.data[y * w + x] = val.clamp(0.0, 1.0) as f32;
+        }
+    }
+    Ok(Field { f, lumen_bright })
+}
+
+/// Fills NaN blocks with the mean of their valid 8-neighbours, repeatedly.
+fn fill_missing(thr: &mut [f64], con: &mut [f64], bw: usize, bh: usize) {
+    while thr.iter().any(|v| v.is_nan()) {
+        let (t0, c0) = (thr.to_vec(), con.to_vec());
+        for y in 0..bh {
+            for x in 0..bw {
+                if !t0[y * bw + x].is_nan() {
+                    continue;
+                }
+                let (mut st, mut sc, mut n) = (0.0, 0.0, 0.0);
+                for yy in y.saturating_sub(1)..(y + 2).min(bh) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(bw) {
+                        let v = t0[yy * bw + xx];
+                        if !v.is_nan() {
+                            st += v;
+                            sc += c0[yy * bw + xx];
+                            n += 1.0;
+                        }
+                    }
+                }
+                if n > 0.0 {
+                    thr[y * bw + x] = st / n;
+                    con[y * bw + x] = sc / n;
+                }
+            }
+        }
+    }
+}
+
+/// Labels 4-connected (`eight == false`) or 8-connected regions where `inside(v)` holds;
+/// returns labels (0 = not inside, 1.. = component) and each component's area.
+pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<usize>) {
+    let (w, h) = (mask.width, mask.height);
+    let mut labels = vec![0u32; w * h];
+    let mut areas = vec![0usize];
+    let mut stack = Vec::new();
+    for start in 0..w * h {
+        if mask.data[start] != value || labels[start] != 0 {
+            continue;
+        }
+        let id = areas.len() as u32;
+        let mut area = 0;
+        labels[start] = id;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            area += 1;
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            for (dx, dy) in NEIGHBOURS8 {
+                if !eight && dx != 0 && dy != 0 {
+                    continue;
+                }
+                let (nx, ny) = (x + dx, y + dy);
+                if nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
+                    continue;
+                }
+                let j = ny as usize * w + nx as usize;
+                if mask.data[j] == value && labels[j] == 0 {
+                    labels[j] = id;
+                    stack.push(j);
+                }
+            }
+        }
+        areas.push(area);
+    }
+    (labels, areas)
+}
+
+/// The eight neighbour offsets.
+pub(crate) const NEIGHBOURS8: [(isize, isize); 8] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+];
+
+/// Fills holes (background regions that do not reach the raster edge) smaller than
+/// `max_hole_px` pixels.
+pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
+    let (labels, areas) = label(mask, 0, true);
+    let (w, h) = (mask.width, mask.height);
+    let mut touches = vec![false; areas.len()];
+    for x in 0..w {
+        touches[labels[x] as usize] = true;
+        touches[labels[(h - 1) * w + x] as usize] = true;
+    }
+    for y in 0..h {
+        touches[labels[y * w] as usize] = true;
+        touches[labels[y * w + w - 1] as usize] = true;
+    }
+    for (i, l) in labels.iter().enumerate() {
+        let l = *l as usize;
+        if l != 0 && !touches[l] && areas[l] <= max_hole_px {
+            mask.data[i] = 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn otsu_splits_two_levels_in_the_middle() {
+        let mut h = [0u32; 256];
+        h[40] = 900;
+        h[200] = 100;
+        let (t, m0, m1, n0, n1) = otsu(&h);
+        assert!((40..200).contains(&t));
+        assert_eq!((m0, m1, n0, n1), (40.0, 200.0, 900.0, 100.0));
+    }
+
+    #[test]
+    fn small_holes_are_filled_large_ones_kept() {
+        let mut m = Grid::new(40, 20, 1u8);
+        m.set(5, 5, 0); // 1-pixel hole
+        for y in 5..15 {
+            for x in 20..30 {
+                m.set(x, y, 0); // 100-pixel island
+            }
+        }
+        fill_small_holes(&mut m, 10);
+        assert_eq!(m.at(5, 5), 1);
+        assert_eq!(m.at(25, 10), 0);
+    }
+
+    #[test]
+    fn uneven_lighting_keeps_the_wall_at_half_level() {
+        // A bright band on a background whose brightness ramps 60 → 140 across the image;
+        // band level = background + 80. The wall (half-way level) must stay at the band edge.
+        let (w, h) = (256usize, 128usize);
+        let img = image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            let bg = 60.0 + 80.0 * x as f64 / w as f64;
+            let inside = (50..70).contains(&y);
+            image::Luma([(bg + if inside { 80.0 } else { 0.0 }) as u8])
+        });
+        let field = lumen_field(
+            &img,
+            &SegmentationSettings {
+                block_px: 64,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(field.lumen_bright);
+        for x in [10, 128, 250] {
+            assert!(
+                field.f.at(x, 60) > 0.97 && field.f.at(x, 40) < 0.03 && field.f.at(x, 80) < 0.03
+            );
+        }
+    }
+}
