@@ -163,7 +163,7 @@ pub struct RefineSettings {
 impl Default for RefineSettings {
     fn default() -> Self {
         RefineSettings {
-            iterations: 3,
+            iterations: 2,
             work_spacing_px: 1.0,
             search_px: 3.0,
         }
@@ -180,7 +180,10 @@ pub(crate) struct Ridge<'a> {
 impl Ridge<'_> {
     #[inline]
     pub fn signed(&self, p: [f64; 2]) -> f64 {
-        let d = self.nearest.distance_px(self.walls, p);
+        // Outside the field's band means well outside the lumen.
+        let Some(d) = self.nearest.distance_px(self.walls, p) else {
+            return -1e3;
+        };
         if self.field.bilinear(p[0], p[1]) >= 0.5 {
             d
         } else {

@@ -89,44 +89,68 @@ fn fh_1d(f: &[f64], d: &mut [f64], arg: &mut [usize], v: &mut [usize], z: &mut [
 }
 
 impl NearestWall {
-    /// Builds the field for `walls`; pixels where `exact_band` holds get the exact
-    /// nearest segment (the lumen and a few pixels around it).
-    pub fn new(walls: &WallSegments, exact_band: &Grid<u8>) -> NearestWall {
+    /// Builds the field for `walls` on the pixels where `band` holds (the lumen and a
+    /// few pixels around it); other pixels have no entry and queries there fall back to
+    /// the caller's exact query.
+    pub fn new(walls: &WallSegments, band: &Grid<u8>) -> NearestWall {
         let (w, h) = (walls.width, walls.height);
+        // Band pixels as runs per row.
+        let runs: Vec<Vec<(usize, usize)>> = (0..h)
+            .map(|y| {
+                let row = &band.data[y * w..(y + 1) * w];
+                let mut out = Vec::new();
+                let mut x = 0;
+                while x < w {
+                    if row[x] != 0 {
+                        let x0 = x;
+                        while x < w && row[x] != 0 {
+                            x += 1;
+                        }
+                        out.push((x0, x));
+                    } else {
+                        x += 1;
+                    }
+                }
+                out
+            })
+            .collect();
         let has = |c: usize| walls.cell_start[c] < walls.cell_start[c + 1];
-        // Column pass: nearest seed row per column, as squared distance.
+        // Column pass: nearest seed row in each column (down, then up).
         let mut near_row = vec![u32::MAX; w * h];
         for y in 0..h {
+            let (above, here) = near_row.split_at_mut(y * w);
+            let here = &mut here[..w];
             for x in 0..w {
-                let c = y * w + x;
-                near_row[c] = if has(c) {
+                here[x] = if has(y * w + x) {
                     y as u32
                 } else if y > 0 {
-                    near_row[c - w]
+                    above[(y - 1) * w + x]
                 } else {
                     u32::MAX
                 };
             }
         }
         for y in (0..h.saturating_sub(1)).rev() {
+            let (here, below) = near_row.split_at_mut((y + 1) * w);
+            let here = &mut here[y * w..];
             for x in 0..w {
-                let c = y * w + x;
-                let below = near_row[c + w];
-                if below != u32::MAX {
-                    let cur = near_row[c];
-                    if cur == u32::MAX
-                        || (below as i64 - y as i64).abs() < (cur as i64 - y as i64).abs()
-                    {
-                        near_row[c] = below;
-                    }
+                let b = below[x];
+                let c = here[x];
+                if b != u32::MAX
+                    && (c == u32::MAX || (b as i64 - y as i64).abs() < (y as i64 - c as i64).abs())
+                {
+                    here[x] = b;
                 }
             }
         }
-        // Row pass: lower envelope of parabolas gives the nearest seed column.
+        // Row pass (Felzenszwalb-Huttenlocher): nearest seed column, for band pixels.
         let mut nearest = vec![NONE; w * h];
         let (mut f, mut d, mut arg) = (vec![0.0; w], vec![0.0; w], vec![0usize; w]);
         let (mut v, mut z) = (vec![0usize; w], vec![0.0; w + 1]);
         for y in 0..h {
+            if runs[y].is_empty() {
+                continue;
+            }
             for x in 0..w {
                 let r = near_row[y * w + x];
                 f[x] = if r == u32::MAX {
@@ -136,19 +160,16 @@ impl NearestWall {
                 };
             }
             fh_1d(&f, &mut d, &mut arg, &mut v, &mut z);
-            for x in 0..w {
-                if d[x].is_finite() {
-                    let sx = arg[x];
-                    let sy = near_row[y * w + sx] as usize;
-                    let cell = sy * w + sx;
-                    let p = [x as f64, y as f64];
-                    // Best segment of the seed cell's 3x3 neighbourhood in the band, its
-                    // first segment elsewhere.
-                    nearest[y * w + x] = if exact_band.data[y * w + x] != 0 {
-                        best_around(walls, p, sx, sy)
-                    } else {
-                        walls.cell_start[cell]
-                    };
+            for &(x0, x1) in &runs[y] {
+                for x in x0..x1 {
+                    if d[x].is_finite() {
+                        let sx = arg[x];
+                        let cell = near_row[y * w + sx] as usize * w + sx;
+                        let first = walls.cell_start[cell];
+                        let cands =
+                            with_links(walls, first).chain(first..walls.cell_start[cell + 1]);
+                        nearest[y * w + x] = best_of(walls, [x as f64, y as f64], cands);
+                    }
                 }
             }
         }
@@ -157,73 +178,89 @@ impl NearestWall {
             height: h,
             nearest,
         };
-        field.propagate(walls, exact_band);
+        field.propagate(walls, &runs);
         field
     }
 
-    /// Two raster sweeps that offer each band pixel its neighbours' segments (and their
-    /// wall neighbours), fixing pixels the seed grid assigned to the wrong side of a ridge.
-    fn propagate(&mut self, walls: &WallSegments, band: &Grid<u8>) {
-        let (w, h) = (self.width, self.height);
+    /// Two raster sweeps over the band that offer each pixel its neighbours' segments
+    /// (and their wall neighbours), fixing pixels the seed grid put on the wrong side of
+    /// a ridge.
+    fn propagate(&mut self, walls: &WallSegments, runs: &[Vec<(usize, usize)>]) {
+        let (w, h) = (self.width as isize, self.height as isize);
         let fwd: [(isize, isize); 4] = [(-1, 0), (-1, -1), (0, -1), (1, -1)];
         for pass in 0..2 {
-            let ys: Vec<usize> = if pass == 0 {
-                (0..h).collect()
-            } else {
-                (0..h).rev().collect()
-            };
-            for &y in &ys {
-                let xs: Vec<usize> = if pass == 0 {
-                    (0..w).collect()
-                } else {
-                    (0..w).rev().collect()
-                };
-                for &x in &xs {
-                    let i = y * w + x;
-                    if band.data[i] == 0 {
-                        continue;
-                    }
-                    let p = [x as f64, y as f64];
-                    let mut best = self.nearest[i];
-                    let mut bd = if best == NONE {
-                        f64::INFINITY
+            let sign = if pass == 0 { 1 } else { -1 };
+            for yi in 0..h {
+                let y = if pass == 0 { yi } else { h - 1 - yi };
+                let row = &runs[y as usize];
+                for k in 0..row.len() {
+                    let (x0, x1) = if pass == 0 {
+                        row[k]
                     } else {
-                        seg_dist2(p, &walls.segs[best as usize])
+                        row[row.len() - 1 - k]
                     };
-                    for &(dx, dy) in &fwd {
-                        let (dx, dy) = if pass == 0 { (dx, dy) } else { (-dx, -dy) };
-                        let (nx, ny) = (x as isize + dx, y as isize + dy);
-                        if nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
-                            continue;
-                        }
-                        let s = self.nearest[ny as usize * w + nx as usize];
-                        for c in with_links(walls, s) {
-                            let dd = seg_dist2(p, &walls.segs[c as usize]);
-                            if dd < bd {
-                                bd = dd;
-                                best = c;
+                    for xi in x0..x1 {
+                        let x = if pass == 0 { xi } else { x0 + x1 - 1 - xi } as isize;
+                        let i = (y * w + x) as usize;
+                        let p = [x as f64, y as f64];
+                        let mut best = self.nearest[i];
+                        let mut bd = if best == NONE {
+                            f64::INFINITY
+                        } else {
+                            seg_dist2(p, &walls.segs[best as usize])
+                        };
+                        for &(dx, dy) in &fwd {
+                            let (nx, ny) = (x + sign * dx, y + sign * dy);
+                            if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                                continue;
+                            }
+                            let s = self.nearest[(ny * w + nx) as usize];
+                            if s == best || s == NONE {
+                                continue;
+                            }
+                            for c in with_links(walls, s) {
+                                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                                if dd < bd {
+                                    bd = dd;
+                                    best = c;
+                                }
                             }
                         }
+                        self.nearest[i] = best;
                     }
-                    self.nearest[i] = best;
                 }
             }
         }
     }
 
-    /// Unsigned distance (pixels) from `p` (working pixel coordinates) to the walls.
+    /// Unsigned distance (pixels) from `p` (working pixel coordinates) to the walls, or
+    /// `None` outside the band the field covers.
     #[inline]
-    pub fn distance_px(&self, walls: &WallSegments, p: [f64; 2]) -> f64 {
-        let x0 = (p[0].floor().max(0.0) as usize).min(self.width - 2);
-        let y0 = (p[1].floor().max(0.0) as usize).min(self.height - 2);
+    pub fn distance_px(&self, walls: &WallSegments, p: [f64; 2]) -> Option<f64> {
+        if !(p[0] >= 0.0 && p[1] >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (p[0] as usize, p[1] as usize);
+        if x0 + 1 >= self.width || y0 + 1 >= self.height {
+            return None;
+        }
         let mut bd = f64::INFINITY;
-        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            let s = self.nearest[(y0 + dy) * self.width + x0 + dx];
+        let i = y0 * self.width + x0;
+        let mut last = NONE;
+        for j in [i, i + 1, i + self.width, i + self.width + 1] {
+            let s = self.nearest[j];
+            if s == NONE {
+                return None;
+            }
+            if s == last {
+                continue;
+            }
+            last = s;
             for c in with_links(walls, s) {
                 bd = bd.min(seg_dist2(p, &walls.segs[c as usize]));
             }
         }
-        bd.sqrt()
+        Some(bd.sqrt())
     }
 }
 
@@ -238,20 +275,14 @@ fn with_links(walls: &WallSegments, s: u32) -> impl Iterator<Item = u32> + '_ {
     [s, l[0], l[1]].into_iter().filter(|&c| c != NONE)
 }
 
-fn best_around(walls: &WallSegments, p: [f64; 2], sx: usize, sy: usize) -> u32 {
-    let (w, h) = (walls.width, walls.height);
+fn best_of(walls: &WallSegments, p: [f64; 2], candidates: impl Iterator<Item = u32>) -> u32 {
     let mut best = NONE;
     let mut bd = f64::INFINITY;
-    for cy in sy.saturating_sub(1)..(sy + 2).min(h) {
-        for cx in sx.saturating_sub(1)..(sx + 2).min(w) {
-            let c = cy * w + cx;
-            for s in walls.cell_start[c]..walls.cell_start[c + 1] {
-                let dd = seg_dist2(p, &walls.segs[s as usize]);
-                if dd < bd {
-                    bd = dd;
-                    best = s;
-                }
-            }
+    for s in candidates {
+        let dd = seg_dist2(p, &walls.segs[s as usize]);
+        if dd < bd {
+            bd = dd;
+            best = s;
         }
     }
     best

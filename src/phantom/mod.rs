@@ -114,8 +114,8 @@ pub struct PhantomSettings {
     pub refine: RefineSettings,
     /// Spacing of the output centerline, mm (SPEC §7: at most 0.5).
     pub spacing_mm: f64,
-    /// The fast wall distance is exact up to this far outside the lumen, pixels (beyond,
-    /// it may be up to about a pixel long).
+    /// The fast wall distance covers the lumen and this many pixels around it; farther
+    /// out, [`Phantom::wall_distance`] falls back to the exact query.
     pub exact_band_px: usize,
 }
 
@@ -539,7 +539,11 @@ impl Phantom {
                 *v = 0;
             }
         }
-        let radius = |i: usize| nearest.distance_px(&segs, [(i % pw) as f64, (i / pw) as f64]);
+        let radius = |i: usize| {
+            nearest
+                .distance_px(&segs, [(i % pw) as f64, (i / pw) as f64])
+                .unwrap_or(0.0)
+        };
         skeleton::prune_spurs(&mut skel, &radius, |i| !in_image(i), settings.spur_factor);
         // Thin again: a pruned spur can leave a clump of pixels at its junction.
         skel = skeleton::thin(&skel);
@@ -744,11 +748,16 @@ impl Phantom {
     #[inline]
     pub fn wall_distance(&self, p: &Point2<f64>) -> f64 {
         let q = self.frame.to_px(p);
-        let d = self.nearest.distance_px(&self.segs, q) * self.frame.m_per_px();
-        if self.field.bilinear(q[0], q[1]) >= 0.5 {
-            d
-        } else {
-            -d
+        match self.nearest.distance_px(&self.segs, q) {
+            Some(d) => {
+                let d = d * self.frame.m_per_px();
+                if self.field.bilinear(q[0], q[1]) >= 0.5 {
+                    d
+                } else {
+                    -d
+                }
+            }
+            None => self.wall_distance_exact(p),
         }
     }
 

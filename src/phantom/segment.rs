@@ -147,18 +147,30 @@ pub(crate) fn lumen_field(
         let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
         (i0, i0 + 1, u - i0 as f64)
     };
+    // Interpolate along x once per block row, then between block rows per image row.
     let xs: Vec<_> = (0..w).map(|x| bpos(x, bw)).collect();
+    let along_x = |a: &[f64]| -> Vec<Vec<f32>> {
+        (0..bh)
+            .map(|by| {
+                xs.iter()
+                    .map(|&(x0, x1, fx)| {
+                        (a[by * bw + x0] * (1.0 - fx) + a[by * bw + x1] * fx) as f32
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let (tx, cx) = (along_x(&thr), along_x(&con));
+    let sign = sign as f32;
     for y in 0..h {
         let (y0, y1, fy) = bpos(y, bh);
-        for (x, &(x0, x1, fx)) in xs.iter().enumerate() {
-            let lerp = |a: &[f64]| {
-                let top = a[y0 * bw + x0] * (1.0 - fx) + a[y0 * bw + x1] * fx;
-                let bot = a[y1 * bw + x0] * (1.0 - fx) + a[y1 * bw + x1] * fx;
-                top * (1.0 - fy) + bot * fy
-            };
-            let v = px[y * w + x] as f64;
-            let val = 0.5 + sign * (v - lerp(&thr)) / lerp(&con);
-            f.data[y * w + x] = val.clamp(0.0, 1.0) as f32;
+        let fy = fy as f32;
+        let out = &mut f.data[y * w..(y + 1) * w];
+        let row = &px[y * w..(y + 1) * w];
+        for x in 0..w {
+            let t = tx[y0][x] * (1.0 - fy) + tx[y1][x] * fy;
+            let c = cx[y0][x] * (1.0 - fy) + cx[y1][x] * fy;
+            out[x] = (0.5 + sign * (row[x] as f32 - t) / c).clamp(0.0, 1.0);
         }
     }
     Ok(Field { f, lumen_bright })
@@ -193,40 +205,76 @@ fn fill_missing(thr: &mut [f64], con: &mut [f64], bw: usize, bh: usize) {
     }
 }
 
-/// Labels 4-connected (`eight == false`) or 8-connected regions where `inside(v)` holds;
-/// returns labels (0 = not inside, 1.. = component) and each component's area.
+/// Labels 4-connected (`eight == false`) or 8-connected regions of pixels equal to
+/// `value`: labels (0 = other pixels, 1.. = component) and each component's area.
+/// Run-based union-find: work is proportional to the number of runs, not pixels.
 pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<usize>) {
     let (w, h) = (mask.width, mask.height);
-    let mut labels = vec![0u32; w * h];
-    let mut areas = vec![0usize];
-    let mut stack = Vec::new();
-    for start in 0..w * h {
-        if mask.data[start] != value || labels[start] != 0 {
-            continue;
-        }
-        let id = areas.len() as u32;
-        let mut area = 0;
-        labels[start] = id;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            area += 1;
-            let (x, y) = ((i % w) as isize, (i / w) as isize);
-            for (dx, dy) in NEIGHBOURS8 {
-                if !eight && dx != 0 && dy != 0 {
-                    continue;
+    // Runs per row: (x0, x1) half-open, and the index of each row's first run.
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    let mut row_start = Vec::with_capacity(h + 1);
+    for y in 0..h {
+        row_start.push(runs.len());
+        let row = &mask.data[y * w..(y + 1) * w];
+        let mut x = 0;
+        while x < w {
+            if row[x] == value {
+                let x0 = x;
+                while x < w && row[x] == value {
+                    x += 1;
                 }
-                let (nx, ny) = (x + dx, y + dy);
-                if nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
-                    continue;
-                }
-                let j = ny as usize * w + nx as usize;
-                if mask.data[j] == value && labels[j] == 0 {
-                    labels[j] = id;
-                    stack.push(j);
-                }
+                runs.push((x0 as u32, x as u32));
+            } else {
+                x += 1;
             }
         }
-        areas.push(area);
+    }
+    row_start.push(runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    fn find(p: &mut [u32], mut a: u32) -> u32 {
+        while p[a as usize] != a {
+            p[a as usize] = p[p[a as usize] as usize];
+            a = p[a as usize];
+        }
+        a
+    }
+    let slack = eight as u32;
+    for y in 1..h {
+        let (prev, cur) = (
+            row_start[y - 1]..row_start[y],
+            row_start[y]..row_start[y + 1],
+        );
+        let mut j = prev.start;
+        for r in cur {
+            let (x0, x1) = runs[r];
+            while j < prev.end && runs[j].1 + slack <= x0 {
+                j += 1;
+            }
+            let mut k = j;
+            while k < prev.end && runs[k].0 < x1 + slack {
+                let (a, b) = (find(&mut parent, r as u32), find(&mut parent, k as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+                k += 1;
+            }
+        }
+    }
+    let mut id = vec![0u32; runs.len()];
+    let mut areas = vec![0usize];
+    let mut labels = vec![0u32; w * h];
+    for y in 0..h {
+        for r in row_start[y]..row_start[y + 1] {
+            let root = find(&mut parent, r as u32) as usize;
+            if id[root] == 0 {
+                id[root] = areas.len() as u32;
+                areas.push(0);
+            }
+            let l = id[root];
+            let (x0, x1) = runs[r];
+            areas[l as usize] += (x1 - x0) as usize;
+            labels[y * w + x0 as usize..y * w + x1 as usize].fill(l);
+        }
     }
     (labels, areas)
 }
@@ -248,6 +296,9 @@ pub(crate) const NEIGHBOURS8: [(isize, isize); 8] = [
 pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
     let (labels, areas) = label(mask, 0, true);
     let (w, h) = (mask.width, mask.height);
+    if areas.iter().skip(1).all(|&a| a > max_hole_px) {
+        return;
+    }
     let mut touches = vec![false; areas.len()];
     for x in 0..w {
         touches[labels[x] as usize] = true;

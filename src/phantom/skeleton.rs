@@ -177,9 +177,15 @@ pub(crate) fn prune_spurs(
 ) -> usize {
     let w = skel.width;
     let mut removed = 0;
+    let mut on: Vec<usize> = (0..skel.data.len())
+        .filter(|&i| skel.data[i] != 0)
+        .collect();
     for _round in 0..20 {
-        let ends: Vec<usize> = (0..skel.data.len())
-            .filter(|&i| skel.data[i] != 0 && neighbours(skel, i).count() == 1 && !protected(i))
+        on.retain(|&i| skel.data[i] != 0);
+        let ends: Vec<usize> = on
+            .iter()
+            .copied()
+            .filter(|&i| neighbours(skel, i).count() == 1 && !protected(i))
             .collect();
         let mut cut = Vec::new();
         for e in ends {
