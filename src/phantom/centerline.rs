@@ -164,7 +164,7 @@ impl Default for RefineSettings {
     fn default() -> Self {
         RefineSettings {
             iterations: 2,
-            work_spacing_px: 1.0,
+            work_spacing_px: 1.5,
             search_px: 3.0,
         }
     }

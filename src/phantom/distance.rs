@@ -1,9 +1,15 @@
-//! Fast distance to the walls: every pixel stores its nearest wall segment (found with a
-//! Felzenszwalb-Huttenlocher feature transform over the cells that hold wall segments,
-//! then polished exactly near the lumen), and a query takes the exact distance to the
-//! segments stored at the four surrounding pixels and their neighbours along the wall.
-//! Where those include the true nearest segment (everywhere but at sharp wall corners)
-//! the answer is the exact polyline distance, ridges included.
+//! Fast distance to the walls: every pixel of the lumen (and a band around it) stores its
+//! nearest wall segment, and a query takes the exact distance to the segments stored at
+//! the four surrounding pixels and their neighbours along the wall. Where those include
+//! the true nearest segment (everywhere but at sharp wall corners) the answer is the
+//! exact polyline distance, ridges included.
+//!
+//! The nearest segments come from a vector-propagation distance transform (Danielsson
+//! 1980) with exact segment distances: seeds at the cells the wall crosses, raster
+//! sweeps over the band only. A Felzenszwalb-Huttenlocher transform of the whole padded
+//! raster gives the same seeds but costs about 30 ms on a 1200 x 1200 phantom, most of
+//! the extraction budget, for pixels far from the lumen that the planner never asks
+//! about; queries there fall back to the exact BVH query.
 
 use super::raster::Grid;
 use super::walls::WallSegments;
@@ -32,62 +38,6 @@ pub(crate) fn seg_dist2(p: [f64; 2], s: &[f64; 4]) -> f64 {
     ex * ex + ey * ey
 }
 
-/// 1-D squared distance transform of `f` (Felzenszwalb & Huttenlocher 2012), also
-/// returning for each position the index of the minimising site. `f[i] = INF` marks
-/// no site.
-fn fh_1d(f: &[f64], d: &mut [f64], arg: &mut [usize], v: &mut [usize], z: &mut [f64]) {
-    let n = f.len();
-    let mut k = 0usize;
-    let mut first = None;
-    for (q, &fq) in f.iter().enumerate() {
-        if fq.is_finite() {
-            first = Some(q);
-            break;
-        }
-    }
-    let Some(q0) = first else {
-        d.fill(f64::INFINITY);
-        return;
-    };
-    v[0] = q0;
-    z[0] = f64::NEG_INFINITY;
-    z[1] = f64::INFINITY;
-    for q in q0 + 1..n {
-        if !f[q].is_finite() {
-            continue;
-        }
-        loop {
-            let p = v[k];
-            let s =
-                ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
-            if s <= z[k] && k > 0 {
-                k -= 1;
-                continue;
-            }
-            if s <= z[k] {
-                // k == 0 and the new site dominates from -inf.
-                v[0] = q;
-                z[1] = f64::INFINITY;
-                break;
-            }
-            k += 1;
-            v[k] = q;
-            z[k] = s;
-            z[k + 1] = f64::INFINITY;
-            break;
-        }
-    }
-    k = 0;
-    for q in 0..n {
-        while z[k + 1] < q as f64 {
-            k += 1;
-        }
-        let p = v[k];
-        d[q] = (q as f64 - p as f64).powi(2) + f[p];
-        arg[q] = p;
-    }
-}
-
 impl NearestWall {
     /// Builds the field for `walls` on the pixels where `band` holds (the lumen and a
     /// few pixels around it); other pixels have no entry and queries there fall back to
@@ -114,62 +64,24 @@ impl NearestWall {
                 out
             })
             .collect();
-        let has = |c: usize| walls.cell_start[c] < walls.cell_start[c + 1];
-        // Column pass: nearest seed row in each column (down, then up).
-        let mut near_row = vec![u32::MAX; w * h];
-        for y in 0..h {
-            let (above, here) = near_row.split_at_mut(y * w);
-            let here = &mut here[..w];
-            for x in 0..w {
-                here[x] = if has(y * w + x) {
-                    y as u32
-                } else if y > 0 {
-                    above[(y - 1) * w + x]
-                } else {
-                    u32::MAX
-                };
-            }
-        }
-        for y in (0..h.saturating_sub(1)).rev() {
-            let (here, below) = near_row.split_at_mut((y + 1) * w);
-            let here = &mut here[y * w..];
-            for x in 0..w {
-                let b = below[x];
-                let c = here[x];
-                if b != u32::MAX
-                    && (c == u32::MAX || (b as i64 - y as i64).abs() < (y as i64 - c as i64).abs())
-                {
-                    here[x] = b;
-                }
-            }
-        }
-        // Row pass (Felzenszwalb-Huttenlocher): nearest seed column, for band pixels.
+        // Seeds: band pixels at a corner of a cell that holds wall segments.
         let mut nearest = vec![NONE; w * h];
-        let (mut f, mut d, mut arg) = (vec![0.0; w], vec![0.0; w], vec![0usize; w]);
-        let (mut v, mut z) = (vec![0usize; w], vec![0.0; w + 1]);
-        for y in 0..h {
-            if runs[y].is_empty() {
-                continue;
-            }
-            for x in 0..w {
-                let r = near_row[y * w + x];
-                f[x] = if r == u32::MAX {
-                    f64::INFINITY
-                } else {
-                    (r as f64 - y as f64).powi(2)
-                };
-            }
-            fh_1d(&f, &mut d, &mut arg, &mut v, &mut z);
-            for &(x0, x1) in &runs[y] {
+        for (y, row) in runs.iter().enumerate() {
+            for &(x0, x1) in row {
                 for x in x0..x1 {
-                    if d[x].is_finite() {
-                        let sx = arg[x];
-                        let cell = near_row[y * w + sx] as usize * w + sx;
-                        let first = walls.cell_start[cell];
-                        let cands =
-                            with_links(walls, first).chain(first..walls.cell_start[cell + 1]);
-                        nearest[y * w + x] = best_of(walls, [x as f64, y as f64], cands);
-                    }
+                    let cells = [
+                        (x.wrapping_sub(1), y.wrapping_sub(1)),
+                        (x, y.wrapping_sub(1)),
+                        (x.wrapping_sub(1), y),
+                        (x, y),
+                    ];
+                    let cands = cells
+                        .into_iter()
+                        .filter(|&(cx, cy)| cx < w && cy < h)
+                        .flat_map(|(cx, cy)| {
+                            walls.cell_start[cy * w + cx]..walls.cell_start[cy * w + cx + 1]
+                        });
+                    nearest[y * w + x] = best_of(walls, [x as f64, y as f64], cands);
                 }
             }
         }
@@ -178,6 +90,8 @@ impl NearestWall {
             height: h,
             nearest,
         };
+        // Two forward/backward rounds carry the seeds' segments across the lumen.
+        field.propagate(walls, &runs);
         field.propagate(walls, &runs);
         field
     }
@@ -291,28 +205,4 @@ fn best_of(walls: &WallSegments, p: [f64; 2], candidates: impl Iterator<Item = u
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fh_matches_brute_force_1d() {
-        let f = [
-            f64::INFINITY,
-            4.0,
-            f64::INFINITY,
-            f64::INFINITY,
-            0.0,
-            9.0,
-            f64::INFINITY,
-            1.0,
-        ];
-        let n = f.len();
-        let (mut d, mut arg, mut v, mut z) =
-            (vec![0.0; n], vec![0; n], vec![0; n], vec![0.0; n + 1]);
-        fh_1d(&f, &mut d, &mut arg, &mut v, &mut z);
-        for q in 0..n {
-            let brute = (0..n)
-                .map(|p| (q as f64 - p as f64).powi(2) + f[p])
-                .fold(f64::INFINITY, f64::min);
-            assert_eq!(d[q], brute, "at {q}");
-        }
-    }
 }

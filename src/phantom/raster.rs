@@ -75,7 +75,7 @@ impl Grid<f32> {
         if sigma <= 0.0 {
             return self.clone();
         }
-        let r = (3.0 * sigma).ceil() as usize;
+        let r = (2.0 * sigma).ceil() as usize; // truncated at 2σ and renormalised
         let mut k: Vec<f32> = (0..=2 * r)
             .map(|i| {
                 let d = i as f64 - r as f64;
