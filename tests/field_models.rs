@@ -182,3 +182,126 @@ proptest! {
         prop_assert!((t.gradient - qm3 * s.gradient * qm3.transpose()).norm() <= 1e-11 * s.gradient.norm());
     }
 }
+
+/// Gauss-Legendre nodes and weights on [−1, 1] (Newton on P_n).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            loop {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    (p0, p1) = (p1, p2);
+                }
+                let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() < 1e-16 {
+                    let w = 2.0 / ((1.0 - x * x) * dp * dp);
+                    return (x, w);
+                }
+            }
+        })
+        .collect()
+}
+
+/// A slow reference that shares nothing with the Derby-Olbert code: the magnet as its
+/// equivalent surface current K = M on the side, summed as circular loops (the loop field
+/// in Legendre's K and E, Simpson et al. 2001) with composite Gauss-Legendre quadrature
+/// along the axis. Local frame (axis z), SI.
+fn cylinder_by_current_loops(a: f64, half_length: f64, br: f64, rho: f64, z: f64) -> (f64, f64) {
+    let nodes = gauss_legendre(24);
+    let panels = 64;
+    let current_per_length = br / magplan::units::MU_0; // K = M = B_r/µ0, A/m
+    let (mut b_rho, mut b_z) = (0.0, 0.0);
+    for panel in 0..panels {
+        let lo = -half_length + 2.0 * half_length * panel as f64 / panels as f64;
+        let h = half_length / panels as f64;
+        for &(x, w) in &nodes {
+            let zl = z - (lo + h * (x + 1.0));
+            let current = current_per_length * h * w;
+            let c = magplan::units::MU_0 * current / std::f64::consts::PI;
+            let r2 = a * a + rho * rho + zl * zl;
+            let alpha2 = r2 - 2.0 * a * rho;
+            let beta2 = r2 + 2.0 * a * rho;
+            let beta = beta2.sqrt();
+            let m = 1.0 - alpha2 / beta2;
+            let (k, e) = (ellip::ellipk(m).unwrap(), ellip::ellipe(m).unwrap());
+            b_z += c / (2.0 * alpha2 * beta) * ((a * a - rho * rho - zl * zl) * e + alpha2 * k);
+            if rho > 0.0 {
+                b_rho += c * zl / (2.0 * alpha2 * beta * rho)
+                    * ((a * a + rho * rho + zl * zl) * e - alpha2 * k);
+            }
+        }
+    }
+    (b_rho, b_z)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The exact cylinder against the slow current-loop reference, inside and outside,
+    /// for several aspect ratios (points kept 0.2 radii off the side surface, where the
+    /// quadrature would need more panels).
+    #[test]
+    fn matches_a_sum_of_current_loops(
+        aspect in 0.2..5.0f64,
+        rho_over_a in 0.0..4.0f64,
+        z_over_b in -3.0..3.0f64,
+    ) {
+        prop_assume!((rho_over_a - 1.0).abs() > 0.2);
+        let (a, b, br) = (1.75e-3, 1.75e-3 * aspect, 1.42);
+        let m = CylinderMagnet::new(Point3::origin(), Vector3::z(), 2.0 * a, 2.0 * b, br).unwrap();
+        let (rho, z) = (rho_over_a * a, z_over_b * b);
+        let (b_rho, b_z) = cylinder_by_current_loops(a, b, br, rho, z);
+        let got = m.field(&Point3::new(rho, 0.0, z));
+        let scale = b_rho.hypot(b_z);
+        prop_assert!((got.x - b_rho).abs() < 1e-11 * scale, "B_ρ {} vs {b_rho}", got.x);
+        prop_assert!((got.z - b_z).abs() < 1e-11 * scale, "B_z {} vs {b_z}", got.z);
+    }
+}
+
+/// The gradient against sixth-order differences of the current-loop reference, on and
+/// near the cylinder ρ = a beyond the ends (where Bulirsch's recurrence alone loses the
+/// derivative's digits) and far along the axis. The reference's own error grows far away.
+#[test]
+fn gradient_matches_the_current_loop_reference_near_rho_equal_a() {
+    let (a, b, br) = (1.75e-3, 3.5e-3, 1.42);
+    let m = CylinderMagnet::new(Point3::origin(), Vector3::z(), 2.0 * a, 2.0 * b, br).unwrap();
+    let reference = |rho: f64, z: f64| cylinder_by_current_loops(a, b, br, rho, z);
+    for z_over_b in [-2.0, 7.0, 30.0] {
+        for eps in [1e-1, 1e-2, 1e-4, 1e-6, 1e-8, -1e-6, -0.5] {
+            let (rho, z) = (a * (1.0 + eps), z_over_b * b);
+            let h = 1e-3 * z.abs();
+            let diff = |f: &dyn Fn(f64) -> (f64, f64)| {
+                let (mut dr, mut dz) = (0.0, 0.0);
+                for (k, c) in [(1.0, 45.0), (2.0, -9.0), (3.0, 1.0)] {
+                    let (p, q) = (f(k * h), f(-k * h));
+                    dr += c * (p.0 - q.0);
+                    dz += c * (p.1 - q.1);
+                }
+                (dr / (60.0 * h), dz / (60.0 * h))
+            };
+            let (dbr_dr, dbz_dr) = diff(&|t| reference(rho + t, z));
+            let (dbr_dz, dbz_dz) = diff(&|t| reference(rho, z + t));
+            let expect = Matrix3::new(
+                dbr_dr,
+                0.0,
+                dbr_dz,
+                0.0,
+                reference(rho, z).0 / rho,
+                0.0,
+                dbz_dr,
+                0.0,
+                dbz_dz,
+            );
+            let got = m.field_and_gradient(&Point3::new(rho, 0.0, z)).gradient;
+            let err = (got - expect).norm() / expect.norm();
+            let tol = 2e-12 * z_over_b.powi(2).max(1.0);
+            assert!(
+                err < tol,
+                "z = {z_over_b} b, ρ = (1 + {eps:e}) a: relative error {err:e}"
+            );
+        }
+    }
+}

@@ -16,9 +16,10 @@
 
 use super::dual::Real;
 
-/// Relative stopping tolerance of the AGM sequence. The iteration converges
-/// quadratically, so stopping at a relative gap of 1e-8 leaves an error near 1e-16
-/// (Bulirsch's rule: `ca = 10^(−D/2)` for D digits).
+/// Relative gap of the AGM sequence at which the loop stops. The iteration converges
+/// quadratically, so a gap of 1e-8 leaves an error near 1e-16 (Bulirsch's rule
+/// `ca = 10^(−D/2)` for D digits); the derivatives carried by dual numbers converge with
+/// the values (checked against finite differences in the tests).
 const TOLERANCE: f64 = 1e-8;
 
 /// Safety bound on iterations (the AGM needs about 5 for kc ∈ [0.01, 1] and about 12 for
@@ -36,7 +37,12 @@ struct Chain<T> {
 impl<T: Real> Chain<T> {
     #[inline(always)]
     fn step(&mut self, kk: T) {
-        let inv = self.p.recip();
+        self.step_with(kk, self.p.recip());
+    }
+
+    /// One Bulirsch step given `inv = 1/p`.
+    #[inline(always)]
+    fn step_with(&mut self, kk: T, inv: T) {
         let g = kk * inv;
         let c = self.c + self.s * inv;
         self.s = (self.s + self.c * g) * 2.0;
@@ -50,48 +56,79 @@ impl<T: Real> Chain<T> {
     }
 }
 
+/// How `cel(kc, γ², 1, γ)` is assembled from the loop's chains.
+#[derive(Clone, Copy)]
+enum Axial<T> {
+    /// Bulirsch's recurrence on (γ², 1, γ) itself.
+    Direct(Chain<T>),
+    /// `K − γ/(1+γ) L + jump`, with `L = cel(kc, p′², 1, 1)`.
+    Split { l: Chain<T>, jump: T },
+    /// γ = 0: the mean of both sides, `K`.
+    Mean,
+}
+
 /// Returns `(cel(kc, 1, 1, −1)/(kc − 1), cel(kc, γ², 1, γ))` for `0 < kc` and real `γ`.
 ///
-/// `γ = 0` takes Bulirsch's `p ≤ 0` branch, which gives the mean of the limits from
-/// either side (the integral is discontinuous there: the cylinder's side surface).
+/// For small |γ| (near the cylinder ρ = a) Bulirsch's recurrence for the second integral
+/// starts from `1 ± 1/|γ|` and loses about `1/|γ|` of its precision, and far more in the
+/// derivatives. There (|γ| ≤ kc/10; beyond, the direct recurrence is the more accurate) we use the relation between complete integrals of the
+/// third kind with parameters n and k²/n (DLMF 19.7.8, as in Bulirsch's `p < 0` branch):
+/// `cel(kc, γ², 1, γ) = K − γ/(1+γ) cel(kc, p′², 1, 1) + sign(γ) π/2 √((1−γ)/((1+γ)(kc²−γ²)))`,
+/// `p′² = (kc² − γ²)/(1 − γ²)`, `K = cel(kc, 1, 1, 1)`: every term is smooth on each side
+/// and the jump at γ = 0 (the side surface) is explicit; `γ = 0` gives the mean, `K`.
 #[inline(always)]
 pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
     let one = T::cst(1.0);
-    // Second integral, prepared as Bulirsch does for p = γ².
-    let mut axial = if gamma.val() != 0.0 {
-        Chain {
-            p: gamma.abs(),
-            c: one,
-            s: T::cst(gamma.val().signum()),
-        }
-    } else {
-        let p0 = gamma * gamma;
-        let f = kc * kc - p0;
-        let g = one - p0;
-        let q = (one - kc * kc) * (gamma - p0);
-        let p = (f / g).sqrt();
-        let c = (one - gamma) / g;
-        Chain {
-            p,
-            c,
-            s: -q / (g * g * p) + c * p,
-        }
-    };
-    // First iteration of both: for (p, c, s) = (1, 1, −1) it gives c = 0 and s = 2(kc − 1);
-    // we carry s = 2 and leave the factor kc − 1 to the caller.
-    axial.step(kc);
+    // First step of (p, c, s) = (1, 1, −1) gives c = 0 and s = 2(kc − 1): we carry s = 2
+    // and leave the factor kc − 1 to the caller. (1, 1, 1) gives c = 2, s = 2(1 + kc).
+    // Both then have p = 1 + kc and share every reciprocal.
     let mut radial = Chain {
         p: one + kc,
         c: T::cst(0.0),
         s: T::cst(2.0),
     };
+    let mut complete = Chain {
+        p: one + kc,
+        c: T::cst(2.0),
+        s: (one + kc) * 2.0,
+    };
+    let (g, k) = (gamma.val(), kc.val());
+    let mut axial = if g == 0.0 {
+        Axial::Mean
+    } else if 100.0 * g * g <= k * k {
+        let (kc2, g2) = (kc * kc, gamma * gamma);
+        let p = ((kc2 - g2) / (one - g2)).sqrt();
+        let jump = ((one - gamma) / ((one + gamma) * (kc2 - g2))).sqrt()
+            * (std::f64::consts::FRAC_PI_2 * g.signum());
+        Axial::Split {
+            l: Chain {
+                p,
+                c: one,
+                s: p.recip(),
+            },
+            jump,
+        }
+    } else {
+        Axial::Direct(Chain {
+            p: gamma.abs(),
+            c: one,
+            s: T::cst(g.signum()),
+        })
+    };
+    if let Axial::Direct(chain) | Axial::Split { l: chain, .. } = &mut axial {
+        chain.step(kc);
+    }
     let mut em = one + kc;
-    if (1.0 - kc.val()).abs() > TOLERANCE {
+    if (1.0 - k).abs() > TOLERANCE {
         let mut qc = kc.sqrt() * 2.0;
         let mut kk = em * qc;
         for _ in 0..MAX_ITERATIONS {
-            radial.step(kk);
-            axial.step(kk);
+            let inv = radial.p.recip();
+            radial.step_with(kk, inv);
+            complete.step_with(kk, inv);
+            if let Axial::Direct(chain) | Axial::Split { l: chain, .. } = &mut axial {
+                chain.step(kk);
+            }
             let g = em;
             em = em + qc;
             if (g.val() - qc.val()).abs() <= g.val() * TOLERANCE {
@@ -101,7 +138,14 @@ pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
             kk = em * qc;
         }
     }
-    (radial.finish(em), axial.finish(em))
+    let axial = match axial {
+        Axial::Direct(chain) => chain.finish(em),
+        Axial::Split { l, jump } => {
+            complete.finish(em) - gamma / (one + gamma) * l.finish(em) + jump
+        }
+        Axial::Mean => complete.finish(em),
+    };
+    (radial.finish(em), axial)
 }
 
 #[cfg(test)]

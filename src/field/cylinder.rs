@@ -318,6 +318,16 @@ mod tests {
         assert!((inside.z - outside.z - 1.42).abs() < 1e-6, "jump = B_r");
         assert!((at.z - 0.5 * (inside.z + outside.z)).abs() < 1e-6);
         assert!(!m.is_valid_at(&Point3::new(1.75e-3, 0.0, 1e-3)));
+        for p in [
+            Point3::new(1.75e-3, 0.0, 1e-3),
+            Point3::new(0.5e-3, 0.2e-3, 3.5e-3),
+        ] {
+            let s = m.field_and_gradient(&p);
+            assert!(
+                s.b.iter().chain(s.gradient.iter()).all(|v| v.is_finite()),
+                "{p:?}"
+            );
+        }
         assert!(m.is_valid_at(&Point3::new(1.76e-3, 0.0, 1e-3)));
     }
 
