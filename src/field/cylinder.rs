@@ -53,7 +53,7 @@ pub enum MagnetError {
 /// current-loop quadrature): B to about 1e-15 relative near the magnet; far away the two
 /// end terms cancel and the error grows like 1e-16 (r/a)³ (1e-13 at 50 mm, 1e-12 at
 /// 200 mm from the rig's magnets, 1e-11 on the axis at 100 mm). The gradient is good to
-/// 1e-12 within 25 mm and 1e-9 at 100 mm, including on the cylinder ρ = a beyond the
+/// 4e-12 within 25 mm and 1e-9 at 100 mm, including on the cylinder ρ = a beyond the
 /// ends. Cost: about 80 ns per point for B and 210 ns for B and its gradient on one core
 /// (BENCHMARKS.md).
 ///
