@@ -51,8 +51,34 @@ where
         body(&mut w).map_err(io_err)?;
         w.flush().map_err(io_err)?;
     }
+    // tempfile creates 0600 files; an output should get the ordinary permissions a
+    // plain `File::create` would (0666 less the umask), so widen it before the rename.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = 0o666 & !current_umask();
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(mode))
+            .map_err(io_err)?;
+    }
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
+}
+
+/// The process umask, read without changing it for more than an instant: there is no
+/// portable query, so probe with a throwaway file's permissions.
+#[cfg(unix)]
+fn current_umask() -> u32 {
+    use std::os::unix::fs::PermissionsExt;
+    static UMASK: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    *UMASK.get_or_init(|| {
+        let probe = std::env::temp_dir().join(format!(".magplan-umask-{}", std::process::id()));
+        let mode = std::fs::File::create(&probe)
+            .and_then(|f| f.metadata())
+            .map(|m| m.permissions().mode() & 0o777)
+            .unwrap_or(0o644);
+        let _ = std::fs::remove_file(&probe);
+        0o666 & !mode
+    })
 }
 
 /// [`write_atomic`] for a ready buffer.
@@ -75,6 +101,19 @@ mod tests {
         assert!(err.is_err());
         assert!(!path.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn output_gets_ordinary_permissions_not_tempfiles_0600() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain.txt");
+        std::fs::write(&plain, b"x").unwrap();
+        let atomic = dir.path().join("atomic.txt");
+        write_atomic_bytes(&atomic, b"x").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&atomic), mode(&plain));
     }
 
     #[test]
