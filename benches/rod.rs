@@ -3,8 +3,10 @@
 //! exact cylinder magnets (N50, 3.5 x 7 mm) and with their dipoles.
 use std::hint::black_box;
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use criterion::{Criterion, criterion_group, criterion_main};
-use magplan::field::{CylinderMagnet, FieldModel, Sources, UniformField};
+use magplan::field::{CylinderMagnet, FieldModel, FieldSample, FieldSource, Sources, UniformField};
 use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -21,6 +23,21 @@ fn rig(offset_m: f64, model: FieldModel) -> Sources {
         UniformField::everywhere(Vector3::new(0.0, 0.005, 0.0)),
         model,
     )
+}
+
+/// Counts field evaluations, to report a solve's cost independently of machine load.
+#[derive(Debug)]
+struct Counted<'a>(&'a Sources, AtomicUsize);
+
+impl FieldSource for Counted<'_> {
+    fn field(&self, p: &Point3<f64>) -> Vector3<f64> {
+        self.1.fetch_add(1, Ordering::Relaxed);
+        self.0.field(p)
+    }
+    fn field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
+        self.1.fetch_add(1, Ordering::Relaxed);
+        self.0.field_and_gradient(p)
+    }
 }
 
 fn equilibrium(c: &mut Criterion) {
@@ -55,6 +72,17 @@ fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
     let cold = solve(&problem, &settings, Start::Straight);
     let warm = solve(&problem, &settings, Start::Warm(&prev));
     assert!(cold.converged && cold.stable && warm.converged && warm.stable);
+    let counted = Counted(&after, AtomicUsize::new(0));
+    let counted_problem = RodProblem {
+        robot: &tip,
+        base,
+        field: &counted,
+    };
+    solve(&counted_problem, &settings, Start::Straight);
+    let cold_evals = counted.1.swap(0, Ordering::Relaxed);
+    solve(&counted_problem, &settings, Start::Warm(&prev));
+    let warm_evals = counted.1.load(Ordering::Relaxed);
+    eprintln!("rod bench ({name}): field evaluations: cold {cold_evals}, warm {warm_evals}");
     eprintln!(
         "rod bench ({name}): {} elements, cold {} iterations, warm {} iterations",
         cold.theta.len(),
@@ -82,6 +110,10 @@ fn parts(c: &mut Criterion) {
         load_scale: 1.0,
     };
     let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.01 * j as f64).collect();
+    let p = Point3::new(0.01, 0.002, 0.0);
+    c.bench_function("rod/part/one_field_and_gradient", |b| {
+        b.iter(|| field.field_and_gradient(black_box(&p)))
+    });
     c.bench_function("rod/part/energy", |b| {
         b.iter(|| rod.energy(&load, black_box(&theta)))
     });

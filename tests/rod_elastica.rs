@@ -25,6 +25,7 @@ fn settings(elements: usize) -> SolverSettings {
             max_element_length_m: 1.0,
             min_elements: elements,
         },
+        tolerance_rad: 1e-10,
         ..SolverSettings::default()
     }
 }

@@ -42,6 +42,7 @@ fn fine(elements: usize) -> SolverSettings {
             max_element_length_m: 1.0,
             min_elements: elements,
         },
+        tolerance_rad: 1e-10,
         ..SolverSettings::default()
     }
 }
@@ -134,7 +135,7 @@ fn warm_start_follows_a_moving_magnet_in_few_iterations() {
             warm.iterations
         );
         assert!(warm.iterations < cold.iterations);
-        assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 1e-7);
+        assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 2e-6); // 2 x tolerance
         prev = warm;
     }
 }
@@ -150,7 +151,7 @@ fn warm_start_carries_over_a_longer_free_part() {
     let warm = solve(&problem, &settings, Start::Warm(&eq));
     let cold = solve(&problem, &settings, Start::Straight);
     assert!(warm.converged && warm.stable && warm.theta.len() > eq.theta.len());
-    assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 1e-7);
+    assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 2e-6);
 }
 
 #[test]
@@ -195,8 +196,7 @@ fn the_clamp_balances_magnetic_torques_and_the_moments_of_magnetic_forces() {
     use magplan::field::FieldSource;
     let robot = Robot::default().free_part(0.025).unwrap();
     let field = rig_field(0.0);
-    let settings = SolverSettings::default();
-    let eq = solve(&tip_problem(&robot, &field), &settings, Start::Straight);
+    let eq = solve(&tip_problem(&robot, &field), &fine(50), Start::Straight);
     assert!(eq.converged && eq.stable);
     let arc: f64 = eq.centerline.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     assert!((arc - 0.025).abs() < 1e-12, "inextensible");

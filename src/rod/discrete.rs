@@ -110,16 +110,6 @@ fn plane(p: &Point2<f64>) -> Point3<f64> {
     Point3::new(p.x, p.y, 0.0)
 }
 
-/// In-plane part of ∂(m·B)/∂x: f_a = Σ_c m_c ∂B_c/∂x_a (the magnetic force when ∇×B = 0).
-#[inline]
-fn in_plane_force(field: &dyn FieldSource, p: &Point2<f64>, m: &Vector2<f64>) -> Vector2<f64> {
-    let g = field.field_and_gradient(&plane(p)).gradient;
-    Vector2::new(
-        m.x * g[(0, 0)] + m.y * g[(1, 0)],
-        m.x * g[(0, 1)] + m.y * g[(1, 1)],
-    )
-}
-
 impl DiscreteRod {
     /// Cuts `robot` (the free part, base first) into elements that respect section ends.
     pub fn new(robot: &Robot, disc: &Discretisation) -> DiscreteRod {
@@ -273,6 +263,23 @@ impl DiscreteRod {
         theta: &[f64],
         hessian_fd_step_m: Option<f64>,
     ) -> Evaluation {
+        let sample = self.sample(load, theta);
+        let hessian = match hessian_fd_step_m {
+            Some(delta) => {
+                let curvature = self.curvature(load, &sample, delta, 1);
+                self.hessian(load, &sample, &curvature)
+            }
+            None => DMatrix::zeros(0, 0),
+        };
+        Evaluation {
+            energy: sample.energy,
+            gradient: sample.gradient,
+            hessian,
+        }
+    }
+
+    /// Kinematics, per-element field data, Π and ∇Π at `theta`.
+    pub(crate) fn sample(&self, load: &Loading, theta: &[f64]) -> Sample {
         let n = self.elements();
         let lam = load.load_scale;
         let kin = self.kinematics(&load.base, theta);
@@ -290,12 +297,13 @@ impl DiscreteRod {
         }
         let mut energy = self.elastic_energy(load.base.heading_rad, theta);
 
-        // Magnetic part: per element B, f = Gᵀm, v = Gᵀm', and (for the Hessian) K = ∇∇(m·B).
-        let mut mb = vec![0.0; n]; // m·B
-        let mut mpb = vec![0.0; n]; // m'·B
+        // Magnetic part: per element m, m·B, m'·B, f = Gᵀm and v = Gᵀm'.
+        let mut moment = vec![Vector2::zeros(); n];
+        let mut grad2 = vec![Matrix2::zeros(); n];
+        let mut mb = vec![0.0; n];
+        let mut mpb = vec![0.0; n];
         let mut f = vec![Vector2::zeros(); n];
         let mut v = vec![Vector2::zeros(); n];
-        let mut kk = vec![Matrix2::zeros(); n];
         for j in 0..n {
             if self.moment[j] == 0.0 {
                 continue;
@@ -304,6 +312,8 @@ impl DiscreteRod {
             let m = self.moment_vector(j, theta[j]);
             let mp = Vector2::new(-m.y, m.x);
             let g = s.gradient;
+            moment[j] = m;
+            grad2[j] = g.fixed_view::<2, 2>(0, 0).into_owned();
             mb[j] = m.x * s.b.x + m.y * s.b.y;
             mpb[j] = mp.x * s.b.x + mp.y * s.b.y;
             f[j] = Vector2::new(
@@ -314,26 +324,13 @@ impl DiscreteRod {
                 mp.x * g[(0, 0)] + mp.y * g[(1, 0)],
                 mp.x * g[(0, 1)] + mp.y * g[(1, 1)],
             );
-            if let Some(delta) = hessian_fd_step_m {
-                let p = kin.midpoint[j];
-                let mut k = Matrix2::zeros();
-                for b in 0..2 {
-                    let mut e = Vector2::zeros();
-                    e[b] = delta;
-                    let col = (in_plane_force(load.field, &(p + e), &m) - f[j]) / delta;
-                    k.set_column(b, &col);
-                }
-                kk[j] = 0.5 * (k + k.transpose());
-            }
             energy -= lam * mb[j];
         }
 
-        // Suffix sums of the forces (and curvatures) distal to each element.
+        // Suffix sums of the forces distal to each element.
         let mut f_after = vec![Vector2::zeros(); n]; // Σ_{i>j} f_i
-        let mut k_after = vec![Matrix2::zeros(); n]; // Σ_{i>j} K_i
         for j in (0..n.saturating_sub(1)).rev() {
             f_after[j] = f_after[j + 1] + f[j + 1];
-            k_after[j] = k_after[j + 1] + kk[j + 1];
         }
         let normal: Vec<Vector2<f64>> = kin
             .tangent
@@ -344,51 +341,207 @@ impl DiscreteRod {
             let lever = 0.5 * f[j] + f_after[j];
             grad[j] -= lam * (mpb[j] + self.h[j] * normal[j].dot(&lever));
         }
+        Sample {
+            kin,
+            normal,
+            moment,
+            grad2,
+            mb,
+            f,
+            f_after,
+            v,
+            energy,
+            gradient: grad,
+        }
+    }
 
-        let hessian = if hessian_fd_step_m.is_some() {
-            let mut hm = DMatrix::zeros(n, n);
-            for j in 0..n {
-                hm[(j, j)] += self.k[j];
-                if j + 1 < n {
-                    hm[(j, j)] += self.k[j + 1];
-                    hm[(j, j + 1)] -= self.k[j + 1];
-                    hm[(j + 1, j)] -= self.k[j + 1];
-                }
+    /// K_j = ∇∇(m_j·B) at each element's middle (moment held fixed), symmetrised. The
+    /// field's derivatives ∂G/∂x, ∂G/∂y (G the in-plane gradient) are taken by forward
+    /// differences of step `delta` (m) at every `stride`-th magnetised element (and the
+    /// last) and interpolated linearly along the rod in between. Near a magnet they fall
+    /// like r⁻⁵, so the interpolation errs by ~(stride·h)²·30/(8r²) in this one Hessian
+    /// term: ~2% for stride 2 (1 mm) at 15 mm from a magnet, ~15% at 5 mm. Stride 1 (the
+    /// default) interpolates nothing.
+    pub(crate) fn curvature(
+        &self,
+        load: &Loading,
+        sample: &Sample,
+        delta: f64,
+        stride: usize,
+    ) -> Vec<Matrix2<f64>> {
+        let n = self.elements();
+        let magnetised: Vec<usize> = (0..n).filter(|&j| self.moment[j] != 0.0).collect();
+        let mut out = vec![Matrix2::zeros(); n];
+        if magnetised.is_empty() {
+            return out;
+        }
+        let derivatives = |j: usize| -> [Matrix2<f64>; 2] {
+            let p = sample.kin.midpoint[j];
+            let g0 = sample.grad2[j];
+            [Vector2::x(), Vector2::y()].map(|e| {
+                let q = p + delta * e;
+                let g = load.field.field_and_gradient(&plane(&q)).gradient;
+                (g.fixed_view::<2, 2>(0, 0) - g0) / delta
+            })
+        };
+        let stride = stride.max(1);
+        let mut knots: Vec<usize> = (0..magnetised.len()).step_by(stride).collect();
+        if knots.last() != Some(&(magnetised.len() - 1)) {
+            knots.push(magnetised.len() - 1);
+        }
+        let at_knots: Vec<[Matrix2<f64>; 2]> =
+            knots.iter().map(|&k| derivatives(magnetised[k])).collect();
+        let s_mid = self.element_midpoints_s();
+        for (w, pair) in knots.windows(2).zip(at_knots.windows(2)) {
+            let (s0, s1) = (s_mid[magnetised[w[0]]], s_mid[magnetised[w[1]]]);
+            for &j in &magnetised[w[0]..=w[1]] {
+                let t = if s1 > s0 {
+                    (s_mid[j] - s0) / (s1 - s0)
+                } else {
+                    0.0
+                };
+                let d = [0, 1].map(|b| pair[0][b] * (1.0 - t) + pair[1][b] * t);
+                out[j] = curvature_of(&sample.moment[j], &d);
             }
-            for j in 0..n {
-                // (a) m''·B and (d) f·∂²p/∂θ_j² on the diagonal.
-                let lever = 0.5 * f[j] + f_after[j];
-                hm[(j, j)] += lam * (mb[j] + self.h[j] * kin.tangent[j].dot(&lever));
-                // (b) mixed m'·G ∂p/∂θ_k: row j (element j's moment), columns k ≤ j.
-                if self.moment[j] != 0.0 {
-                    hm[(j, j)] -= lam * self.h[j] * v[j].dot(&normal[j]);
-                    for k in 0..j {
-                        let c = -lam * self.h[k] * v[j].dot(&normal[k]);
-                        hm[(j, k)] += c;
-                        hm[(k, j)] += c;
-                    }
-                }
+        }
+        if knots.len() == 1 {
+            let j = magnetised[0];
+            out[j] = curvature_of(&sample.moment[j], &at_knots[0]);
+        }
+        out
+    }
+
+    /// The Hessian at `sample` with the field curvatures `kk` (see [`Self::curvature`]).
+    pub(crate) fn hessian(
+        &self,
+        load: &Loading,
+        sample: &Sample,
+        kk: &[Matrix2<f64>],
+    ) -> DMatrix<f64> {
+        let n = self.elements();
+        let lam = load.load_scale;
+        let (kin, normal, f, f_after, v) = (
+            &sample.kin,
+            &sample.normal,
+            &sample.f,
+            &sample.f_after,
+            &sample.v,
+        );
+        let mut k_after = vec![Matrix2::zeros(); n]; // Σ_{i>j} K_i
+        for j in (0..n.saturating_sub(1)).rev() {
+            k_after[j] = k_after[j + 1] + kk[j + 1];
+        }
+        let mut hm = DMatrix::zeros(n, n);
+        for j in 0..n {
+            hm[(j, j)] += self.k[j];
+            if j + 1 < n {
+                hm[(j, j)] += self.k[j + 1];
+                hm[(j, j + 1)] -= self.k[j + 1];
+                hm[(j + 1, j)] -= self.k[j + 1];
             }
-            // (c) ∇∇(m·B)[∂p/∂θ_j, ∂p/∂θ_k]: Σ_{i ≥ max(j,k)} c_ij c_ik h_j h_k n_jᵀ K_i n_k.
-            for k in 0..n {
-                let w_off = 0.5 * kk[k] + k_after[k];
-                let w_diag = 0.25 * kk[k] + k_after[k];
-                let wn = w_off * normal[k];
-                for j in 0..k {
-                    let c = -lam * self.h[j] * self.h[k] * normal[j].dot(&wn);
+        }
+        for j in 0..n {
+            // (a) m''·B and (d) f·∂²p/∂θ_j² on the diagonal.
+            let lever = 0.5 * f[j] + f_after[j];
+            hm[(j, j)] += lam * (sample.mb[j] + self.h[j] * kin.tangent[j].dot(&lever));
+            // (b) mixed m'·G ∂p/∂θ_k: row j (element j's moment), columns k ≤ j.
+            if self.moment[j] != 0.0 {
+                hm[(j, j)] -= lam * self.h[j] * v[j].dot(&normal[j]);
+                for k in 0..j {
+                    let c = -lam * self.h[k] * v[j].dot(&normal[k]);
                     hm[(j, k)] += c;
                     hm[(k, j)] += c;
                 }
-                hm[(k, k)] -= lam * self.h[k] * self.h[k] * normal[k].dot(&(w_diag * normal[k]));
             }
-            hm
-        } else {
-            DMatrix::zeros(0, 0)
+        }
+        // (c) ∇∇(m·B)[∂p/∂θ_j, ∂p/∂θ_k]: Σ_{i ≥ max(j,k)} c_ij c_ik h_j h_k n_jᵀ K_i n_k.
+        for k in 0..n {
+            let w_off = 0.5 * kk[k] + k_after[k];
+            let w_diag = 0.25 * kk[k] + k_after[k];
+            let wn = w_off * normal[k];
+            for j in 0..k {
+                let c = -lam * self.h[j] * self.h[k] * normal[j].dot(&wn);
+                hm[(j, k)] += c;
+                hm[(k, j)] += c;
+            }
+            hm[(k, k)] -= lam * self.h[k] * self.h[k] * normal[k].dot(&(w_diag * normal[k]));
+        }
+        hm
+    }
+}
+
+/// K = ∇∇(m·B) from the field derivatives d[b] = ∂G/∂x_b: K_ab = Σ_c m_c ∂G_ca/∂x_b,
+/// symmetrised.
+fn curvature_of(m: &Vector2<f64>, d: &[Matrix2<f64>; 2]) -> Matrix2<f64> {
+    let k = Matrix2::from_columns(&[d[0].transpose() * m, d[1].transpose() * m]);
+    0.5 * (k + k.transpose())
+}
+
+/// Per-element data of one configuration, shared by the gradient and the Hessian.
+pub(crate) struct Sample {
+    kin: Kinematics,
+    normal: Vec<Vector2<f64>>,
+    moment: Vec<Vector2<f64>>,
+    /// In-plane block of the field gradient, ∂B_c/∂x_a for c, a ∈ {x, y}.
+    grad2: Vec<Matrix2<f64>>,
+    mb: Vec<f64>,
+    f: Vec<Vector2<f64>>,
+    f_after: Vec<Vector2<f64>>,
+    v: Vec<Vector2<f64>>,
+    /// Π, J.
+    pub energy: f64,
+    /// ∇Π, N·m.
+    pub gradient: DVector<f64>,
+}
+
+impl Sample {
+    /// Element midpoints, m.
+    pub fn midpoints(&self) -> &[Point2<f64>] {
+        &self.kin.midpoint
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::Dipole;
+    use crate::rod::Robot;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn interpolated_curvatures_stay_within_their_error_estimate() {
+        let tip = Robot::default().free_part(0.025).unwrap();
+        let rod = DiscreteRod::new(&tip, &Discretisation::default());
+        // A magnet 15 mm from the nearest element.
+        let centre = Point3::new(0.012, -0.0125, 0.0);
+        let field = Dipole::new(centre, Vector3::new(0.0, -0.076, 0.0)).unwrap();
+        let load = Loading {
+            field: &field,
+            base: BasePose::new(Point2::origin(), 0.0),
+            load_scale: 1.0,
         };
-        Evaluation {
-            energy,
-            gradient: grad,
-            hessian,
+        let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.02 * j as f64).collect();
+        let sample = rod.sample(&load, &theta);
+        let nearest = sample
+            .midpoints()
+            .iter()
+            .map(|p| (Point3::new(p.x, p.y, 0.0) - centre).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (nearest - 0.015).abs() < 0.002,
+            "nearest element at {nearest} m"
+        );
+        let every = rod.curvature(&load, &sample, 1e-7, 1);
+        let scale = every.iter().map(|k| k.amax()).fold(0.0, f64::max);
+        for (stride, bound) in [(2, 0.025), (3, 0.05)] {
+            let interp = rod.curvature(&load, &sample, 1e-7, stride);
+            let worst = every
+                .iter()
+                .zip(&interp)
+                .map(|(a, b)| (a - b).amax())
+                .fold(0.0, f64::max);
+            assert!(worst < bound * scale, "stride {stride}: {worst} vs {scale}");
+            assert!(worst > 0.0, "stride {stride} must interpolate");
         }
     }
 }

@@ -13,10 +13,10 @@
 //! unstable instead. When a direct solve fails it restarts from the straight rod and raises
 //! the load in adaptive steps, each warm-started from the last.
 
-use nalgebra::{DVector, Point2};
+use nalgebra::{DMatrix, DVector, Matrix2, Point2};
 
 use super::Robot;
-use super::discrete::{BasePose, DiscreteRod, Discretisation, Loading};
+use super::discrete::{BasePose, DiscreteRod, Discretisation, Loading, Sample};
 use crate::field::FieldSource;
 
 /// Solver settings (angles in rad, lengths in m).
@@ -26,7 +26,8 @@ pub struct SolverSettings {
     pub discretisation: Discretisation,
     /// Converged when the unbalanced moments would turn no element by more than this
     /// against the elastic stiffness alone ([`DiscreteRod::residual_rad`]), rad
-    /// (default 1e-9).
+    /// (default 1e-6 rad = 6e-5°, far below any model error; tighten it for reference
+    /// comparisons).
     pub tolerance_rad: f64,
     /// Newton iterations allowed in one solve (default 100).
     pub max_iterations: usize,
@@ -34,6 +35,13 @@ pub struct SolverSettings {
     pub max_step_rad: f64,
     /// Step of the forward differences for ∇∇(m·B) in the Hessian, m (default 0.1 µm).
     pub hessian_fd_step_m: f64,
+    /// Reuse the field curvatures of the Hessian while no element moved more than this, m
+    /// (default 50 µm; 0 takes them afresh at every iteration).
+    pub curvature_refresh_m: f64,
+    /// Take the field curvatures at every this-many magnetised elements and interpolate
+    /// between (default 1, every element; 2 halves their cost and suits magnets ≥ 15 mm
+    /// away, see the notes in [`crate::rod`]'s discretisation).
+    pub curvature_stride: usize,
     /// Leave a saddle along negative curvature instead of stopping there (default true).
     pub escape_saddles: bool,
     /// Load-step from zero load when a direct solve fails (default true).
@@ -46,10 +54,12 @@ impl Default for SolverSettings {
     fn default() -> Self {
         Self {
             discretisation: Discretisation::default(),
-            tolerance_rad: 1e-9,
+            tolerance_rad: 1e-6,
             max_iterations: 100,
             max_step_rad: 0.5,
             hessian_fd_step_m: 1e-7,
+            curvature_refresh_m: 50e-6,
+            curvature_stride: 1,
             escape_saddles: true,
             continuation: true,
             max_load_steps: 200,
@@ -252,10 +262,14 @@ fn continuation(
 
 /// Damped Newton with Armijo backtracking at a fixed load.
 ///
-/// The Hessian is formed only where a step is taken. At the converged point stability is
-/// read from the unshifted factorisation one step back when that step was below
+/// The Hessian is formed only where a step is taken. The field curvatures ∇∇(m·B) in it
+/// (the one finite-difference term) are reused while no element has moved more than
+/// [`SolverSettings::curvature_refresh_m`] since they were taken: that term then errs by
+/// O(move/ℓ) ≲ 1%, which slows Newton's convergence slightly and never shifts the
+/// solution (the gradient is exact). At the converged point stability is read from the
+/// unshifted factorisation one step back when that step was below
 /// [`STABILITY_REUSE_STEP_RAD`] (the Hessian moves by O(step), far below any eigenvalue
-/// that decides stability robustly); otherwise the Hessian is formed again.
+/// that decides stability robustly); otherwise the Hessian is formed again, fresh.
 fn newton(
     rod: &DiscreteRod,
     load: &Loading,
@@ -265,12 +279,34 @@ fn newton(
 ) -> Run {
     let n = rod.elements();
     let diag = DVector::from_vec(rod.elastic_diagonal());
-    let fd = Some(settings.hessian_fd_step_m);
+    let delta = settings.hessian_fd_step_m;
     let residual_of = |g: &DVector<f64>| rod.residual_rad(g.as_slice());
     let mut iterations = 0;
     let mut escapes = 0;
     let mut mu: f64 = 0.0;
-    let mut ev = rod.evaluate(load, &theta, fd);
+    let mut cur = rod.sample(load, &theta);
+    // Field curvatures and the midpoints where they were taken.
+    let mut curvature: Option<CurvatureCache> = None;
+    let mut hessian_at = |cur: &Sample, fresh: bool| -> DMatrix<f64> {
+        let stale = match &curvature {
+            None => true,
+            Some((_, at)) => {
+                fresh
+                    || at
+                        .iter()
+                        .zip(cur.midpoints())
+                        .any(|(a, b)| (a - b).norm() > settings.curvature_refresh_m)
+            }
+        };
+        if stale {
+            curvature = Some((
+                rod.curvature(load, cur, delta, settings.curvature_stride),
+                cur.midpoints().to_vec(),
+            ));
+        }
+        let (kk, _) = curvature.as_ref().expect("just set");
+        rod.hessian(load, cur, kk)
+    };
     // Whether the Hessian one step back was positive definite unshifted, and that step.
     let mut previous: Option<(bool, f64)> = None;
     let stop = |theta: Vec<f64>, energy, converged, stable, iterations, residual, escapes| Run {
@@ -283,50 +319,42 @@ fn newton(
         escapes,
     };
     loop {
-        let residual = residual_of(&ev.gradient);
-        if residual.is_nan() || !ev.energy.is_finite() {
+        let residual = residual_of(&cur.gradient);
+        if residual.is_nan() || !cur.energy.is_finite() {
             return stop(
-                theta, ev.energy, false, false, iterations, residual, escapes,
+                theta, cur.energy, false, false, iterations, residual, escapes,
             );
         }
         if residual < settings.tolerance_rad {
             let stable = match previous {
-                _ if ev.hessian.nrows() == n => ev.hessian.clone().cholesky().is_some(),
                 Some((pd, step)) if step < STABILITY_REUSE_STEP_RAD => pd,
-                _ => {
-                    ev = rod.evaluate(load, &theta, fd);
-                    ev.hessian.clone().cholesky().is_some()
-                }
+                _ => hessian_at(&cur, true).cholesky().is_some(),
             };
             if stable || !settings.escape_saddles || escapes >= 4 {
                 return stop(
-                    theta, ev.energy, true, stable, iterations, residual, escapes,
+                    theta, cur.energy, true, stable, iterations, residual, escapes,
                 );
             }
-            if ev.hessian.nrows() != n {
-                ev = rod.evaluate(load, &theta, fd);
-            }
-            theta = escape_direction(rod, load, &theta, &ev.hessian, &diag, settings);
+            let h = hessian_at(&cur, true);
+            theta = escape_direction(rod, load, &theta, &h, &diag, settings);
             escapes += 1;
-            ev = rod.evaluate(load, &theta, fd);
-            history.push(ev.energy);
+            cur = rod.sample(load, &theta);
+            history.push(cur.energy);
             previous = None;
             continue;
         }
         if iterations >= settings.max_iterations {
             return stop(
-                theta, ev.energy, false, false, iterations, residual, escapes,
+                theta, cur.energy, false, false, iterations, residual, escapes,
             );
         }
         iterations += 1;
-        if ev.hessian.nrows() != n {
-            ev = rod.evaluate(load, &theta, fd);
-        }
+        let h = hessian_at(&cur, false);
 
         // Factor H + µD, raising µ until positive definite.
         let mut unshifted_pd = None;
         let chol = loop {
-            let mut hm = ev.hessian.clone();
+            let mut hm = h.clone();
             for j in 0..n {
                 hm[(j, j)] += mu * diag[j];
             }
@@ -341,26 +369,26 @@ fn newton(
         };
         let Some(chol) = chol else {
             return stop(
-                theta, ev.energy, false, false, iterations, residual, escapes,
+                theta, cur.energy, false, false, iterations, residual, escapes,
             );
         };
-        let mut d = -chol.solve(&ev.gradient);
+        let mut d = -chol.solve(&cur.gradient);
         let big = d.amax();
         if big > settings.max_step_rad {
             d *= settings.max_step_rad / big;
         }
-        let slope = ev.gradient.dot(&d);
-        let armijo = |t: f64, e: f64| e <= ev.energy + 1e-4 * t * slope;
+        let slope = cur.gradient.dot(&d);
+        let armijo = |t: f64, e: f64| e <= cur.energy + 1e-4 * t * slope;
         let step_to =
             |t: f64| -> Vec<f64> { theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect() };
-        // The full step is usually accepted: evaluate its gradient along with its energy.
+        // The full step is usually accepted: sample its gradient along with its energy.
         // When the predicted decrease is below the energy's round-off (the last steps of a
         // converging solve), a full step that lowers the residual is accepted instead.
         let full = step_to(1.0);
-        let trial = rod.evaluate(load, &full, None);
-        let noise = ENERGY_ROUND_OFF * ev.energy.abs();
+        let trial = rod.sample(load, &full);
+        let noise = ENERGY_ROUND_OFF * cur.energy.abs();
         let lost_in_round_off = -slope < noise
-            && trial.energy <= ev.energy + noise
+            && trial.energy <= cur.energy + noise
             && residual_of(&trial.gradient) < residual;
         let accepted = if armijo(1.0, trial.energy) || lost_in_round_off {
             Some((full, trial, 1.0))
@@ -371,17 +399,18 @@ fn newton(
                 let th = step_to(t);
                 let e = rod.energy(load, &th);
                 if armijo(t, e) {
-                    found = Some((th.clone(), rod.evaluate(load, &th, None), t));
+                    let sample = rod.sample(load, &th);
+                    found = Some((th, sample, t));
                     break;
                 }
                 t *= 0.5;
             }
             found
         };
-        let Some((new_theta, new_ev, t)) = accepted else {
+        let Some((new_theta, new_sample, t)) = accepted else {
             // No decrease along a descent direction: round-off level, report what was reached.
             return stop(
-                theta, ev.energy, false, false, iterations, residual, escapes,
+                theta, cur.energy, false, false, iterations, residual, escapes,
             );
         };
         mu = if t < 1.0 {
@@ -393,10 +422,13 @@ fn newton(
         };
         previous = unshifted_pd.map(|pd| (pd, t * d.amax()));
         theta = new_theta;
-        ev = new_ev;
-        history.push(ev.energy);
+        cur = new_sample;
+        history.push(cur.energy);
     }
 }
+
+/// Field curvatures of the Hessian and the element midpoints where they were taken.
+type CurvatureCache = (Vec<Matrix2<f64>>, Vec<Point2<f64>>);
 
 /// Relative round-off of the energy sum, below which decreases are not resolved.
 const ENERGY_ROUND_OFF: f64 = 1e-12;
@@ -410,7 +442,7 @@ fn escape_direction(
     rod: &DiscreteRod,
     load: &Loading,
     theta: &[f64],
-    hessian: &nalgebra::DMatrix<f64>,
+    hessian: &DMatrix<f64>,
     diag: &DVector<f64>,
     settings: &SolverSettings,
 ) -> Vec<f64> {
