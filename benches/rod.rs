@@ -25,6 +25,32 @@ fn rig(offset_m: f64, model: FieldModel) -> Sources {
     )
 }
 
+/// This process's CPU time, ns: a fair per-core figure on a shared, loaded machine.
+fn cpu_now_ns() -> u64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime failed");
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+/// Benchmarks `f` by wall time and, as `cpu/<name>`, by process CPU time.
+fn both_clocks<R>(c: &mut Criterion, name: &str, mut f: impl FnMut() -> R) {
+    c.bench_function(name, |b| b.iter(&mut f));
+    c.bench_function(&format!("cpu/{name}"), |b| {
+        b.iter_custom(|iters| {
+            let start = cpu_now_ns();
+            for _ in 0..iters {
+                black_box(f());
+            }
+            std::time::Duration::from_nanos(cpu_now_ns() - start)
+        })
+    });
+}
+
 /// Counts field evaluations, to report a solve's cost independently of machine load.
 #[derive(Debug)]
 struct Counted<'a>(&'a Sources, AtomicUsize);
@@ -89,11 +115,11 @@ fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
         cold.iterations,
         warm.iterations
     );
-    c.bench_function(&format!("rod/cold_25mm_tip_2{name}_em"), |b| {
-        b.iter(|| solve(black_box(&problem), &settings, Start::Straight))
+    both_clocks(c, &format!("rod/cold_25mm_tip_2{name}_em"), || {
+        solve(black_box(&problem), &settings, Start::Straight)
     });
-    c.bench_function(&format!("rod/warm_25mm_tip_2{name}_em"), |b| {
-        b.iter(|| solve(black_box(&problem), &settings, Start::Warm(&prev)))
+    both_clocks(c, &format!("rod/warm_25mm_tip_2{name}_em"), || {
+        solve(black_box(&problem), &settings, Start::Warm(&prev))
     });
 }
 

@@ -7,27 +7,14 @@ mod rod_support;
 use std::f64::consts::PI;
 
 use magplan::field::UniformField;
-use magplan::rod::{
-    BasePose, Discretisation, Robot, RodProblem, SolverSettings, Start, seed, solve,
-};
+use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, seed, solve};
 use nalgebra::{Point2, Vector3};
-use rod_support::{elastica_tip_angle, section, uniform_rod};
+use rod_support::{elastica_tip_angle, fine as settings, section, uniform_rod};
 
 const B: f64 = 0.01;
 
 fn field_at(phi: f64) -> UniformField {
     UniformField::everywhere(Vector3::new(B * phi.cos(), B * phi.sin(), 0.0))
-}
-
-fn settings(elements: usize) -> SolverSettings {
-    SolverSettings {
-        discretisation: Discretisation {
-            max_element_length_m: 1.0,
-            min_elements: elements,
-        },
-        tolerance_rad: 1e-10,
-        ..SolverSettings::default()
-    }
 }
 
 fn solve_uniform(robot: &Robot, phi: f64, elements: usize) -> magplan::rod::Equilibrium {

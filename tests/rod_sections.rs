@@ -4,11 +4,9 @@
 mod rod_support;
 
 use magplan::field::UniformField;
-use magplan::rod::{
-    BasePose, Discretisation, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve,
-};
+use magplan::rod::{BasePose, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::{Point2, Point3, Vector3};
-use rod_support::{Dipole, Sum, section};
+use rod_support::{Dipole, Sum, fine, section};
 
 /// Integrates θ' = μ/EI, μ' = −AM|B| sin(ψ − θ − α) section by section (RK4, 4000 steps
 /// each) from θ(0) = 0, μ(0) = mu0 in a uniform field at angle psi; returns (θ(L), μ(L)).
@@ -34,17 +32,6 @@ fn shoot(robot: &Robot, b: f64, psi: f64, mu0: f64) -> (f64, f64) {
         }
     }
     (y[0], y[1])
-}
-
-fn fine(elements: usize) -> SolverSettings {
-    SolverSettings {
-        discretisation: Discretisation {
-            max_element_length_m: 1.0,
-            min_elements: elements,
-        },
-        tolerance_rad: 1e-10,
-        ..SolverSettings::default()
-    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use magplan::field::{FieldSample, FieldSource};
-use magplan::rod::{Magnetization, Robot, Section, Stiffness};
+use magplan::rod::{Discretisation, Magnetization, Robot, Section, SolverSettings, Stiffness};
 use nalgebra::{Matrix3, Point3, Vector3};
 
 const MU0_OVER_4PI: f64 = 1e-7;
@@ -111,4 +111,16 @@ pub fn elastica_tip_angle(q: f64, phi: f64) -> f64 {
         }
     }
     shoot(q, phi, hi, 20_000).0
+}
+
+/// Settings for reference comparisons: exactly `elements` elements, tolerance 1e-10 rad.
+pub fn fine(elements: usize) -> SolverSettings {
+    SolverSettings {
+        discretisation: Discretisation {
+            max_element_length_m: 1.0,
+            min_elements: elements,
+        },
+        tolerance_rad: 1e-10,
+        ..SolverSettings::default()
+    }
 }
