@@ -258,6 +258,39 @@ mod tests {
     }
 
     #[test]
+    fn superposition_misses_the_distal_moment_in_a_uniform_field() {
+        use crate::field::UniformField;
+        use nalgebra::Vector3;
+        let tip = Robot::default().free_part(0.025).unwrap();
+        let base = BasePose::new(Point2::new(0.003, -0.002), 0.4);
+        let field = UniformField::everywhere(Vector3::new(0.0, 0.005, 0.0));
+        let closed = seed_shape(&tip, &base, &field, SeedModel::ClosedForm);
+        let one = SeedModel::Superposition {
+            segments_per_section: 1,
+        };
+        let ten = SeedModel::Superposition {
+            segments_per_section: 10,
+        };
+        // One segment in a uniform field is eq. 16 itself.
+        let single = seed_shape(&tip, &base, &field, one);
+        assert!((single.tip_angle_rad - closed.tip_angle_rad).abs() < 1e-12);
+        // Cut into free cantilevers, each bends only under its own torque: less in all.
+        let cut = seed_shape(&tip, &base, &field, ten);
+        assert!(
+            cut.tip_angle_rad > 0.0 && cut.tip_angle_rad < 0.9 * closed.tip_angle_rad,
+            "{} vs {}",
+            cut.tip_angle_rad,
+            closed.tip_angle_rad
+        );
+        let arc: f64 = cut
+            .centerline
+            .windows(2)
+            .map(|w| (w[1] - w[0]).norm())
+            .sum();
+        assert!((arc - 0.025).abs() < 1e-9);
+    }
+
+    #[test]
     fn segment_shape_ends_at_its_length_with_its_tip_angle() {
         let (pts, te) = segment_elastica(5.0, 2.0, 0.025);
         let arc: f64 = pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
