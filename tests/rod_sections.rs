@@ -4,11 +4,9 @@
 mod rod_support;
 
 use magplan::field::UniformField;
-use magplan::rod::{
-    BasePose, Discretisation, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve,
-};
+use magplan::rod::{BasePose, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::{Point2, Point3, Vector3};
-use rod_support::{Dipole, Sum, section};
+use rod_support::{Dipole, Sum, fine, section};
 
 /// Integrates θ' = μ/EI, μ' = −AM|B| sin(ψ − θ − α) section by section (RK4, 4000 steps
 /// each) from θ(0) = 0, μ(0) = mu0 in a uniform field at angle psi; returns (θ(L), μ(L)).
@@ -34,16 +32,6 @@ fn shoot(robot: &Robot, b: f64, psi: f64, mu0: f64) -> (f64, f64) {
         }
     }
     (y[0], y[1])
-}
-
-fn fine(elements: usize) -> SolverSettings {
-    SolverSettings {
-        discretisation: Discretisation {
-            max_element_length_m: 1.0,
-            min_elements: elements,
-        },
-        ..SolverSettings::default()
-    }
 }
 
 #[test]
@@ -134,7 +122,7 @@ fn warm_start_follows_a_moving_magnet_in_few_iterations() {
             warm.iterations
         );
         assert!(warm.iterations < cold.iterations);
-        assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 1e-7);
+        assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 2e-6); // 2 x tolerance
         prev = warm;
     }
 }
@@ -150,7 +138,7 @@ fn warm_start_carries_over_a_longer_free_part() {
     let warm = solve(&problem, &settings, Start::Warm(&eq));
     let cold = solve(&problem, &settings, Start::Straight);
     assert!(warm.converged && warm.stable && warm.theta.len() > eq.theta.len());
-    assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 1e-7);
+    assert!((warm.tip_angle_rad() - cold.tip_angle_rad()).abs() < 2e-6);
 }
 
 #[test]
@@ -195,8 +183,7 @@ fn the_clamp_balances_magnetic_torques_and_the_moments_of_magnetic_forces() {
     use magplan::field::FieldSource;
     let robot = Robot::default().free_part(0.025).unwrap();
     let field = rig_field(0.0);
-    let settings = SolverSettings::default();
-    let eq = solve(&tip_problem(&robot, &field), &settings, Start::Straight);
+    let eq = solve(&tip_problem(&robot, &field), &fine(50), Start::Straight);
     assert!(eq.converged && eq.stable);
     let arc: f64 = eq.centerline.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     assert!((arc - 0.025).abs() < 1e-12, "inextensible");
