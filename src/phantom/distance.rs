@@ -132,11 +132,17 @@ impl NearestWall {
                             if s == best || s == NONE {
                                 continue;
                             }
-                            for c in with_links(walls, s) {
-                                let dd = seg_dist2(p, &walls.segs[c as usize]);
-                                if dd < bd {
-                                    bd = dd;
-                                    best = c;
+                            // The neighbour's segment; its wall neighbours only if it wins.
+                            let dd = seg_dist2(p, &walls.segs[s as usize]);
+                            if dd < bd {
+                                bd = dd;
+                                best = s;
+                                for c in with_links(walls, s).skip(1) {
+                                    let dd = seg_dist2(p, &walls.segs[c as usize]);
+                                    if dd < bd {
+                                        bd = dd;
+                                        best = c;
+                                    }
                                 }
                             }
                         }
