@@ -1,8 +1,9 @@
 //! Fast distance to the walls: every pixel of the lumen (and a band around it) stores its
 //! nearest wall segment, and a query takes the exact distance to the segments stored at
 //! the four surrounding pixels and their neighbours along the wall. Where those include
-//! the true nearest segment (everywhere but at sharp wall corners) the answer is the
-//! exact polyline distance, ridges included.
+//! the true nearest segment (everywhere but at sharp wall corners and within a few
+//! pixels of the centre of a round feature, where it can be up to 0.1 px long) the
+//! answer is the exact polyline distance, ridges included.
 //!
 //! The nearest segments come from a vector-propagation distance transform (Danielsson
 //! 1980) with exact segment distances: seeds at the cells the wall crosses, raster
@@ -93,6 +94,7 @@ impl NearestWall {
         // Two forward/backward rounds carry the seeds' segments across the lumen.
         field.propagate(walls, &runs);
         field.propagate(walls, &runs);
+        field.descend(walls, &runs);
         field
     }
 
@@ -132,22 +134,54 @@ impl NearestWall {
                             if s == best || s == NONE {
                                 continue;
                             }
-                            // The neighbour's segment; its wall neighbours only if it wins.
-                            let dd = seg_dist2(p, &walls.segs[s as usize]);
-                            if dd < bd {
-                                bd = dd;
-                                best = s;
-                                for c in with_links(walls, s).skip(1) {
-                                    let dd = seg_dist2(p, &walls.segs[c as usize]);
-                                    if dd < bd {
-                                        bd = dd;
-                                        best = c;
-                                    }
+                            // The neighbour's segment and its wall neighbours.
+                            for c in with_links(walls, s) {
+                                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                                if dd < bd {
+                                    bd = dd;
+                                    best = c;
                                 }
                             }
                         }
                         self.nearest[i] = best;
                     }
+                }
+            }
+        }
+    }
+
+    /// Moves each pixel's segment along the wall while that brings it nearer: the
+    /// propagation can stop at a segment a few steps from the nearest one where much of
+    /// the wall is almost equally near (inside a bend or a round feature).
+    fn descend(&mut self, walls: &WallSegments, runs: &[Vec<(usize, usize)>]) {
+        let w = self.width;
+        for (y, row) in runs.iter().enumerate() {
+            for &(x0, x1) in row {
+                for x in x0..x1 {
+                    let i = y * w + x;
+                    let mut best = self.nearest[i];
+                    if best == NONE {
+                        continue;
+                    }
+                    let p = [x as f64, y as f64];
+                    let mut bd = seg_dist2(p, &walls.segs[best as usize]);
+                    for _ in 0..64 {
+                        let mut moved = false;
+                        for c in walls.links[best as usize] {
+                            if c != NONE {
+                                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                                if dd < bd {
+                                    bd = dd;
+                                    best = c;
+                                    moved = true;
+                                }
+                            }
+                        }
+                        if !moved {
+                            break;
+                        }
+                    }
+                    self.nearest[i] = best;
                 }
             }
         }
@@ -165,6 +199,7 @@ impl NearestWall {
             return None;
         }
         let mut bd = f64::INFINITY;
+        let mut best = NONE;
         let i = y0 * self.width + x0;
         let mut last = NONE;
         for j in [i, i + 1, i + self.width, i + self.width + 1] {
@@ -177,7 +212,29 @@ impl NearestWall {
             }
             last = s;
             for c in with_links(walls, s) {
-                bd = bd.min(seg_dist2(p, &walls.segs[c as usize]));
+                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                if dd < bd {
+                    bd = dd;
+                    best = c;
+                }
+            }
+        }
+        // Walk on along the wall while it gets nearer (inside tight curves the nearest
+        // segment of `p` can be a few steps from its neighbours' ones).
+        loop {
+            let mut moved = false;
+            for c in walls.links[best as usize] {
+                if c != NONE {
+                    let dd = seg_dist2(p, &walls.segs[c as usize]);
+                    if dd < bd {
+                        bd = dd;
+                        best = c;
+                        moved = true;
+                    }
+                }
+            }
+            if !moved {
+                break;
             }
         }
         Some(bd.sqrt())
@@ -211,4 +268,50 @@ fn best_of(walls: &WallSegments, p: [f64; 2], candidates: impl Iterator<Item = u
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::phantom::walls::marching_squares;
+
+    #[test]
+    fn nearest_segment_field_matches_brute_force_in_the_band() {
+        // Two discs whose walls make ridges in every direction.
+        let (w, h) = (70usize, 50usize);
+        let mut g = Grid::new(w, h, 0f32);
+        for y in 0..h {
+            for x in 0..w {
+                let d1 = (x as f64 - 22.0).hypot(y as f64 - 24.3) - 14.2;
+                let d2 = (x as f64 - 47.5).hypot(y as f64 - 26.0) - 11.7;
+                g.data[y * w + x] = (0.5 - d1.min(d2) / 2.0).clamp(0.0, 1.0) as f32;
+            }
+        }
+        let walls = marching_squares(&g);
+        let band = Grid {
+            width: w,
+            height: h,
+            data: vec![1u8; w * h],
+        };
+        let field = NearestWall::new(&walls, &band);
+        let mut rng = crate::phantom::synthetic::SplitMix(4);
+        let mut worst = 0.0f64;
+        for _ in 0..5000 {
+            let p = [2.0 + 65.0 * rng.uniform(), 2.0 + 45.0 * rng.uniform()];
+            let brute = walls
+                .segs
+                .iter()
+                .map(|s| seg_dist2(p, s))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            let fast = field.distance_px(&walls, p).unwrap();
+            // Never shorter than the truth; longer by at most 0.1 px, and that only near a
+            // disc's centre, where the whole wall is nearly equally near.
+            assert!(
+                fast >= brute - 1e-12 && fast - brute < 0.1,
+                "at {p:?}: {fast} vs {brute}"
+            );
+            if (p[0] - 22.0).hypot(p[1] - 24.3) > 6.0 && (p[0] - 47.5).hypot(p[1] - 26.0) > 6.0 {
+                worst = worst.max(fast - brute);
+            }
+        }
+        // Beyond 6 px of the centres: to rounding, or a hair more where the chords of the
+        // marching-squares wall make the distance along it not quite unimodal.
+        assert!(worst < 1e-3, "away from the disc centres: {worst} px");
+    }
 }

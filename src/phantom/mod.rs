@@ -544,10 +544,10 @@ impl Phantom {
                 .distance_px(&segs, [(i % pw) as f64, (i / pw) as f64])
                 .unwrap_or(0.0)
         };
-        if skeleton::prune_spurs(&mut skel, &radius, |i| !in_image(i), settings.spur_factor) > 0 {
+        if skeleton::prune_spurs(&mut skel, radius, |i| !in_image(i), settings.spur_factor) > 0 {
             // Thin again: a pruned spur can leave a clump of pixels at its junction.
             skel = skeleton::thin(&skel);
-            skeleton::prune_spurs(&mut skel, &radius, |i| !in_image(i), settings.spur_factor);
+            skeleton::prune_spurs(&mut skel, radius, |i| !in_image(i), settings.spur_factor);
         }
         let skel_px: Vec<usize> = (0..skel.data.len())
             .filter(|&i| skel.data[i] != 0)

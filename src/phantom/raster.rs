@@ -24,7 +24,7 @@ impl<T: Copy> Grid<T> {
         self.data[y * self.width + x]
     }
 
-    #[inline]
+    #[cfg(test)]
     pub fn set(&mut self, x: usize, y: usize, v: T) {
         self.data[y * self.width + x] = v;
     }
@@ -137,13 +137,13 @@ pub(crate) struct Frame {
 impl Frame {
     /// Metres per pixel.
     #[inline]
-    pub fn m_per_px(&self) -> f64 {
+    pub fn m_per_px(self) -> f64 {
         self.mm_per_px * 1e-3
     }
 
     /// Working pixel coordinates to the phantom frame, metres.
     #[inline]
-    pub fn to_m(&self, a: f64, b: f64) -> Point2<f64> {
+    pub fn to_m(self, a: f64, b: f64) -> Point2<f64> {
         let col = a - self.pad as f64;
         let row = b - self.pad as f64;
         Point2::new(
@@ -154,7 +154,7 @@ impl Frame {
 
     /// Phantom frame (metres) to working pixel coordinates.
     #[inline]
-    pub fn to_px(&self, p: &Point2<f64>) -> [f64; 2] {
+    pub fn to_px(self, p: &Point2<f64>) -> [f64; 2] {
         let s = self.m_per_px();
         [
             p.x / s - 0.5 + self.width as f64 / 2.0 + self.pad as f64,
@@ -164,7 +164,7 @@ impl Frame {
 
     /// Whether working coordinates fall inside the image (not the padding).
     #[inline]
-    pub fn inside_image(&self, a: f64, b: f64) -> bool {
+    pub fn inside_image(self, a: f64, b: f64) -> bool {
         let p = self.pad as f64;
         a >= p - 0.5
             && b >= p - 0.5

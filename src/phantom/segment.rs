@@ -264,14 +264,13 @@ pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<u
     let mut areas = vec![0usize];
     let mut labels = vec![0u32; w * h];
     for y in 0..h {
-        for r in row_start[y]..row_start[y + 1] {
-            let root = find(&mut parent, r as u32) as usize;
+        for (k, &(x0, x1)) in runs[row_start[y]..row_start[y + 1]].iter().enumerate() {
+            let root = find(&mut parent, (row_start[y] + k) as u32) as usize;
             if id[root] == 0 {
                 id[root] = areas.len() as u32;
                 areas.push(0);
             }
             let l = id[root];
-            let (x0, x1) = runs[r];
             areas[l as usize] += (x1 - x0) as usize;
             labels[y * w + x0 as usize..y * w + x1 as usize].fill(l);
         }

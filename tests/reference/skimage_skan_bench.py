@@ -4,7 +4,7 @@ skan skeleton graph (the figure BENCHMARKS.md compares magplan's extractor with)
     pip install scikit-image skan
     python3 tests/reference/skimage_skan_bench.py [phantoms/serpentine.png]
 
-Measures, on one thread, thresholding (Otsu), skeletonize, and skan's Skeleton graph +
+Measures thread CPU time (time.thread_time, like the Rust bench), on one thread, thresholding (Otsu), skeletonize, and skan's Skeleton graph +
 summarize, i.e. image to skeleton graph (no sub-pixel refinement, no walls). Also counts
 the skeleton's end points, to show the spurs the noisy photo leaves.
 """
@@ -20,10 +20,13 @@ from skimage import io, filters, morphology  # noqa: E402
 from skan import Skeleton, summarize  # noqa: E402
 
 
-def pipeline(gray):
+def lumen(gray):
     mask = gray > filters.threshold_otsu(gray)
-    if mask.mean() > 0.5:
-        mask = ~mask
+    return ~mask if mask.mean() > 0.5 else mask
+
+
+def pipeline(gray):
+    mask = lumen(gray)
     skel = morphology.skeletonize(mask)
     graph = Skeleton(skel)
     summary = summarize(graph, separator="_")
@@ -33,9 +36,9 @@ def pipeline(gray):
 def best_of(fn, n=15):
     times = []
     for _ in range(n):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.thread_time() - t0)
     times.sort()
     return times[len(times) // 2], times[0]
 
@@ -50,10 +53,9 @@ def main():
         ends = int((summary["branch_type"] == 1).sum() * 1 + (summary["branch_type"] == 0).sum() * 2)
         print(f"{path}: {gray.shape[1]}x{gray.shape[0]} px: median {median * 1e3:.1f} ms "
               f"(best {best * 1e3:.1f} ms), {len(summary)} branches, ~{ends} free ends")
-        t0 = time.perf_counter()
-        for _ in range(10):
-            morphology.skeletonize(gray > filters.threshold_otsu(gray))
-        print(f"  skeletonize alone: {(time.perf_counter() - t0) / 10 * 1e3:.1f} ms")
+        mask = lumen(gray)
+        median, _ = best_of(lambda: morphology.skeletonize(mask))
+        print(f"  skeletonize alone: median {median * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

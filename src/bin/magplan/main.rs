@@ -10,8 +10,6 @@ mod shape;
 
 use clap::{Parser, Subcommand};
 
-use exit::Failure;
-
 /// Plans contact-minimising navigation for fully soft continuum magnetic robots.
 #[derive(Debug, Parser)]
 #[command(name = "magplan", version, about, long_about = None)]
