@@ -164,23 +164,8 @@ impl NearestWall {
                         continue;
                     }
                     let p = [x as f64, y as f64];
-                    let mut bd = seg_dist2(p, &walls.segs[best as usize]);
-                    for _ in 0..64 {
-                        let mut moved = false;
-                        for c in walls.links[best as usize] {
-                            if c != NONE {
-                                let dd = seg_dist2(p, &walls.segs[c as usize]);
-                                if dd < bd {
-                                    bd = dd;
-                                    best = c;
-                                    moved = true;
-                                }
-                            }
-                        }
-                        if !moved {
-                            break;
-                        }
-                    }
+                    let bd = seg_dist2(p, &walls.segs[best as usize]);
+                    best = walk_to_nearest(walls, p, best, bd).0;
                     self.nearest[i] = best;
                 }
             }
@@ -221,24 +206,31 @@ impl NearestWall {
         }
         // Walk on along the wall while it gets nearer (inside tight curves the nearest
         // segment of `p` can be a few steps from its neighbours' ones).
-        loop {
-            let mut moved = false;
-            for c in walls.links[best as usize] {
-                if c != NONE {
-                    let dd = seg_dist2(p, &walls.segs[c as usize]);
-                    if dd < bd {
-                        bd = dd;
-                        best = c;
-                        moved = true;
-                    }
+        Some(walk_to_nearest(walls, p, best, bd).1.sqrt())
+    }
+}
+
+/// From segment `best` (squared distance `bd` to `p`), steps along the wall while the
+/// next segment is nearer; returns the segment reached and its squared distance.
+#[inline]
+fn walk_to_nearest(walls: &WallSegments, p: [f64; 2], mut best: u32, mut bd: f64) -> (u32, f64) {
+    for _ in 0..64 {
+        let mut moved = false;
+        for c in walls.links[best as usize] {
+            if c != NONE {
+                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                if dd < bd {
+                    bd = dd;
+                    best = c;
+                    moved = true;
                 }
             }
-            if !moved {
-                break;
-            }
         }
-        Some(bd.sqrt())
+        if !moved {
+            break;
+        }
     }
+    (best, bd)
 }
 
 /// A segment and its neighbours along the wall.
