@@ -134,13 +134,10 @@ impl NearestWall {
                             if s == best || s == NONE {
                                 continue;
                             }
-                            // The neighbour's segment and its wall neighbours.
-                            for c in with_links(walls, s) {
-                                let dd = seg_dist2(p, &walls.segs[c as usize]);
-                                if dd < bd {
-                                    bd = dd;
-                                    best = c;
-                                }
+                            // The neighbour's segment; if it wins, walk on along the wall.
+                            let dd = seg_dist2(p, &walls.segs[s as usize]);
+                            if dd < bd {
+                                (best, bd) = walk_to_nearest(walls, p, s, dd);
                             }
                         }
                         self.nearest[i] = best;
