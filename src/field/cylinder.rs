@@ -49,6 +49,14 @@ pub enum MagnetError {
 /// of the size of the surface. The gradient is exact (forward-mode dual numbers through
 /// the elliptic integrals).
 ///
+/// Accuracy (tests/field_models.rs, against magpylib, the on-axis closed form and a
+/// current-loop quadrature): B to about 1e-15 relative near the magnet; far away the two
+/// end terms cancel and the error grows like 1e-16 (r/a)³ (1e-13 at 50 mm, 1e-12 at
+/// 200 mm from the rig's magnets, 1e-11 on the axis at 100 mm). The gradient is good to
+/// 4e-12 within 25 mm and 1e-9 at 100 mm, including on the cylinder ρ = a beyond the
+/// ends. Cost: about 80 ns per point for B and 210 ns for B and its gradient on one core
+/// (BENCHMARKS.md).
+///
 /// ```
 /// use magplan::field::{CylinderMagnet, FieldSource};
 /// use nalgebra::{Point3, Vector3};
@@ -137,7 +145,7 @@ impl CylinderMagnet {
     /// outside, negative inside.
     pub fn surface_distance(&self, p: &Point3<f64>) -> f64 {
         let q = self.frame.inverse_transform_point(p);
-        let d_rho = q.x.hypot(q.y) - 0.5 * self.diameter;
+        let d_rho = (q.x * q.x + q.y * q.y).sqrt() - 0.5 * self.diameter;
         let d_z = q.z.abs() - 0.5 * self.length;
         d_rho.max(0.0).hypot(d_z.max(0.0)) + d_rho.max(d_z).min(0.0)
     }
@@ -190,7 +198,7 @@ impl LocalFieldSource for CylinderMagnet {
 
     #[inline]
     fn local_field(&self, p: &Point3<f64>) -> Vector3<f64> {
-        let rho = p.x.hypot(p.y);
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
         match self.cylindrical(rho, p.z) {
             Some((g, bz)) => Vector3::new(g * p.x, g * p.y, bz),
             None => Vector3::zeros(),
@@ -199,7 +207,7 @@ impl LocalFieldSource for CylinderMagnet {
 
     #[inline]
     fn local_field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
-        let rho = p.x.hypot(p.y);
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
         let Some((g, bz)) = self.cylindrical(Dual2::var(rho, 0), Dual2::var(p.z, 1)) else {
             return FieldSample::zero();
         };
@@ -231,7 +239,7 @@ impl LocalFieldSource for CylinderMagnet {
         let a = 0.5 * self.diameter;
         let b = 0.5 * self.length;
         let tol = SURFACE_TOLERANCE * a.max(b);
-        let d_rho = p.x.hypot(p.y) - a;
+        let d_rho = (p.x * p.x + p.y * p.y).sqrt() - a;
         let d_z = p.z.abs() - b;
         let on_side = d_rho.abs() <= tol && d_z <= tol;
         let on_face = d_z.abs() <= tol && d_rho <= tol;
@@ -313,6 +321,16 @@ mod tests {
         assert!((inside.z - outside.z - 1.42).abs() < 1e-6, "jump = B_r");
         assert!((at.z - 0.5 * (inside.z + outside.z)).abs() < 1e-6);
         assert!(!m.is_valid_at(&Point3::new(1.75e-3, 0.0, 1e-3)));
+        for p in [
+            Point3::new(1.75e-3, 0.0, 1e-3),
+            Point3::new(0.5e-3, 0.2e-3, 3.5e-3),
+        ] {
+            let s = m.field_and_gradient(&p);
+            assert!(
+                s.b.iter().chain(s.gradient.iter()).all(|v| v.is_finite()),
+                "{p:?}"
+            );
+        }
         assert!(m.is_valid_at(&Point3::new(1.76e-3, 0.0, 1e-3)));
     }
 

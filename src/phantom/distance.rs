@@ -1,0 +1,306 @@
+//! Fast distance to the walls: every pixel of the lumen (and a band around it) stores its
+//! nearest wall segment, and a query takes the exact distance to the segments stored at
+//! the four surrounding pixels and their neighbours along the wall. Where those include
+//! the true nearest segment (everywhere but at sharp wall corners and within a few
+//! pixels of the centre of a round feature, where it can be up to 0.1 px long) the
+//! answer is the exact polyline distance, ridges included.
+//!
+//! The nearest segments come from a vector-propagation distance transform (Danielsson
+//! 1980) with exact segment distances: seeds at the cells the wall crosses, raster
+//! sweeps over the band only. A Felzenszwalb-Huttenlocher transform of the whole padded
+//! raster gives the same seeds but costs about 30 ms on a 1200 x 1200 phantom, most of
+//! the extraction budget, for pixels far from the lumen that the planner never asks
+//! about; queries there fall back to the exact BVH query.
+
+use super::raster::Grid;
+use super::walls::WallSegments;
+
+/// Nearest-wall field in working pixel coordinates.
+pub(crate) struct NearestWall {
+    width: usize,
+    height: usize,
+    nearest: Vec<u32>,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// Squared distance from `p` to segment `s`.
+#[inline]
+pub(crate) fn seg_dist2(p: [f64; 2], s: &[f64; 4]) -> f64 {
+    let (dx, dy) = (s[2] - s[0], s[3] - s[1]);
+    let (px, py) = (p[0] - s[0], p[1] - s[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        ((px * dx + py * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (ex, ey) = (px - t * dx, py - t * dy);
+    ex * ex + ey * ey
+}
+
+impl NearestWall {
+    /// Builds the field for `walls` on the pixels where `band` holds (the lumen and a
+    /// few pixels around it); other pixels have no entry and queries there fall back to
+    /// the caller's exact query.
+    pub fn new(walls: &WallSegments, band: &Grid<u8>) -> NearestWall {
+        let (w, h) = (walls.width, walls.height);
+        // Band pixels as runs per row.
+        let runs: Vec<Vec<(usize, usize)>> = (0..h)
+            .map(|y| {
+                let row = &band.data[y * w..(y + 1) * w];
+                let mut out = Vec::new();
+                let mut x = 0;
+                while x < w {
+                    if row[x] != 0 {
+                        let x0 = x;
+                        while x < w && row[x] != 0 {
+                            x += 1;
+                        }
+                        out.push((x0, x));
+                    } else {
+                        x += 1;
+                    }
+                }
+                out
+            })
+            .collect();
+        // Seeds: band pixels at a corner of a cell that holds wall segments.
+        let mut nearest = vec![NONE; w * h];
+        for (y, row) in runs.iter().enumerate() {
+            for &(x0, x1) in row {
+                for x in x0..x1 {
+                    let cells = [
+                        (x.wrapping_sub(1), y.wrapping_sub(1)),
+                        (x, y.wrapping_sub(1)),
+                        (x.wrapping_sub(1), y),
+                        (x, y),
+                    ];
+                    let cands = cells
+                        .into_iter()
+                        .filter(|&(cx, cy)| cx < w && cy < h)
+                        .flat_map(|(cx, cy)| {
+                            walls.cell_start[cy * w + cx]..walls.cell_start[cy * w + cx + 1]
+                        });
+                    nearest[y * w + x] = best_of(walls, [x as f64, y as f64], cands);
+                }
+            }
+        }
+        let mut field = NearestWall {
+            width: w,
+            height: h,
+            nearest,
+        };
+        // Two forward/backward rounds carry the seeds' segments across the lumen.
+        field.propagate(walls, &runs);
+        field.propagate(walls, &runs);
+        field.descend(walls, &runs);
+        field
+    }
+
+    /// Two raster sweeps over the band that offer each pixel its neighbours' segments
+    /// (and their wall neighbours), fixing pixels the seed grid put on the wrong side of
+    /// a ridge.
+    fn propagate(&mut self, walls: &WallSegments, runs: &[Vec<(usize, usize)>]) {
+        let (w, h) = (self.width as isize, self.height as isize);
+        let fwd: [(isize, isize); 4] = [(-1, 0), (-1, -1), (0, -1), (1, -1)];
+        for pass in 0..2 {
+            let sign = if pass == 0 { 1 } else { -1 };
+            for yi in 0..h {
+                let y = if pass == 0 { yi } else { h - 1 - yi };
+                let row = &runs[y as usize];
+                for k in 0..row.len() {
+                    let (x0, x1) = if pass == 0 {
+                        row[k]
+                    } else {
+                        row[row.len() - 1 - k]
+                    };
+                    for xi in x0..x1 {
+                        let x = if pass == 0 { xi } else { x0 + x1 - 1 - xi } as isize;
+                        let i = (y * w + x) as usize;
+                        let p = [x as f64, y as f64];
+                        let mut best = self.nearest[i];
+                        let mut bd = if best == NONE {
+                            f64::INFINITY
+                        } else {
+                            seg_dist2(p, &walls.segs[best as usize])
+                        };
+                        for &(dx, dy) in &fwd {
+                            let (nx, ny) = (x + sign * dx, y + sign * dy);
+                            if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                                continue;
+                            }
+                            let s = self.nearest[(ny * w + nx) as usize];
+                            if s == best || s == NONE {
+                                continue;
+                            }
+                            // The neighbour's segment; if it wins, walk on along the wall.
+                            let dd = seg_dist2(p, &walls.segs[s as usize]);
+                            if dd < bd {
+                                (best, bd) = walk_to_nearest(walls, p, s, dd);
+                            }
+                        }
+                        self.nearest[i] = best;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Moves each pixel's segment along the wall while that brings it nearer: the
+    /// propagation can stop at a segment a few steps from the nearest one where much of
+    /// the wall is almost equally near (inside a bend or a round feature).
+    fn descend(&mut self, walls: &WallSegments, runs: &[Vec<(usize, usize)>]) {
+        let w = self.width;
+        for (y, row) in runs.iter().enumerate() {
+            for &(x0, x1) in row {
+                for x in x0..x1 {
+                    let i = y * w + x;
+                    let mut best = self.nearest[i];
+                    if best == NONE {
+                        continue;
+                    }
+                    let p = [x as f64, y as f64];
+                    let bd = seg_dist2(p, &walls.segs[best as usize]);
+                    best = walk_to_nearest(walls, p, best, bd).0;
+                    self.nearest[i] = best;
+                }
+            }
+        }
+    }
+
+    /// Unsigned distance (pixels) from `p` (working pixel coordinates) to the walls, or
+    /// `None` outside the band the field covers.
+    #[inline]
+    pub fn distance_px(&self, walls: &WallSegments, p: [f64; 2]) -> Option<f64> {
+        if !(p[0] >= 0.0 && p[1] >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (p[0] as usize, p[1] as usize);
+        if x0 + 1 >= self.width || y0 + 1 >= self.height {
+            return None;
+        }
+        let mut bd = f64::INFINITY;
+        let mut best = NONE;
+        let i = y0 * self.width + x0;
+        let mut last = NONE;
+        for j in [i, i + 1, i + self.width, i + self.width + 1] {
+            let s = self.nearest[j];
+            if s == NONE {
+                return None;
+            }
+            if s == last {
+                continue;
+            }
+            last = s;
+            for c in with_links(walls, s) {
+                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                if dd < bd {
+                    bd = dd;
+                    best = c;
+                }
+            }
+        }
+        // Walk on along the wall while it gets nearer (inside tight curves the nearest
+        // segment of `p` can be a few steps from its neighbours' ones).
+        Some(walk_to_nearest(walls, p, best, bd).1.sqrt())
+    }
+}
+
+/// From segment `best` (squared distance `bd` to `p`), steps along the wall while the
+/// next segment is nearer; returns the segment reached and its squared distance.
+#[inline]
+fn walk_to_nearest(walls: &WallSegments, p: [f64; 2], mut best: u32, mut bd: f64) -> (u32, f64) {
+    for _ in 0..64 {
+        let mut moved = false;
+        for c in walls.links[best as usize] {
+            if c != NONE {
+                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                if dd < bd {
+                    bd = dd;
+                    best = c;
+                    moved = true;
+                }
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    (best, bd)
+}
+
+/// A segment and its neighbours along the wall.
+#[inline]
+fn with_links(walls: &WallSegments, s: u32) -> impl Iterator<Item = u32> + '_ {
+    let l = if s == NONE {
+        [NONE; 2]
+    } else {
+        walls.links[s as usize]
+    };
+    [s, l[0], l[1]].into_iter().filter(|&c| c != NONE)
+}
+
+fn best_of(walls: &WallSegments, p: [f64; 2], candidates: impl Iterator<Item = u32>) -> u32 {
+    let mut best = NONE;
+    let mut bd = f64::INFINITY;
+    for s in candidates {
+        let dd = seg_dist2(p, &walls.segs[s as usize]);
+        if dd < bd {
+            bd = dd;
+            best = s;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phantom::walls::marching_squares;
+
+    #[test]
+    fn nearest_segment_field_matches_brute_force_in_the_band() {
+        // Two discs whose walls make ridges in every direction.
+        let (w, h) = (70usize, 50usize);
+        let mut g = Grid::new(w, h, 0f32);
+        for y in 0..h {
+            for x in 0..w {
+                let d1 = (x as f64 - 22.0).hypot(y as f64 - 24.3) - 14.2;
+                let d2 = (x as f64 - 47.5).hypot(y as f64 - 26.0) - 11.7;
+                g.data[y * w + x] = (0.5 - d1.min(d2) / 2.0).clamp(0.0, 1.0) as f32;
+            }
+        }
+        let walls = marching_squares(&g);
+        let band = Grid {
+            width: w,
+            height: h,
+            data: vec![1u8; w * h],
+        };
+        let field = NearestWall::new(&walls, &band);
+        let mut rng = crate::phantom::synthetic::SplitMix(4);
+        let mut worst = 0.0f64;
+        for _ in 0..5000 {
+            let p = [2.0 + 65.0 * rng.uniform(), 2.0 + 45.0 * rng.uniform()];
+            let brute = walls
+                .segs
+                .iter()
+                .map(|s| seg_dist2(p, s))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            let fast = field.distance_px(&walls, p).unwrap();
+            // Never shorter than the truth; longer by at most 0.1 px, and that only near a
+            // disc's centre, where the whole wall is nearly equally near.
+            assert!(
+                fast >= brute - 1e-12 && fast - brute < 0.1,
+                "at {p:?}: {fast} vs {brute}"
+            );
+            if (p[0] - 22.0).hypot(p[1] - 24.3) > 6.0 && (p[0] - 47.5).hypot(p[1] - 26.0) > 6.0 {
+                worst = worst.max(fast - brute);
+            }
+        }
+        // Beyond 6 px of the centres: to rounding, or a hair more where the chords of the
+        // marching-squares wall make the distance along it not quite unimodal.
+        assert!(worst < 1e-3, "away from the disc centres: {worst} px");
+    }
+}
