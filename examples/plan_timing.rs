@@ -28,26 +28,52 @@ impl Progress for Print {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let path = args.next().unwrap_or_else(|| "phantoms/serpentine.png".into());
+    let path = args
+        .next()
+        .unwrap_or_else(|| "phantoms/serpentine.png".into());
     let strategies: Vec<Strategy> = args.map(|s| s.parse().unwrap()).collect();
-    let strategies = if strategies.is_empty() { Strategy::ALL.to_vec() } else { strategies };
-    let phantom = Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
+    let strategies = if strategies.is_empty() {
+        Strategy::ALL.to_vec()
+    } else {
+        strategies
+    };
+    let phantom =
+        Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
     println!("| strategy | steps | mean min wall mm | worst mm | ideal mm | time s |");
     println!("|---|---|---|---|---|---|");
     for strategy in strategies {
-        let settings = PlanSettings { strategy, ..PlanSettings::default() };
-        let p = plan(&phantom, &robot, &rig, &settings, &Print(Instant::now(), AtomicU64::new(0))).expect("plan");
+        let settings = PlanSettings {
+            strategy,
+            ..PlanSettings::default()
+        };
+        let p = plan(
+            &phantom,
+            &robot,
+            &rig,
+            &settings,
+            &Print(Instant::now(), AtomicU64::new(0)),
+        )
+        .expect("plan");
         for s in &p.steps {
             eprintln!(
                 "  step {:?} coarse {:.2} refined {:.2} final {:.2} mm, {} magnets, em {:.1} mT",
-                s.range, s.coarse_score * 1e3, s.refined_score * 1e3, s.min_clearance * 1e3, s.condition.magnets.len(), s.condition.em.norm() * 1e3
+                s.range,
+                s.coarse_score * 1e3,
+                s.refined_score * 1e3,
+                s.min_clearance * 1e3,
+                s.condition.magnets.len(),
+                s.condition.em.norm() * 1e3
             );
         }
         eprintln!("  stages: {:?}", p.stage_times_s);
         println!(
             "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.1} |",
-            p.steps.len(), p.mean_min_clearance() * 1e3, p.worst_min_clearance() * 1e3, p.ideal_mean_min_clearance() * 1e3, p.planning_time_s
+            p.steps.len(),
+            p.mean_min_clearance() * 1e3,
+            p.worst_min_clearance() * 1e3,
+            p.ideal_mean_min_clearance() * 1e3,
+            p.planning_time_s
         );
     }
 }

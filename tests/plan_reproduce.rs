@@ -23,14 +23,27 @@ fn write_phantom(dir: &Path) -> std::path::PathBuf {
         0.0,
         &[
             Piece::Straight(18.0),
-            Piece::Arc { radius_mm: 20.0, turn_deg: 35.0 },
+            Piece::Arc {
+                radius_mm: 20.0,
+                turn_deg: 35.0,
+            },
             Piece::Straight(8.0),
-            Piece::Arc { radius_mm: 20.0, turn_deg: -35.0 },
-            Piece::Straight(30.0),
+            Piece::Arc {
+                radius_mm: 20.0,
+                turn_deg: -35.0,
+            },
+            Piece::Straight(45.0),
         ],
         3.0,
     );
-    let img = SyntheticPhantom { width_px: 800, height_px: 500, mm_per_px: 0.1, tubes: vec![tube], lumen_bright: true }.render();
+    let img = SyntheticPhantom {
+        width_px: 800,
+        height_px: 500,
+        mm_per_px: 0.1,
+        tubes: vec![tube],
+        lumen_bright: true,
+    }
+    .render();
     let path = dir.join("s.png");
     img.save(&path).unwrap();
     path
@@ -44,8 +57,19 @@ fn quick(strategy: Strategy) -> PlanSettings {
         anchor_every: 8,
         window: 8,
         breakpoint_every: 4,
-        seeds: GridSeedSettings { radii: vec![0.02, 0.03], bearings: 6, directions: 4, em_fields: vec![0.003], em_directions: 4, keep: 2, extend: 1 },
-        refine: magplan::plan::refine::RefineSettings { max_iterations: 2, ..Default::default() },
+        seeds: GridSeedSettings {
+            radii: vec![0.02, 0.03],
+            bearings: 6,
+            directions: 4,
+            em_fields: vec![0.003],
+            em_directions: 4,
+            keep: 2,
+            extend: 1,
+        },
+        refine: magplan::plan::refine::RefineSettings {
+            max_iterations: 2,
+            ..Default::default()
+        },
         ..PlanSettings::default()
     }
 }
@@ -66,35 +90,94 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
         path_length: phantom.centerline().length(),
     };
     let path = dir.path().join("plan.json");
-    to_plan_file(&planned, &info, &robot, &rig).write(&path).unwrap();
+    to_plan_file(&planned, &info, &robot, &rig)
+        .write(&path)
+        .unwrap();
     drop(phantom);
 
     // From here on only plan.json is used.
     let file = PlanFile::read(&path).unwrap();
     let robot: Robot = serde_json::from_value(file.robot.clone()).unwrap();
-    let phantom = Phantom::load(Path::new(&file.phantom.image), &PhantomOverrides { mm_per_px: Some(file.phantom.mm_per_px), ..Default::default() }).unwrap();
+    let phantom = Phantom::load(
+        Path::new(&file.phantom.image),
+        &PhantomOverrides {
+            mm_per_px: Some(file.phantom.mm_per_px),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(!file.steps.is_empty() && file.steps.len() <= 4);
     let mut checked = 0;
     for step in &file.steps {
-        let sources_json = serde_json::json!({ "magnets": step.magnets, "em_field_mT": step.em_field_mt });
-        let sources = SourcesSpec::from_json(&sources_json.to_string()).unwrap().to_sources(FieldModel::Exact).unwrap();
+        let sources_json =
+            serde_json::json!({ "magnets": step.magnets, "em_field_mT": step.em_field_mt });
+        let sources = SourcesSpec::from_json(&sources_json.to_string())
+            .unwrap()
+            .to_sources(FieldModel::Exact)
+            .unwrap();
         let sources = sources.with_electromagnet_region(rig_center(&file), rig_radius(&file));
-        let worst = step.samples.iter().map(|s| s.min_wall_distance_mm).fold(f64::INFINITY, f64::min);
+        let worst = step
+            .samples
+            .iter()
+            .map(|s| s.min_wall_distance_mm)
+            .fold(f64::INFINITY, f64::min);
         assert_eq!(worst, step.min_wall_distance_mm);
         for s in step.samples.iter().step_by(3) {
             let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
-            let base = BasePose::new(Point2::new(s.base_mm[0] * 1e-3, s.base_mm[1] * 1e-3), s.base_heading_deg.to_radians());
+            let base = BasePose::new(
+                Point2::new(s.base_mm[0] * 1e-3, s.base_mm[1] * 1e-3),
+                s.base_heading_deg.to_radians(),
+            );
             // Start from the reported shape's angles: the solver must stay there.
-            let pts: Vec<Point2<f64>> = s.centerline_mm.iter().map(|p| Point2::new(p[0] * 1e-3, p[1] * 1e-3)).collect();
-            let angles: Vec<f64> = pts.windows(2).map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x)).collect();
+            let pts: Vec<Point2<f64>> = s
+                .centerline_mm
+                .iter()
+                .map(|p| Point2::new(p[0] * 1e-3, p[1] * 1e-3))
+                .collect();
+            let angles: Vec<f64> = pts
+                .windows(2)
+                .map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x))
+                .collect();
             let unwrapped = unwrap(&angles, base.heading_rad);
-            let eq = solve(&RodProblem { robot: &free, base, field: &sources }, &SolverSettings::default(), Start::Angles(&unwrapped));
-            assert!(eq.converged, "step {} sample {} did not converge", step.index, s.insertion_mm);
+            let eq = solve(
+                &RodProblem {
+                    robot: &free,
+                    base,
+                    field: &sources,
+                },
+                &SolverSettings::default(),
+                Start::Angles(&unwrapped),
+            );
+            assert!(
+                eq.converged,
+                "step {} sample {} did not converge",
+                step.index, s.insertion_mm
+            );
             assert_eq!(eq.centerline.len(), pts.len());
-            let dev = eq.centerline.iter().zip(&pts).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
-            assert!(dev * 1e3 <= 0.05, "step {} at {} mm: shape differs by {} mm", step.index, s.insertion_mm, dev * 1e3);
-            let wall = eq.centerline.iter().map(|p| phantom.wall_distance(p)).fold(f64::INFINITY, f64::min) * 1e3;
-            assert!((wall - s.min_wall_distance_mm).abs() <= 0.05, "wall distance {wall} vs {}", s.min_wall_distance_mm);
+            let dev = eq
+                .centerline
+                .iter()
+                .zip(&pts)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max);
+            assert!(
+                dev * 1e3 <= 0.05,
+                "step {} at {} mm: shape differs by {} mm",
+                step.index,
+                s.insertion_mm,
+                dev * 1e3
+            );
+            let wall = eq
+                .centerline
+                .iter()
+                .map(|p| phantom.wall_distance(p))
+                .fold(f64::INFINITY, f64::min)
+                * 1e3;
+            assert!(
+                (wall - s.min_wall_distance_mm).abs() <= 0.05,
+                "wall distance {wall} vs {}",
+                s.min_wall_distance_mm
+            );
             // And the spacing promise of SPEC §6.
             assert!(pts.windows(2).all(|w| (w[1] - w[0]).norm() <= 1e-3 + 1e-12));
             checked += 1;
@@ -102,13 +185,22 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     }
     assert!(checked >= 5, "{checked}");
     // The summary is the steps' own numbers.
-    let mean = file.steps.iter().map(|s| s.min_wall_distance_mm).sum::<f64>() / file.steps.len() as f64;
+    let mean = file
+        .steps
+        .iter()
+        .map(|s| s.min_wall_distance_mm)
+        .sum::<f64>()
+        / file.steps.len() as f64;
     assert!((mean - file.summary.mean_min_wall_distance_mm).abs() < 1e-9);
 }
 
 fn rig_center(file: &PlanFile) -> nalgebra::Point3<f64> {
     let c = &file.rig["electromagnet"]["center_mm"];
-    nalgebra::Point3::new(c[0].as_f64().unwrap() * 1e-3, c[1].as_f64().unwrap() * 1e-3, c[2].as_f64().unwrap() * 1e-3)
+    nalgebra::Point3::new(
+        c[0].as_f64().unwrap() * 1e-3,
+        c[1].as_f64().unwrap() * 1e-3,
+        c[2].as_f64().unwrap() * 1e-3,
+    )
 }
 
 fn rig_radius(file: &PlanFile) -> f64 {
@@ -119,7 +211,8 @@ fn unwrap(a: &[f64], from: f64) -> Vec<f64> {
     let mut prev = from;
     a.iter()
         .map(|&x| {
-            let d = (x - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let d = (x - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
             prev += d;
             prev
         })
@@ -129,14 +222,35 @@ fn unwrap(a: &[f64], from: f64) -> Vec<f64> {
 #[test]
 fn a_lumen_narrower_than_the_robot_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let tube = Tube::from_pieces([-43.0, 0.0], 0.0, &[Piece::Straight(86.0)], 0.2);
-    let img = SyntheticPhantom { width_px: 800, height_px: 300, mm_per_px: 0.1, tubes: vec![tube], lumen_bright: true }.render();
+    let tube = Tube::from_pieces([-43.0, 0.0], 0.0, &[Piece::Straight(86.0)], 0.5);
+    let img = SyntheticPhantom {
+        width_px: 800,
+        height_px: 300,
+        mm_per_px: 0.1,
+        tubes: vec![tube],
+        lumen_bright: true,
+    }
+    .render();
     let image = dir.path().join("thin.png");
     img.save(&image).unwrap();
     let Ok(phantom) = Phantom::load(&image, &PhantomOverrides::default()) else {
         return; // the phantom stage already refuses it: also a clear error
     };
-    let err = plan(&phantom, &Robot::default(), &Rig::default(), &quick(Strategy::Pm1), &NoProgress).unwrap_err();
+    let narrowest = phantom.centerline().half_width().iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(narrowest < 1.25e-3, "the test lumen is {} mm wide", 2e3 * narrowest);
+    // A 2.5 mm robot in the 1.5 mm lumen.
+    let mut robot = Robot::default();
+    for s in &mut robot.sections {
+        s.diameter_mm = 2.5;
+    }
+    let err = plan(
+        &phantom,
+        &robot,
+        &Rig::default(),
+        &quick(Strategy::Pm1),
+        &NoProgress,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("narrower than the robot"), "{err}");
 }
 
@@ -149,6 +263,13 @@ fn a_rig_that_cannot_reach_is_refused() {
     for a in &mut rig.arms {
         a.reach_mm = [0.0, 50.0];
     }
-    let err = plan(&phantom, &Robot::default(), &rig, &quick(Strategy::Pm2), &NoProgress).unwrap_err();
+    let err = plan(
+        &phantom,
+        &Robot::default(),
+        &rig,
+        &quick(Strategy::Pm2),
+        &NoProgress,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("reaches"), "{err}");
 }

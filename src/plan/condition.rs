@@ -95,7 +95,8 @@ impl PlacedMagnet {
 
     /// The magnet's body, for the gap check.
     pub fn body(&self, arm: &Arm) -> Cylinder {
-        arm.magnet.body(self.center, Unit::new_normalize(self.direction()))
+        arm.magnet
+            .body(self.center, Unit::new_normalize(self.direction()))
     }
 }
 
@@ -124,7 +125,9 @@ impl Condition {
             .iter()
             .map(|m| m.cylinder(&rig.arms[m.arm]))
             .collect();
-        let em: UniformField = rig.electromagnet.field(Vector3::new(self.em.x, self.em.y, 0.0));
+        let em: UniformField = rig
+            .electromagnet
+            .field(Vector3::new(self.em.x, self.em.y, 0.0));
         Sources::new(magnets, em, model)
     }
 
@@ -250,8 +253,16 @@ mod tests {
         let rig = Rig::default();
         let c = Condition {
             magnets: vec![
-                PlacedMagnet { arm: 0, center: Point3::new(0.01, -0.02, 0.0), angle: 0.7 },
-                PlacedMagnet { arm: 1, center: Point3::new(-0.03, 0.005, 0.0), angle: -1.0 },
+                PlacedMagnet {
+                    arm: 0,
+                    center: Point3::new(0.01, -0.02, 0.0),
+                    angle: 0.7,
+                },
+                PlacedMagnet {
+                    arm: 1,
+                    center: Point3::new(-0.03, 0.005, 0.0),
+                    angle: -1.0,
+                },
             ],
             em: Vector2::new(2e-3, -1e-3),
         };

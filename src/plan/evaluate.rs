@@ -7,7 +7,9 @@ use super::condition::Condition;
 use super::insertion::{InsertionModel, Lumen, SamplePose};
 use crate::field::{FieldModel, Sources};
 use crate::rig::Rig;
-use crate::rod::{BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve_discrete};
+use crate::rod::{
+    BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve_discrete,
+};
 
 /// One predicted equilibrium and what it means for the plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,11 +51,16 @@ pub struct Evaluator<'a> {
     pub solver: SolverSettings,
     /// Magnet field model.
     pub model: FieldModel,
+    /// Gap kept beyond the rig's minimum while searching, m (keeps magnets where the
+    /// cheap dipole model the search uses is accurate; 0 for the reported pass).
+    pub extra_gap: f64,
 }
 
 impl std::fmt::Debug for Evaluator<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Evaluator").field("insertion", &self.insertion).finish_non_exhaustive()
+        f.debug_struct("Evaluator")
+            .field("insertion", &self.insertion)
+            .finish_non_exhaustive()
     }
 }
 
@@ -82,7 +89,8 @@ impl<'a> Evaluator<'a> {
             .iter()
             .map(|s| {
                 let h = c.heading_at((pose.base_s + s).min(c.length()));
-                let d = (h - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                let d = (h - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
                 prev += d;
                 prev
             })
@@ -90,7 +98,13 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Solves one equilibrium and measures it. `start = None` starts centred.
-    pub fn sample(&self, cond: &Condition, sources: &Sources, pose: &SamplePose, start: Option<&Equilibrium>) -> SampleState {
+    pub fn sample(
+        &self,
+        cond: &Condition,
+        sources: &Sources,
+        pose: &SamplePose,
+        start: Option<&Equilibrium>,
+    ) -> SampleState {
         let (free, rod) = self.rod(pose);
         let problem = RodProblem {
             robot: &free,
@@ -109,7 +123,11 @@ impl<'a> Evaluator<'a> {
 
     /// Clearance, gap and EM-sphere facts of an equilibrium.
     pub fn measure(&self, cond: &Condition, pose: &SamplePose, eq: Equilibrium) -> SampleState {
-        let node_clearance: Vec<f64> = eq.centerline.iter().map(|p| self.lumen.wall_distance(p)).collect();
+        let node_clearance: Vec<f64> = eq
+            .centerline
+            .iter()
+            .map(|p| self.lumen.wall_distance(p))
+            .collect();
         let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
@@ -125,7 +143,10 @@ impl<'a> Evaluator<'a> {
 
     /// The robot's radius at its tip, m.
     pub fn robot_radius(&self) -> f64 {
-        self.robot.sections.last().map_or(0.0, |s| s.diameter_mm * 0.5e-3)
+        self.robot
+            .sections
+            .last()
+            .map_or(0.0, |s| s.diameter_mm * 0.5e-3)
     }
 
     /// Smallest magnet-robot surface distance minus the minimum gap, m, over the free part
@@ -137,7 +158,9 @@ impl<'a> Evaluator<'a> {
         let c = self.lumen.centerline();
         let body_from = (pose.base_s - 0.04).max(0.0);
         let n = ((pose.base_s - body_from) / 1e-3).ceil() as usize;
-        let body: Vec<Point2<f64>> = (0..n).map(|i| c.point_at(body_from + i as f64 * 1e-3)).collect();
+        let body: Vec<Point2<f64>> = (0..n)
+            .map(|i| c.point_at(body_from + i as f64 * 1e-3))
+            .collect();
         let mut g = f64::INFINITY;
         for m in &cond.magnets {
             let body_cyl = m.body(&self.rig.arms[m.arm]);
@@ -146,14 +169,19 @@ impl<'a> Evaluator<'a> {
                 .min(self.rig.gap_margin(&body_cyl, &body));
         }
         // The gap is to the robot's skin: its radius off the centerline.
-        g - self.robot_radius()
+        g - self.robot_radius() - self.extra_gap
     }
 
     /// [`Evaluator::run`] with the walls' say: the rod model has no contact, so where the
     /// continued equilibrium would cross a wall (negative clearance), which the real walls
     /// forbid, the equilibrium reached from the centred shape is taken if it lies deeper in
     /// the lumen.
-    pub fn run_in_lumen(&self, cond: &Condition, poses: &[SamplePose], first: Option<&Equilibrium>) -> Vec<SampleState> {
+    pub fn run_in_lumen(
+        &self,
+        cond: &Condition,
+        poses: &[SamplePose],
+        first: Option<&Equilibrium>,
+    ) -> Vec<SampleState> {
         let sources = cond.sources(self.rig, self.model);
         let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
         for pose in poses {
@@ -172,7 +200,12 @@ impl<'a> Evaluator<'a> {
 
     /// Equilibria at `poses` in insertion order under one condition, each warm-started from
     /// the one before (continuation along the insertion); the first from `first` or centred.
-    pub fn run(&self, cond: &Condition, poses: &[SamplePose], first: Option<&Equilibrium>) -> Vec<SampleState> {
+    pub fn run(
+        &self,
+        cond: &Condition,
+        poses: &[SamplePose],
+        first: Option<&Equilibrium>,
+    ) -> Vec<SampleState> {
         let sources = cond.sources(self.rig, self.model);
         let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
         for pose in poses {

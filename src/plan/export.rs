@@ -3,7 +3,10 @@
 use nalgebra::Point2;
 
 use super::planner::Plan;
-use crate::report::{PLAN_FORMAT, PlanFile, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary, PlanTransition};
+use crate::report::{
+    PLAN_FORMAT, PlanFile, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
+    PlanTransition,
+};
 use crate::rig::Rig;
 use crate::rod::Robot;
 use crate::shape::describe;
@@ -44,7 +47,11 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                     let d = m.direction();
                     PlanMagnet {
                         arm: arm.name.clone(),
-                        center_mm: [m_to_mm(m.center.x), m_to_mm(m.center.y), m_to_mm(m.center.z)],
+                        center_mm: [
+                            m_to_mm(m.center.x),
+                            m_to_mm(m.center.y),
+                            m_to_mm(m.center.z),
+                        ],
                         direction: [d.x, d.y, d.z],
                         diameter_mm: arm.magnet.diameter_mm,
                         length_mm: arm.magnet.length_mm,
@@ -57,7 +64,11 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                 .iter()
                 .map(|s| {
                     let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
-                        Ok(d) => (d.tip_angle_rad.to_degrees(), d.tda_rad.to_degrees(), d.class.number()),
+                        Ok(d) => (
+                            d.tip_angle_rad.to_degrees(),
+                            d.tda_rad.to_degrees(),
+                            d.class.number(),
+                        ),
                         Err(_) => (f64::NAN, f64::NAN, 10),
                     };
                     PlanSample {
@@ -77,9 +88,16 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                 .collect();
             PlanStep {
                 index: k + 1,
-                insertion_mm: [m_to_mm(plan.depths[step.range.0]), m_to_mm(plan.depths[step.range.1])],
+                insertion_mm: [
+                    m_to_mm(plan.depths[step.range.0]),
+                    m_to_mm(plan.depths[step.range.1]),
+                ],
                 magnets,
-                em_field_mt: [t_to_mt(step.condition.em.x), t_to_mt(step.condition.em.y), 0.0],
+                em_field_mt: [
+                    t_to_mt(step.condition.em.x),
+                    t_to_mt(step.condition.em.y),
+                    0.0,
+                ],
                 samples,
                 min_wall_distance_mm: m_to_mm(step.min_clearance),
                 transition: step.transition.as_ref().map(|t| PlanTransition {

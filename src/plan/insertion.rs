@@ -79,7 +79,9 @@ impl InsertionModel {
     pub fn depths(&self, start: f64, max_spacing: f64) -> Vec<f64> {
         let span = (self.path_length - start).max(0.0);
         let n = (span / max_spacing).ceil().max(1.0) as usize;
-        (0..=n).map(|i| start + span * i as f64 / n as f64).collect()
+        (0..=n)
+            .map(|i| start + span * i as f64 / n as f64)
+            .collect()
     }
 }
 
@@ -103,7 +105,11 @@ pub fn distal_magnetised_length(robot: &Robot) -> f64 {
 
 /// The centred ("ideal") free part: the centerline from `base_s` to `base_s + ℓ`, at most
 /// `spacing` apart.
-pub fn centred_free_part(centerline: &Centerline, pose: &SamplePose, spacing: f64) -> Vec<Point2<f64>> {
+pub fn centred_free_part(
+    centerline: &Centerline,
+    pose: &SamplePose,
+    spacing: f64,
+) -> Vec<Point2<f64>> {
     let n = (pose.free_length / spacing).ceil().max(1.0) as usize;
     (0..=n)
         .map(|i| centerline.point_at(pose.base_s + pose.free_length * i as f64 / n as f64))
@@ -144,7 +150,10 @@ mod tests {
         let p = m.pose(&c, 0.03);
         assert!((p.free_length - 0.025).abs() < 1e-15);
         assert!((p.heading - 0.25).abs() < 2e-3, "{}", p.heading);
-        assert!((p.base - Point2::new(0.02 * 0.25f64.sin(), 0.02 * (1.0 - 0.25f64.cos()))).norm() < 1e-6);
+        assert!(
+            (p.base - Point2::new(0.02 * 0.25f64.sin(), 0.02 * (1.0 - 0.25f64.cos()))).norm()
+                < 1e-6
+        );
     }
 
     #[test]

@@ -53,8 +53,14 @@ pub struct PlanSettings {
     pub final_solver: SolverSettings,
     /// Refinement.
     pub refine: RefineSettings,
+    /// The short refinement of each anchor's best seed.
+    pub anchor_refine: RefineSettings,
+    /// Samples either side of an anchor in that refinement.
+    pub anchor_refine_half_window: usize,
     /// Transitions.
     pub transition: TransitionSettings,
+    /// Gap kept beyond the rig's minimum during search and refinement, m.
+    pub search_extra_gap: f64,
     /// Margin inside the electromagnet sphere required of the centred free part before
     /// the electromagnet is considered for a step, m.
     pub em_margin: f64,
@@ -63,7 +69,10 @@ pub struct PlanSettings {
 impl Default for PlanSettings {
     fn default() -> Self {
         let solver = |h: f64, tol: f64| SolverSettings {
-            discretisation: Discretisation { max_element_length_m: h, min_elements: 4 },
+            discretisation: Discretisation {
+                max_element_length_m: h,
+                min_elements: 4,
+            },
             tolerance_rad: tol,
             ..SolverSettings::default()
         };
@@ -76,16 +85,33 @@ impl Default for PlanSettings {
             anchor_every: 4,
             window: 12,
             seeds: GridSeedSettings::default(),
-            coarse_solver: SolverSettings { continuation: false, max_iterations: 40, ..solver(2e-3, 1e-7) },
+            coarse_solver: SolverSettings {
+                continuation: false,
+                max_iterations: 40,
+                ..solver(2e-3, 1e-7)
+            },
             coarse_model: FieldModel::Dipole,
-            refine_solver: SolverSettings { max_iterations: 60, ..solver(1e-3, 1e-8) },
+            refine_solver: SolverSettings {
+                max_iterations: 60,
+                ..solver(1e-3, 1e-8)
+            },
             refine_model: FieldModel::Dipole,
             // No load-stepping restart from the straight rod: that would leave the robot's
             // branch; a warm start that fails to converge is reported as such.
-            final_solver: SolverSettings { continuation: false, ..SolverSettings::default() },
+            final_solver: SolverSettings {
+                continuation: false,
+                max_iterations: 40,
+                ..SolverSettings::default()
+            },
             refine: RefineSettings::default(),
+            anchor_refine: RefineSettings {
+                max_iterations: 3,
+                ..RefineSettings::default()
+            },
+            anchor_refine_half_window: 3,
             transition: TransitionSettings::default(),
             em_margin: 1e-3,
+            search_extra_gap: 6e-3,
         }
     }
 }
@@ -136,12 +162,19 @@ impl Plan {
 
     /// Worst per-step minimum wall distance, m.
     pub fn worst_min_clearance(&self) -> f64 {
-        self.steps.iter().map(|s| s.min_clearance).fold(f64::INFINITY, f64::min)
+        self.steps
+            .iter()
+            .map(|s| s.min_clearance)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The mean if the robot lay on the centerline, m.
     pub fn ideal_mean_min_clearance(&self) -> f64 {
-        self.steps.iter().map(|s| s.ideal_min_clearance).sum::<f64>() / self.steps.len().max(1) as f64
+        self.steps
+            .iter()
+            .map(|s| s.ideal_min_clearance)
+            .sum::<f64>()
+            / self.steps.len().max(1) as f64
     }
 }
 
@@ -161,7 +194,9 @@ pub enum PlanError {
         robot_mm: f64,
     },
     /// The path is too short to plan.
-    #[error("the path from entry to target is only {length_mm:.1} mm long; choose an entry and target at least {min_mm:.1} mm apart along the lumen")]
+    #[error(
+        "the path from entry to target is only {length_mm:.1} mm long; choose an entry and target at least {min_mm:.1} mm apart along the lumen"
+    )]
     PathTooShort {
         /// Path length, mm.
         length_mm: f64,
@@ -169,7 +204,9 @@ pub enum PlanError {
         min_mm: f64,
     },
     /// The strategy needs more arms than the rig has.
-    #[error("strategy {strategy} needs {needed} arm(s) but the rig has {have}; add arms to the rig or choose another --strategy")]
+    #[error(
+        "strategy {strategy} needs {needed} arm(s) but the rig has {have}; add arms to the rig or choose another --strategy"
+    )]
     TooFewArms {
         /// Strategy.
         strategy: String,
@@ -179,7 +216,9 @@ pub enum PlanError {
         have: usize,
     },
     /// No arm reaches any useful place near the path.
-    #[error("no arm of the rig reaches within {radius_mm:.0} mm of the path: check the arms' base_mm and reach_mm in the rig file")]
+    #[error(
+        "no arm of the rig reaches within {radius_mm:.0} mm of the path: check the arms' base_mm and reach_mm in the rig file"
+    )]
     RigCannotReach {
         /// Search radius used, mm.
         radius_mm: f64,
@@ -210,9 +249,18 @@ impl Progress for NoProgress {
 }
 
 /// Checks the input before any work (bad input is an error, not a poor plan).
-pub fn check_input(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings) -> Result<(), PlanError> {
+pub fn check_input(
+    lumen: &dyn Lumen,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+) -> Result<(), PlanError> {
     let c = lumen.centerline();
-    let robot_d = robot.sections.iter().map(|s| s.diameter_mm).fold(0.0, f64::max);
+    let robot_d = robot
+        .sections
+        .iter()
+        .map(|s| s.diameter_mm)
+        .fold(0.0, f64::max);
     let (mut w, mut at) = (f64::INFINITY, 0.0);
     for (s, hw) in c.s().iter().zip(c.half_width()) {
         if 2.0 * hw < w {
@@ -221,15 +269,26 @@ pub fn check_input(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanS
         }
     }
     if w * 1e3 < robot_d {
-        return Err(PlanError::LumenTooNarrow { width_mm: w * 1e3, at_mm: at * 1e3, robot_mm: robot_d });
+        return Err(PlanError::LumenTooNarrow {
+            width_mm: w * 1e3,
+            at_mm: at * 1e3,
+            robot_mm: robot_d,
+        });
     }
     let min = settings.start_depth + 2.0 * settings.sample_spacing;
     if c.length() < min {
-        return Err(PlanError::PathTooShort { length_mm: c.length() * 1e3, min_mm: min * 1e3 });
+        return Err(PlanError::PathTooShort {
+            length_mm: c.length() * 1e3,
+            min_mm: min * 1e3,
+        });
     }
     let needed = settings.strategy.magnets();
     if rig.arms.len() < needed {
-        return Err(PlanError::TooFewArms { strategy: settings.strategy.to_string(), needed, have: rig.arms.len() });
+        return Err(PlanError::TooFewArms {
+            strategy: settings.strategy.to_string(),
+            needed,
+            have: rig.arms.len(),
+        });
     }
     if settings.strategy == Strategy::Em && rig.electromagnet.max_field_mt <= 0.0 {
         return Err(PlanError::NoElectromagnet);
@@ -259,7 +318,9 @@ struct PoolScores {
 
 impl PoolScores {
     fn idx(&self, sample: usize) -> usize {
-        self.breakpoints.binary_search(&sample).expect("a breakpoint")
+        self.breakpoints
+            .binary_search(&sample)
+            .expect("a breakpoint")
     }
     fn get(&self, iv: Interval) -> Option<(f64, usize)> {
         let b = self.breakpoints.len();
@@ -280,13 +341,31 @@ impl StepScores for PoolScores {
 }
 
 /// Plans the insertion through `lumen`.
-pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings, progress: &dyn Progress) -> Result<Plan, PlanError> {
+pub fn plan(
+    lumen: &dyn Lumen,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+    progress: &dyn Progress,
+) -> Result<Plan, PlanError> {
     let t0 = Instant::now();
     check_input(lumen, robot, rig, settings)?;
     let c = lumen.centerline();
     let insertion = InsertionModel::new(robot, c);
-    let evaluator = |solver: SolverSettings, model: FieldModel| Evaluator { robot, rig, lumen, insertion, solver, model };
-    let coarse = evaluator(settings.coarse_solver, settings.coarse_model);
+    let evaluator = |solver: SolverSettings, model: FieldModel, extra_gap: f64| Evaluator {
+        robot,
+        rig,
+        lumen,
+        insertion,
+        solver,
+        model,
+        extra_gap,
+    };
+    let coarse = evaluator(
+        settings.coarse_solver,
+        settings.coarse_model,
+        settings.search_extra_gap,
+    );
     let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
     let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
     let n = poses.len();
@@ -296,14 +375,20 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
         .map(|p| {
             settings.strategy.uses_em()
                 && em.max_field_mt > 0.0
-                && centred_free_part(c, p, 1e-3)
-                    .iter()
-                    .all(|q| (nalgebra::Point3::new(q.x, q.y, 0.0) - em.center()).norm() <= em.radius() - settings.em_margin)
+                && centred_free_part(c, p, 1e-3).iter().all(|q| {
+                    (nalgebra::Point3::new(q.x, q.y, 0.0) - em.center()).norm()
+                        <= em.radius() - settings.em_margin
+                })
         })
         .collect();
     let ideal: Vec<f64> = poses
         .iter()
-        .map(|p| centred_free_part(c, p, 0.5e-3).iter().map(|q| lumen.wall_distance(q)).fold(f64::INFINITY, f64::min))
+        .map(|p| {
+            centred_free_part(c, p, 0.5e-3)
+                .iter()
+                .map(|q| lumen.wall_distance(q))
+                .fold(f64::INFINITY, f64::min)
+        })
         .collect();
 
     // 1. Seeds at anchors.
@@ -318,30 +403,56 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
         lap = Instant::now();
     };
     progress.stage("global search", anchors.len() as u64);
-    let seeder = GridSeeder { settings: settings.seeds.clone() };
+    let seeder = GridSeeder {
+        settings: settings.seeds.clone(),
+    };
+    let search_refine_ev = evaluator(
+        settings.refine_solver,
+        settings.refine_model,
+        settings.search_extra_gap,
+    );
     let seeds: Vec<Vec<Condition>> = anchors
         .par_iter()
         .map(|&a| {
             let s = seeder.seeds(&coarse, settings.strategy, &poses[a], em_ok[a]);
+            let mut out: Vec<Condition> = s.into_iter().map(|c| c.condition).collect();
+            // A short refinement of the best seed around its anchor, so the segmentation
+            // sees what a step there can reach, not only the grid's best.
+            if let Some(best) = out.first() {
+                let lo = a.saturating_sub(settings.anchor_refine_half_window);
+                let hi = (a + settings.anchor_refine_half_window).min(n - 1);
+                let allowed = em_ok[lo..=hi].iter().all(|&x| x);
+                let r = refine(
+                    &search_refine_ev,
+                    best,
+                    &poses[lo..=hi],
+                    allowed,
+                    &settings.anchor_refine,
+                );
+                if r.min_clearance > r.seed_min_clearance {
+                    out.push(r.condition);
+                }
+            }
             progress.tick();
-            s.into_iter().map(|c| c.condition).collect()
+            out
         })
         .collect();
 
     // 2. Each seed over a window of samples (continuation along the insertion).
-    let jobs: Vec<(usize, Condition)> = anchors
+    let mut jobs: Vec<(usize, Condition)> = anchors
         .iter()
         .zip(seeds)
         .flat_map(|(&a, cs)| cs.into_iter().map(move |c| (a, c)))
         .collect();
+    // No sources at all, over the whole insertion: every stretch has a fallback.
+    jobs.push((usize::MAX, Condition::none()));
     mark("global search");
     progress.stage("segmentation", jobs.len() as u64);
     let w = settings.window;
     let rows: Vec<Vec<f64>> = jobs
         .par_iter()
         .map(|(a, cond)| {
-            let lo = a.saturating_sub(w);
-            let hi = (a + w).min(n - 1);
+            let (lo, hi) = if *a == usize::MAX { (0, n - 1) } else { (a.saturating_sub(w), (a + w).min(n - 1)) };
             let states = coarse.run(cond, &poses[lo..=hi], None);
             let mut row = vec![f64::NEG_INFINITY; n];
             for (k, s) in states.iter().enumerate() {
@@ -381,17 +492,28 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
             }
         }
     }
-    let scores = PoolScores { breakpoints: breakpoints.clone(), best, pool };
+    let scores = PoolScores {
+        breakpoints: breakpoints.clone(),
+        best,
+        pool,
+    };
     let seg = segment(
         &scores,
         &breakpoints,
-        &SegmentSettings { max_steps: settings.max_steps, ..SegmentSettings::default() },
+        &SegmentSettings {
+            max_steps: settings.max_steps,
+            ..SegmentSettings::default()
+        },
     )?;
 
     mark("segmentation");
     // 4. Refine each step.
     progress.stage("refinement", seg.steps.len() as u64);
-    let fine_ev = evaluator(settings.refine_solver, settings.refine_model);
+    let fine_ev = evaluator(
+        settings.refine_solver,
+        settings.refine_model,
+        settings.search_extra_gap,
+    );
     let refined: Vec<(Condition, f64, f64, bool)> = seg
         .steps
         .par_iter()
@@ -399,7 +521,13 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
             let (score, ci) = scores.get(*iv).expect("chosen steps have scores");
             let seed = &scores.pool[ci];
             let allowed = em_ok[iv.start..=iv.end].iter().all(|&x| x);
-            let r = refine(&fine_ev, seed, &poses[iv.start..=iv.end], allowed, &settings.refine);
+            let r = refine(
+                &fine_ev,
+                seed,
+                &poses[iv.start..=iv.end],
+                allowed,
+                &settings.refine,
+            );
             progress.tick();
             (r.condition, score, r.min_clearance, allowed)
         })
@@ -408,7 +536,7 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
     mark("refinement");
     // 5. The final pass: the robot's real branch through every step and transition.
     progress.stage("final pass", seg.steps.len() as u64);
-    let fin = evaluator(settings.final_solver, FieldModel::Exact);
+    let fin = evaluator(settings.final_solver, FieldModel::Exact, 0.0);
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
     for (iv, (cond, coarse_score, refined_score, allowed)) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
@@ -416,21 +544,34 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
             None => fin.run_in_lumen(&cond, range, None),
             Some(prev) => {
                 // The magnets move at the previous step's last depth (simulated at the
-                // refinement's fidelity); this step goes on from wherever the robot ends up.
+                // search's fidelity, for speed); this step goes on from wherever the robot ends up.
                 let start = prev.samples.last().expect("a step has samples");
-                let tr = simulate(&fine_ev, &prev.condition, &cond, &range[0], start, &settings.transition);
+                let tr = simulate(
+                    &coarse,
+                    &prev.condition,
+                    &cond,
+                    &range[0],
+                    start,
+                    &settings.transition,
+                );
                 let v = fin.run_in_lumen(&cond, range, Some(&tr.end.eq));
                 prev.transition = Some(tr);
                 v
             }
         };
-        let min_clearance = samples.iter().map(|s| s.clearance).fold(f64::INFINITY, f64::min);
+        let min_clearance = samples
+            .iter()
+            .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min);
         steps.push(PlannedStep {
             range: (iv.start, iv.end),
             condition: cond,
             samples,
             min_clearance,
-            ideal_min_clearance: ideal[iv.start..=iv.end].iter().copied().fold(f64::INFINITY, f64::min),
+            ideal_min_clearance: ideal[iv.start..=iv.end]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
             coarse_score,
             refined_score,
             em_allowed: allowed,
@@ -439,5 +580,11 @@ pub fn plan(lumen: &dyn Lumen, robot: &Robot, rig: &Rig, settings: &PlanSettings
         progress.tick();
     }
     mark("final pass");
-    Ok(Plan { strategy: settings.strategy, steps, depths, planning_time_s: t0.elapsed().as_secs_f64(), stage_times_s })
+    Ok(Plan {
+        strategy: settings.strategy,
+        steps,
+        depths,
+        planning_time_s: t0.elapsed().as_secs_f64(),
+        stage_times_s,
+    })
 }

@@ -58,7 +58,10 @@ pub struct Refined {
 /// Minimum clearance of a step's samples, −∞ if any is infeasible.
 pub fn step_score(samples: &[SampleState], cond: &Condition, em_allowed: bool) -> f64 {
     if samples.iter().all(|s| feasible(s, cond, em_allowed)) {
-        samples.iter().map(|s| s.clearance).fold(f64::INFINITY, f64::min)
+        samples
+            .iter()
+            .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min)
     } else {
         f64::NEG_INFINITY
     }
@@ -76,15 +79,34 @@ fn critical_nodes(s: &SampleState, count: usize) -> Vec<usize> {
 }
 
 /// Samples under `cond`, each warm-started from the matching sample of `from`.
-fn resolve(ev: &Evaluator, cond: &Condition, poses: &[SamplePose], from: &[SampleState]) -> Vec<SampleState> {
+fn resolve(
+    ev: &Evaluator,
+    cond: &Condition,
+    poses: &[SamplePose],
+    from: &[SampleState],
+) -> Vec<SampleState> {
     let sources = cond.sources(ev.rig, ev.model);
-    poses.iter().zip(from).map(|(p, f)| ev.sample(cond, &sources, p, Some(&f.eq))).collect()
+    poses
+        .iter()
+        .zip(from)
+        .map(|(p, f)| ev.sample(cond, &sources, p, Some(&f.eq)))
+        .collect()
 }
 
 /// Refines `seed` over the samples at `poses`. `em_allowed` says whether the electromagnet
 /// may be on in this step (the whole free part inside its sphere).
-pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed: bool, settings: &RefineSettings) -> Refined {
-    let params = Parametrisation::for_condition(seed, ev.rig, em_allowed && ev.rig.electromagnet.max_field_mt > 0.0);
+pub fn refine(
+    ev: &Evaluator,
+    seed: &Condition,
+    poses: &[SamplePose],
+    em_allowed: bool,
+    settings: &RefineSettings,
+) -> Refined {
+    let params = Parametrisation::for_condition(
+        seed,
+        ev.rig,
+        em_allowed && ev.rig.electromagnet.max_field_mt > 0.0,
+    );
     let list = params.parameters();
     let scales = params.scales();
     let mut cond = seed.clone();
@@ -98,7 +120,14 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
     let mut iterations = 0;
     let mut accepted = 0;
     if best == f64::NEG_INFINITY || list.is_empty() {
-        return Refined { condition: cond, samples, min_clearance: best, seed_min_clearance: seed_min, iterations, accepted };
+        return Refined {
+            condition: cond,
+            samples,
+            min_clearance: best,
+            seed_min_clearance: seed_min,
+            iterations,
+            accepted,
+        };
     }
     while iterations < settings.max_iterations {
         iterations += 1;
@@ -107,10 +136,20 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
         let rows: Vec<(usize, usize)> = samples
             .iter()
             .enumerate()
-            .flat_map(|(k, s)| critical_nodes(s, settings.rows_per_sample).into_iter().map(move |i| (k, i)))
+            .flat_map(|(k, s)| {
+                critical_nodes(s, settings.rows_per_sample)
+                    .into_iter()
+                    .map(move |i| (k, i))
+            })
             .collect();
-        let g: Vec<f64> = rows.iter().map(|&(k, i)| samples[k].node_clearance[i] * 1e3).collect();
-        let gap0 = samples.iter().map(|s| s.gap_margin).fold(f64::INFINITY, f64::min);
+        let g: Vec<f64> = rows
+            .iter()
+            .map(|&(k, i)| samples[k].node_clearance[i] * 1e3)
+            .collect();
+        let gap0 = samples
+            .iter()
+            .map(|s| s.gap_margin)
+            .fold(f64::INFINITY, f64::min);
         let mut jac = vec![vec![0.0; list.len()]; rows.len()];
         let mut gap_grad = vec![0.0; list.len()];
         for (p, (h, _)) in scales.iter().enumerate() {
@@ -119,10 +158,17 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
             let cp = params.apply(&cond, &xp);
             let sp = resolve(ev, &cp, poses, &samples);
             for (r, &(k, i)) in rows.iter().enumerate() {
-                let v = sp[k].node_clearance.get(i).copied().unwrap_or(samples[k].node_clearance[i]);
+                let v = sp[k]
+                    .node_clearance
+                    .get(i)
+                    .copied()
+                    .unwrap_or(samples[k].node_clearance[i]);
                 jac[r][p] = (v - samples[k].node_clearance[i]) * 1e3 / h;
             }
-            let gp = sp.iter().map(|s| s.gap_margin).fold(f64::INFINITY, f64::min);
+            let gp = sp
+                .iter()
+                .map(|s| s.gap_margin)
+                .fold(f64::INFINITY, f64::min);
             if gp.is_finite() && gap0.is_finite() {
                 gap_grad[p] = (gp - gap0) * 1e3 / h;
             }
@@ -138,7 +184,10 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
         };
         if gap0.is_finite() {
             // gap0 + ∇gap·Δ ≥ 0.
-            sub.linear.push(LinearConstraint { a: gap_grad.iter().map(|v| -v).collect(), b: gap0 * 1e3 });
+            sub.linear.push(LinearConstraint {
+                a: gap_grad.iter().map(|v| -v).collect(),
+                b: gap0 * 1e3,
+            });
         }
         for (k, m) in cond.magnets.iter().enumerate() {
             // Reach: lo ≤ |c − base| ≤ hi, linearised in the magnet's x, y (mm).
@@ -154,11 +203,20 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
                     _ => {}
                 }
             }
-            sub.linear.push(LinearConstraint { a: a.clone(), b: (hi - dist) * 1e3 });
-            sub.linear.push(LinearConstraint { a: a.iter().map(|v| -v).collect(), b: (dist - lo) * 1e3 });
+            sub.linear.push(LinearConstraint {
+                a: a.clone(),
+                b: (hi - dist) * 1e3,
+            });
+            sub.linear.push(LinearConstraint {
+                a: a.iter().map(|v| -v).collect(),
+                b: (dist - lo) * 1e3,
+            });
         }
         if params.em_free {
-            let ib = list.iter().position(|p| *p == Parameter::Bx).expect("em parameters");
+            let ib = list
+                .iter()
+                .position(|p| *p == Parameter::Bx)
+                .expect("em parameters");
             sub.norms.push(NormLimit {
                 indices: vec![ib, ib + 1],
                 centre: vec![x[ib], x[ib + 1]],
@@ -189,18 +247,32 @@ pub fn refine(ev: &Evaluator, seed: &Condition, poses: &[SamplePose], em_allowed
         }
         if !improved {
             trust.iter_mut().for_each(|t| *t *= 0.25);
-            if trust.iter().zip(&scales).all(|(t, s)| *t < s.1 * settings.min_trust_fraction) {
+            if trust
+                .iter()
+                .zip(&scales)
+                .all(|(t, s)| *t < s.1 * settings.min_trust_fraction)
+            {
                 break;
             }
         }
     }
-    Refined { condition: cond, samples, min_clearance: best, seed_min_clearance: seed_min, iterations, accepted }
+    Refined {
+        condition: cond,
+        samples,
+        min_clearance: best,
+        seed_min_clearance: seed_min,
+        iterations,
+        accepted,
+    }
 }
 
 /// Pulls a condition back inside hard rig limits the linearisation may overshoot: the
 /// electromagnet magnitude and the allowed orientations.
 pub fn clamp_to_rig(ev: &Evaluator, cond: &mut Condition) {
-    let b = ev.rig.electromagnet.clamp_field(&Vector3::new(cond.em.x, cond.em.y, 0.0));
+    let b = ev
+        .rig
+        .electromagnet
+        .clamp_field(&Vector3::new(cond.em.x, cond.em.y, 0.0));
     cond.em = b.xy();
     for m in &mut cond.magnets {
         m.angle = ev.rig.arms[m.arm].nearest_orientation(m.angle);

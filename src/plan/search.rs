@@ -25,7 +25,13 @@ pub struct Candidate {
 pub trait Seeder: Sync {
     /// The best few conditions for `anchor`, best first. `em_allowed` says whether the
     /// electromagnet may be on there.
-    fn seeds(&self, ev: &Evaluator, strategy: Strategy, anchor: &SamplePose, em_allowed: bool) -> Vec<Candidate>;
+    fn seeds(
+        &self,
+        ev: &Evaluator,
+        strategy: Strategy,
+        anchor: &SamplePose,
+        em_allowed: bool,
+    ) -> Vec<Candidate>;
 }
 
 /// Settings of [`GridSeeder`] (lengths in m, fields in T).
@@ -71,7 +77,13 @@ pub struct GridSeeder {
 
 impl GridSeeder {
     /// Every single-magnet placement for `arm` on the grid around `anchor`.
-    fn placements(&self, rig: &Rig, arm: usize, ev: &Evaluator, anchor: &SamplePose) -> Vec<PlacedMagnet> {
+    fn placements(
+        &self,
+        rig: &Rig,
+        arm: usize,
+        ev: &Evaluator,
+        anchor: &SamplePose,
+    ) -> Vec<PlacedMagnet> {
         let c = ev.lumen.centerline();
         let mid = c.point_at(anchor.base_s + anchor.free_length / 2.0);
         let a = &rig.arms[arm];
@@ -79,15 +91,21 @@ impl GridSeeder {
             Orientations::Discrete(v) => v.iter().map(|d| d.to_radians()).collect(),
             Orientations::Continuous => {
                 let n = self.settings.directions;
-                (0..n).map(|k| std::f64::consts::TAU * k as f64 / n as f64).collect()
+                (0..n)
+                    .map(|k| std::f64::consts::TAU * k as f64 / n as f64)
+                    .collect()
             }
         };
         let mut out = Vec::new();
         for &r in &self.settings.radii {
             for b in 0..self.settings.bearings {
-                let phi = anchor.heading + std::f64::consts::TAU * b as f64 / self.settings.bearings as f64;
-                let center = rig.magnet_center(Point2::new(mid.x + r * phi.cos(), mid.y + r * phi.sin()));
-                if !a.reaches(&center) || ev.lumen.wall_distance(&center.xy()) > -0.5 * a.magnet.length() {
+                let phi = anchor.heading
+                    + std::f64::consts::TAU * b as f64 / self.settings.bearings as f64;
+                let center =
+                    rig.magnet_center(Point2::new(mid.x + r * phi.cos(), mid.y + r * phi.sin()));
+                if !a.reaches(&center)
+                    || ev.lumen.wall_distance(&center.xy()) > -0.5 * a.magnet.length()
+                {
                     continue;
                 }
                 for &angle in &dirs {
@@ -101,10 +119,21 @@ impl GridSeeder {
     fn score(ev: &Evaluator, cond: &Condition, anchor: &SamplePose, em_allowed: bool) -> f64 {
         let sources = cond.sources(ev.rig, ev.model);
         let s: SampleState = ev.sample(cond, &sources, anchor, None);
-        if feasible(&s, cond, em_allowed) { s.clearance } else { f64::NEG_INFINITY }
+        if feasible(&s, cond, em_allowed) {
+            s.clearance
+        } else {
+            f64::NEG_INFINITY
+        }
     }
 
-    fn best(&self, ev: &Evaluator, conds: Vec<Condition>, anchor: &SamplePose, em_allowed: bool, keep: usize) -> Vec<Candidate> {
+    fn best(
+        &self,
+        ev: &Evaluator,
+        conds: Vec<Condition>,
+        anchor: &SamplePose,
+        em_allowed: bool,
+        keep: usize,
+    ) -> Vec<Candidate> {
         let mut scored: Vec<Candidate> = conds
             .into_iter()
             .map(|condition| {
@@ -122,11 +151,19 @@ impl GridSeeder {
 /// Whether an evaluated sample meets the rig limits: a sound equilibrium, the magnet gap,
 /// and the electromagnet only where the whole free part is inside its sphere.
 pub fn feasible(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
-    s.is_sound() && s.gap_margin >= 0.0 && (cond.em == Vector2::zeros() || (em_allowed && s.inside_em))
+    s.is_sound()
+        && s.gap_margin >= 0.0
+        && (cond.em == Vector2::zeros() || (em_allowed && s.inside_em))
 }
 
 impl Seeder for GridSeeder {
-    fn seeds(&self, ev: &Evaluator, strategy: Strategy, anchor: &SamplePose, em_allowed: bool) -> Vec<Candidate> {
+    fn seeds(
+        &self,
+        ev: &Evaluator,
+        strategy: Strategy,
+        anchor: &SamplePose,
+        em_allowed: bool,
+    ) -> Vec<Candidate> {
         let rig = ev.rig;
         let set = &self.settings;
         let mut pool: Vec<Candidate> = vec![Candidate {
@@ -138,7 +175,10 @@ impl Seeder for GridSeeder {
             let mut singles = Vec::new();
             for arm in 0..rig.arms.len().min(2) {
                 for m in self.placements(rig, arm, ev, anchor) {
-                    singles.push(Condition { magnets: vec![m], em: Vector2::zeros() });
+                    singles.push(Condition {
+                        magnets: vec![m],
+                        em: Vector2::zeros(),
+                    });
                 }
             }
             let best1 = self.best(ev, singles, anchor, em_allowed, set.extend.max(set.keep));
@@ -159,7 +199,11 @@ impl Seeder for GridSeeder {
             }
         }
         if strategy.uses_em() && em_allowed {
-            let bases: Vec<Condition> = pool.iter().take(set.extend).map(|c| c.condition.clone()).collect();
+            let bases: Vec<Condition> = pool
+                .iter()
+                .take(set.extend)
+                .map(|c| c.condition.clone())
+                .collect();
             let mut with_em = Vec::new();
             for base in bases {
                 for &b in &set.em_fields {

@@ -72,7 +72,12 @@ pub struct Transition {
 impl Transition {
     /// The move from `from` to `to`.
     pub fn new(from: &Condition, to: &Condition, park_height: f64) -> Self {
-        let mut arms: Vec<usize> = from.magnets.iter().chain(&to.magnets).map(|m| m.arm).collect();
+        let mut arms: Vec<usize> = from
+            .magnets
+            .iter()
+            .chain(&to.magnets)
+            .map(|m| m.arm)
+            .collect();
         arms.sort_unstable();
         arms.dedup();
         let park = |m: &PlacedMagnet| PlacedMagnet {
@@ -92,7 +97,11 @@ impl Transition {
                 }
             })
             .collect();
-        Self { from: from.clone(), to: to.clone(), magnets }
+        Self {
+            from: from.clone(),
+            to: to.clone(),
+            magnets,
+        }
     }
 
     /// Number of independently moving sources: the magnets, then the electromagnet.
@@ -111,7 +120,8 @@ impl Transition {
             if (parked_end && s >= 1.0) || (parked_start && s <= 0.0) {
                 continue;
             }
-            let d = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let d = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
             magnets.push(PlacedMagnet {
                 arm: *arm,
                 center: a.center + (b.center - a.center) * s,
@@ -119,14 +129,18 @@ impl Transition {
             });
         }
         let se = t[self.magnets.len()];
-        Condition { magnets, em: self.from.em + (self.to.em - self.from.em) * se }
+        Condition {
+            magnets,
+            em: self.from.em + (self.to.em - self.from.em) * se,
+        }
     }
 
     /// Increments a mover needs.
     fn increments(&self, k: usize, s: &TransitionSettings) -> usize {
         let n = if k < self.magnets.len() {
             let (_, a, b) = &self.magnets[k];
-            let turn = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let turn = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
             ((b.center - a.center).norm() / s.max_move).max(turn.abs() / s.max_turn)
         } else {
             (self.to.em - self.from.em).norm() / s.max_em_change
@@ -145,7 +159,14 @@ fn max_jump(a: &SampleState, b: &SampleState) -> f64 {
 
 /// Simulates the move along the schedule `ts` (fractions per mover, from all-0 to all-1),
 /// bisecting increments that jump.
-fn follow(ev: &Evaluator, tr: &Transition, pose: &SamplePose, start: &SampleState, ts: &[Vec<f64>], s: &TransitionSettings) -> TransitionResult {
+fn follow(
+    ev: &Evaluator,
+    tr: &Transition,
+    pose: &SamplePose,
+    start: &SampleState,
+    ts: &[Vec<f64>],
+    s: &TransitionSettings,
+) -> TransitionResult {
     let mut prev = start.clone();
     let mut min_clearance = start.clearance;
     let mut jump: f64 = 0.0;
@@ -169,7 +190,11 @@ fn follow(ev: &Evaluator, tr: &Transition, pose: &SamplePose, start: &SampleStat
                 let mut lo = p.clearance;
                 for i in 1..=n {
                     let f = i as f64 / n as f64;
-                    let t: Vec<f64> = w[0].iter().zip(&w[1]).map(|(a, b)| a + (b - a) * f).collect();
+                    let t: Vec<f64> = w[0]
+                        .iter()
+                        .zip(&w[1])
+                        .map(|(a, b)| a + (b - a) * f)
+                        .collect();
                     let q = solve(&t, &p);
                     count += 1;
                     worst = worst.max(max_jump(&p, &q));
@@ -190,16 +215,36 @@ fn follow(ev: &Evaluator, tr: &Transition, pose: &SamplePose, start: &SampleStat
         min_clearance = min_clearance.min(next.clearance);
         prev = next;
     }
-    TransitionResult { min_clearance, max_jump: jump, increments: count, order: None, end: prev, sound }
+    TransitionResult {
+        min_clearance,
+        max_jump: jump,
+        increments: count,
+        order: None,
+        end: prev,
+        sound,
+    }
 }
 
 /// Simulates moving from `from` to `to` with the robot at `pose`, starting in `start`
 /// (the equilibrium under `from`).
-pub fn simulate(ev: &Evaluator, from: &Condition, to: &Condition, pose: &SamplePose, start: &SampleState, s: &TransitionSettings) -> TransitionResult {
+pub fn simulate(
+    ev: &Evaluator,
+    from: &Condition,
+    to: &Condition,
+    pose: &SamplePose,
+    start: &SampleState,
+    s: &TransitionSettings,
+) -> TransitionResult {
     let tr = Transition::new(from, to, s.park_height);
     let m = tr.movers();
-    let together = (0..m).map(|k| tr.increments(k, s)).max().unwrap_or(1).max(1);
-    let schedule: Vec<Vec<f64>> = (0..=together).map(|i| vec![i as f64 / together as f64; m]).collect();
+    let together = (0..m)
+        .map(|k| tr.increments(k, s))
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let schedule: Vec<Vec<f64>> = (0..=together)
+        .map(|i| vec![i as f64 / together as f64; m])
+        .collect();
     let mut best = follow(ev, &tr, pose, start, &schedule, s);
     if best.max_jump <= s.max_jump {
         return best;
@@ -237,11 +282,19 @@ mod tests {
     #[test]
     fn the_mix_runs_from_one_condition_to_the_other() {
         let a = Condition {
-            magnets: vec![PlacedMagnet { arm: 0, center: Point3::new(0.0, 0.02, 0.0), angle: 3.0 }],
+            magnets: vec![PlacedMagnet {
+                arm: 0,
+                center: Point3::new(0.0, 0.02, 0.0),
+                angle: 3.0,
+            }],
             em: Vector2::new(1e-3, 0.0),
         };
         let b = Condition {
-            magnets: vec![PlacedMagnet { arm: 1, center: Point3::new(0.01, -0.02, 0.0), angle: -3.0 }],
+            magnets: vec![PlacedMagnet {
+                arm: 1,
+                center: Point3::new(0.01, -0.02, 0.0),
+                angle: -3.0,
+            }],
             em: Vector2::zeros(),
         };
         let tr = Transition::new(&a, &b, 0.06);
@@ -253,7 +306,17 @@ mod tests {
         assert_eq!(mid.magnets.len(), 2);
         assert!((mid.magnets[0].center.z - 0.03).abs() < 1e-15);
         // Angles turn the short way round (3 → −3 rad crosses π).
-        let c = Transition::new(&a, &Condition { magnets: vec![PlacedMagnet { angle: -3.0, ..a.magnets[0] }], em: a.em }, 0.06);
+        let c = Transition::new(
+            &a,
+            &Condition {
+                magnets: vec![PlacedMagnet {
+                    angle: -3.0,
+                    ..a.magnets[0]
+                }],
+                em: a.em,
+            },
+            0.06,
+        );
         let h = c.at(&[0.5, 0.5]);
         assert!((h.magnets[0].angle - std::f64::consts::PI).abs() < 1e-12);
     }

@@ -8,7 +8,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
-use magplan::report::pictures::{Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture};
+use magplan::report::pictures::{
+    Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
+};
 use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
 use magplan::rig::Rig;
 use magplan::rod::Robot;
@@ -61,7 +63,9 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
     };
     match v.as_slice() {
         [x, y] => Ok([num(x)?, num(y)?]),
-        _ => Err(format!("`{s}` is not X,Y; write two numbers in mm separated by a comma, e.g. -59.9,0")),
+        _ => Err(format!(
+            "`{s}` is not X,Y; write two numbers in mm separated by a comma, e.g. -59.9,0"
+        )),
     }
 }
 
@@ -96,14 +100,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     if let Some(x) = args.mm_per_px {
         if !(x.is_finite() && x > 0.0) {
-            return Err(bad_input(anyhow!("--mm-per-px is {x}; give a positive scale in mm per pixel")));
+            return Err(bad_input(anyhow!(
+                "--mm-per-px is {x}; give a positive scale in mm per pixel"
+            )));
         }
     }
     let image = args.image.clone().unwrap_or_else(default_image);
     let robot = match &args.robot {
         None => Robot::default(),
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
             Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", p.display())))?
         }
     };
@@ -111,9 +118,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
         None => Rig::default(),
         Some(p) => Rig::from_file(p).map_err(bad_input)?,
     };
-    let overrides = PhantomOverrides { mm_per_px: args.mm_per_px, entry_mm: args.entry, target_mm: args.target };
+    let overrides = PhantomOverrides {
+        mm_per_px: args.mm_per_px,
+        entry_mm: args.entry,
+        target_mm: args.target,
+    };
     let phantom = Phantom::load(&image, &overrides).map_err(bad_input)?;
-    let settings = PlanSettings { strategy: args.strategy, max_steps: args.max_steps, ..PlanSettings::default() };
+    let settings = PlanSettings {
+        strategy: args.strategy,
+        max_steps: args.max_steps,
+        ..PlanSettings::default()
+    };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
         .map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
 
@@ -138,27 +153,52 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let file = to_plan_file(&planned, &info, &robot, &rig);
 
     let out = args.out.clone().unwrap_or_else(|| {
-        let stem = image.file_stem().map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
+        let stem = image
+            .file_stem()
+            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
         PathBuf::from("out").join(stem)
     });
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
     write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
-    let gray = image::open(&image).map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?.to_luma8();
-    let backdrop = Backdrop { image: &gray, mm_per_px: phantom.mm_per_px() };
+    let gray = image::open(&image)
+        .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?
+        .to_luma8();
+    let backdrop = Backdrop {
+        image: &gray,
+        mm_per_px: phantom.mm_per_px(),
+    };
     let field_at = |step: &PlanStep, p: [f64; 2]| step_field_mt(&rig, step, p);
     let pics = PictureSettings::default();
-    let ideal: Vec<f64> = planned.steps.iter().map(|s| s.ideal_min_clearance * 1e3).collect();
+    let ideal: Vec<f64> = planned
+        .steps
+        .iter()
+        .map(|s| s.ideal_min_clearance * 1e3)
+        .collect();
     let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
-    write_atomic_bytes(&out.join("overview.png"), &png(overview_picture(&backdrop, &file, &field_at, &pics))?).map_err(internal)?;
-    write_atomic_bytes(&out.join("clearance.png"), &png(clearance_picture(&file, &ideal))?).map_err(internal)?;
+    write_atomic_bytes(
+        &out.join("overview.png"),
+        &png(overview_picture(&backdrop, &file, &field_at, &pics))?,
+    )
+    .map_err(internal)?;
+    write_atomic_bytes(
+        &out.join("clearance.png"),
+        &png(clearance_picture(&file, &ideal))?,
+    )
+    .map_err(internal)?;
     for k in 0..file.steps.len() {
         let name = format!("step_{:02}.png", k + 1);
-        write_atomic_bytes(&out.join(name), &png(step_picture(&backdrop, &file, k, &field_at, &pics))?).map_err(internal)?;
+        write_atomic_bytes(
+            &out.join(name),
+            &png(step_picture(&backdrop, &file, k, &field_at, &pics))?,
+        )
+        .map_err(internal)?;
     }
     // plan.json last: its presence means the whole output is there.
     file.write(&out.join("plan.json")).map_err(internal)?;
 
-    println!("step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  transition_min/jump_mm");
+    println!(
+        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  transition_min/jump_mm"
+    );
     for s in &file.steps {
         let mags: Vec<String> = s
             .magnets
@@ -166,7 +206,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .map(|m| format!("{}({:.0},{:.0})", m.arm, m.center_mm[0], m.center_mm[1]))
             .collect();
         let last = s.samples.last();
-        let tr = s.transition.map_or("-".to_string(), |t| format!("{:.2}/{:.2}", t.min_wall_distance_mm, t.max_jump_mm));
+        let tr = s.transition.map_or("-".to_string(), |t| {
+            format!("{:.2}/{:.2}", t.min_wall_distance_mm, t.max_jump_mm)
+        });
         println!(
             "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {}",
             s.index,
@@ -208,7 +250,11 @@ fn step_field_mt(rig: &Rig, step: &PlanStep, p: [f64; 2]) -> [f64; 2] {
         .iter()
         .filter_map(|m| {
             magplan::field::CylinderMagnet::new(
-                nalgebra::Point3::new(m.center_mm[0] * 1e-3, m.center_mm[1] * 1e-3, m.center_mm[2] * 1e-3),
+                nalgebra::Point3::new(
+                    m.center_mm[0] * 1e-3,
+                    m.center_mm[1] * 1e-3,
+                    m.center_mm[2] * 1e-3,
+                ),
                 nalgebra::Vector3::from(m.direction),
                 m.diameter_mm * 1e-3,
                 m.length_mm * 1e-3,
@@ -217,7 +263,13 @@ fn step_field_mt(rig: &Rig, step: &PlanStep, p: [f64; 2]) -> [f64; 2] {
             .ok()
         })
         .collect();
-    let em = rig.electromagnet.field(nalgebra::Vector3::from(step.em_field_mt) * 1e-3);
-    let b = Sources::new(magnets, em, FieldModel::Exact).field(&nalgebra::Point3::new(p[0] * 1e-3, p[1] * 1e-3, 0.0));
+    let em = rig
+        .electromagnet
+        .field(nalgebra::Vector3::from(step.em_field_mt) * 1e-3);
+    let b = Sources::new(magnets, em, FieldModel::Exact).field(&nalgebra::Point3::new(
+        p[0] * 1e-3,
+        p[1] * 1e-3,
+        0.0,
+    ));
     [b.x * 1e3, b.y * 1e3]
 }
