@@ -236,8 +236,17 @@ fn a_lumen_narrower_than_the_robot_is_refused() {
     let Ok(phantom) = Phantom::load(&image, &PhantomOverrides::default()) else {
         return; // the phantom stage already refuses it: also a clear error
     };
-    let narrowest = phantom.centerline().half_width().iter().copied().fold(f64::INFINITY, f64::min);
-    assert!(narrowest < 1.25e-3, "the test lumen is {} mm wide", 2e3 * narrowest);
+    let narrowest = phantom
+        .centerline()
+        .half_width()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        narrowest < 1.25e-3,
+        "the test lumen is {} mm wide",
+        2e3 * narrowest
+    );
     // A 2.5 mm robot in the 1.5 mm lumen.
     let mut robot = Robot::default();
     for s in &mut robot.sections {

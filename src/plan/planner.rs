@@ -452,7 +452,11 @@ pub fn plan(
     let rows: Vec<Vec<f64>> = jobs
         .par_iter()
         .map(|(a, cond)| {
-            let (lo, hi) = if *a == usize::MAX { (0, n - 1) } else { (a.saturating_sub(w), (a + w).min(n - 1)) };
+            let (lo, hi) = if *a == usize::MAX {
+                (0, n - 1)
+            } else {
+                (a.saturating_sub(w), (a + w).min(n - 1))
+            };
             let states = coarse.run(cond, &poses[lo..=hi], None);
             let mut row = vec![f64::NEG_INFINITY; n];
             for (k, s) in states.iter().enumerate() {
