@@ -3,9 +3,10 @@
 //! through every step and transition and gives the numbers reported.
 //!
 //! Fidelity is staged: the global search and the segmentation use a coarse rod (2 mm
-//! elements), refinement a 1 mm rod, both in the dipole field of the magnets (ten times
-//! cheaper than the exact cylinder, within a few per cent at the distances used), and the
-//! final pass the rod and exact field the plan is checked against (the defaults).
+//! elements) in the dipole field of the magnets (ten times cheaper than the exact
+//! cylinder), refinement a 1 mm rod in the exact field (with the dipole the refined
+//! conditions lost up to several mm of clearance when re-solved exactly), and the final
+//! pass the rod and exact field the plan is checked against (the defaults).
 
 use std::time::Instant;
 
@@ -95,7 +96,7 @@ impl Default for PlanSettings {
                 max_iterations: 60,
                 ..solver(1e-3, 1e-8)
             },
-            refine_model: FieldModel::Dipole,
+            refine_model: FieldModel::Exact,
             // No load-stepping restart from the straight rod: that would leave the robot's
             // branch; a warm start that fails to converge is reported as such.
             final_solver: SolverSettings {

@@ -194,9 +194,9 @@ impl Seeder for GridSeeder {
                     }
                 }
                 pool.extend(self.best(ev, pairs, anchor, em_allowed, set.keep.max(set.extend)));
-            } else {
-                pool.extend(best1);
             }
+            // A strategy with more sources can always leave one out.
+            pool.extend(best1);
         }
         if strategy.uses_em() && em_allowed {
             let bases: Vec<Condition> = pool

@@ -235,6 +235,9 @@ pub fn simulate(
     start: &SampleState,
     s: &TransitionSettings,
 ) -> TransitionResult {
+    // Re-solve the start at this evaluator's discretisation, so jumps compare like nodes.
+    let src = from.sources(ev.rig, ev.model);
+    let start = &ev.sample(from, &src, pose, Some(&start.eq));
     let tr = Transition::new(from, to, s.park_height);
     let m = tr.movers();
     let together = (0..m)

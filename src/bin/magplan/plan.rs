@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 20)]
     max_steps: usize,
     /// Image scale (overrides the sidecar).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
     /// Entry point X,Y in mm (overrides the sidecar).
     #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]

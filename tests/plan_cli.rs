@@ -1,0 +1,53 @@
+//! `magplan plan` on bad input: exit status 2, a message naming the input, no plan.json.
+
+use std::process::Command;
+
+fn run(args: &[&str], out: &std::path::Path) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_magplan"))
+        .arg("plan")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let missing = dir.path().join("missing.png");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec![missing.display().to_string()], "missing.png"),
+        (vec!["--max-steps".into(), "0".into()], "--max-steps"),
+        (vec!["--strategy".into(), "pm3".into()], "pm3"),
+        (vec!["--entry".into(), "1,2,3".into()], "X,Y"),
+        (vec!["--mm-per-px".into(), "-1".into()], "--mm-per-px"),
+    ];
+    for (args, names) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, err) = run(&a, &out);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(names), "{args:?}: {err}");
+        assert!(!out.join("plan.json").exists());
+    }
+}
+
+#[test]
+fn a_rig_file_with_a_bad_value_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.json");
+    std::fs::write(&rig, r#"{"arms": [], "electromagnet": {"max_field_mT": -3, "center_mm": [0,0,0], "radius_mm": 15}}"#).unwrap();
+    let out = dir.path().join("out");
+    let (code, err) = run(&["--rig", rig.to_str().unwrap()], &out);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("rig.json") && err.contains("max_field_mT"),
+        "{err}"
+    );
+    assert!(!out.join("plan.json").exists());
+}
