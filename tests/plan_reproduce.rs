@@ -82,13 +82,7 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     let robot = Robot::default();
     let rig = Rig::default();
     let planned = plan(&phantom, &robot, &rig, &quick(Strategy::Pm2), &NoProgress).unwrap();
-    let info = PhantomInfo {
-        image: image.display().to_string(),
-        mm_per_px: phantom.mm_per_px(),
-        entry: phantom.entry(),
-        target: phantom.target(),
-        path_length: phantom.centerline().length(),
-    };
+    let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let path = dir.path().join("plan.json");
     to_plan_file(&planned, &info, &robot, &rig)
         .write(&path)

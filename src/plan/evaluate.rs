@@ -172,6 +172,17 @@ impl<'a> Evaluator<'a> {
         g - self.robot_radius() - self.extra_gap
     }
 
+    /// Equilibria at `poses` in insertion order under one condition, each warm-started from
+    /// the one before (continuation along the insertion); the first from `first` or centred.
+    pub fn run(
+        &self,
+        cond: &Condition,
+        poses: &[SamplePose],
+        first: Option<&Equilibrium>,
+    ) -> Vec<SampleState> {
+        self.follow(cond, poses, first, false)
+    }
+
     /// [`Evaluator::run`] with the walls' say: the rod model has no contact, so where the
     /// continued equilibrium would cross a wall (negative clearance), which the real walls
     /// forbid, the equilibrium reached from the centred shape is taken if it lies deeper in
@@ -182,35 +193,27 @@ impl<'a> Evaluator<'a> {
         poses: &[SamplePose],
         first: Option<&Equilibrium>,
     ) -> Vec<SampleState> {
-        let sources = cond.sources(self.rig, self.model);
-        let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
-        for pose in poses {
-            let start = out.last().map(|s| &s.eq).or(first);
-            let mut s = self.sample(cond, &sources, pose, start);
-            if s.clearance < 0.0 || !s.is_sound() {
-                let c = self.sample(cond, &sources, pose, None);
-                if c.is_sound() && (c.clearance > s.clearance || !s.is_sound()) {
-                    s = c;
-                }
-            }
-            out.push(s);
-        }
-        out
+        self.follow(cond, poses, first, true)
     }
 
-    /// Equilibria at `poses` in insertion order under one condition, each warm-started from
-    /// the one before (continuation along the insertion); the first from `first` or centred.
-    pub fn run(
+    fn follow(
         &self,
         cond: &Condition,
         poses: &[SamplePose],
         first: Option<&Equilibrium>,
+        walls: bool,
     ) -> Vec<SampleState> {
         let sources = cond.sources(self.rig, self.model);
         let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
         for pose in poses {
             let start = out.last().map(|s| &s.eq).or(first);
-            let s = self.sample(cond, &sources, pose, start);
+            let mut s = self.sample(cond, &sources, pose, start);
+            if walls && (s.clearance < 0.0 || !s.is_sound()) {
+                let c = self.sample(cond, &sources, pose, None);
+                if c.is_sound() && (c.clearance > s.clearance || !s.is_sound()) {
+                    s = c;
+                }
+            }
             out.push(s);
         }
         out

@@ -27,6 +27,19 @@ pub struct PhantomInfo {
     pub path_length: f64,
 }
 
+impl PhantomInfo {
+    /// The facts of a loaded phantom; `image` is the path as the user gave it.
+    pub fn of(phantom: &crate::phantom::Phantom, image: &str) -> Self {
+        Self {
+            image: image.to_string(),
+            mm_per_px: phantom.mm_per_px(),
+            entry: phantom.entry(),
+            target: phantom.target(),
+            path_length: phantom.centerline().length(),
+        }
+    }
+}
+
 fn mm2(p: &Point2<f64>) -> [f64; 2] {
     [m_to_mm(p.x), m_to_mm(p.y)]
 }

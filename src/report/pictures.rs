@@ -302,6 +302,14 @@ fn plan_view(backdrop: &Backdrop, plan: &PlanFile, settings: &PictureSettings) -
     )
 }
 
+/// The view of a plan picture and a blank picture with the phantom painted in.
+fn canvas(backdrop: &Backdrop, plan: &PlanFile, settings: &PictureSettings) -> (View, RgbImage) {
+    let view = plan_view(backdrop, plan, settings);
+    let mut img = view.blank();
+    backdrop.paint(&mut img, &view);
+    (view, img)
+}
+
 fn arrow(field_mt: [f64; 2], settings: &PictureSettings) -> [f64; 2] {
     let mag = field_mt[0].hypot(field_mt[1]);
     if mag == 0.0 {
@@ -319,9 +327,7 @@ pub fn overview_picture(
     field_at: &FieldAt,
     settings: &PictureSettings,
 ) -> RgbImage {
-    let view = plan_view(backdrop, plan, settings);
-    let mut img = view.blank();
-    backdrop.paint(&mut img, &view);
+    let (view, mut img) = canvas(backdrop, plan, settings);
     for (k, step) in plan.steps.iter().enumerate() {
         let col = PALETTE[k % PALETTE.len()];
         if let Some(s) = step.samples.last() {
@@ -374,9 +380,7 @@ pub fn step_picture(
     field_at: &FieldAt,
     settings: &PictureSettings,
 ) -> RgbImage {
-    let view = plan_view(backdrop, plan, settings);
-    let mut img = view.blank();
-    backdrop.paint(&mut img, &view);
+    let (view, mut img) = canvas(backdrop, plan, settings);
     let step = &plan.steps[k];
     let sp = settings.arrow_spacing_mm;
     let (nx, ny) = (

@@ -143,13 +143,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let result = plan(&phantom, &robot, &rig, &settings, &progress);
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
-    let info = PhantomInfo {
-        image: image.display().to_string(),
-        mm_per_px: phantom.mm_per_px(),
-        entry: phantom.entry(),
-        target: phantom.target(),
-        path_length: phantom.centerline().length(),
-    };
+    let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let file = to_plan_file(&planned, &info, &robot, &rig);
 
     let out = args.out.clone().unwrap_or_else(|| {
