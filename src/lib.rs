@@ -13,6 +13,7 @@
 //! | [`database`] | sweeps of achievable shapes and queries over them |
 //! | [`rig`] | arms, magnets and the electromagnet the plan must respect |
 //! | [`plan`] | insertion model, steps and the clearance optimiser |
+//! | [`measure`] | camera frames → measured robot centerline, TDA, class, wall distance |
 //! | [`report`] | plan files, CSV, pictures, full-precision output |
 //!
 //! Inside the library every quantity is SI (m, T, A/m, N, N·m, rad). Files and the
@@ -21,6 +22,7 @@
 
 pub mod database;
 pub mod field;
+pub mod measure;
 pub mod phantom;
 pub mod plan;
 pub mod report;

@@ -1,0 +1,64 @@
+//! How far a measured centerline is from a predicted one.
+
+use nalgebra::Point2;
+
+/// Nearest point of a polyline to `p`: (arc length there, distance, the point).
+pub fn project(polyline: &[Point2<f64>], p: &Point2<f64>) -> (f64, f64, Point2<f64>) {
+    let mut best = (0.0, f64::INFINITY, polyline[0]);
+    let mut s = 0.0;
+    if polyline.len() == 1 {
+        return (0.0, (p - polyline[0]).norm(), polyline[0]);
+    }
+    for w in polyline.windows(2) {
+        let d = w[1] - w[0];
+        let len2 = d.norm_squared();
+        let t = if len2 > 0.0 {
+            ((p - w[0]).dot(&d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = w[0] + d * t;
+        let dist = (p - q).norm();
+        if dist < best.1 {
+            best = (s + t * len2.sqrt(), dist, q);
+        }
+        s += len2.sqrt();
+    }
+    best
+}
+
+/// Deviation of a measured centerline from a predicted one (both base first, m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Deviation {
+    /// Largest distance of a predicted point from the measured centerline, m.
+    pub max: f64,
+    /// Root-mean-square of those distances, m.
+    pub rms: f64,
+    /// Distance between the two tips, m.
+    pub tip: f64,
+}
+
+impl Deviation {
+    /// Compares `measured` with `predicted` point by point of the prediction.
+    ///
+    /// ```
+    /// use magplan::measure::Deviation;
+    /// use nalgebra::Point2;
+    /// let m = [Point2::new(0.0, 0.0), Point2::new(10.0, 0.0)];
+    /// let p = [Point2::new(0.0, 1.0), Point2::new(10.0, 1.0)];
+    /// let d = Deviation::between(&m, &p);
+    /// assert_eq!((d.max, d.rms, d.tip), (1.0, 1.0, 1.0));
+    /// ```
+    pub fn between(measured: &[Point2<f64>], predicted: &[Point2<f64>]) -> Deviation {
+        let d: Vec<f64> = predicted.iter().map(|p| project(measured, p).1).collect();
+        let n = d.len().max(1) as f64;
+        Deviation {
+            max: d.iter().copied().fold(0.0, f64::max),
+            rms: (d.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+            tip: match (measured.last(), predicted.last()) {
+                (Some(a), Some(b)) => (a - b).norm(),
+                _ => f64::NAN,
+            },
+        }
+    }
+}

@@ -1,0 +1,232 @@
+//! Synthetic camera frames of a known robot in a known lumen, rendered independently of
+//! `magplan::measure`: analytic vessel walls, the robot as an anti-aliased 0.6 mm capsule
+//! around a curve integrated from its curvature profile, multiplicative uneven light,
+//! Gaussian blur and Gaussian noise.
+#![allow(dead_code)]
+
+use image::{GrayImage, ImageBuffer, Luma};
+use nalgebra::Point2;
+
+pub const MM: f64 = 1e-3;
+
+/// A piece of a vessel's centerline.
+#[derive(Clone, Copy, Debug)]
+pub enum Piece {
+    /// Segment from a to b (m).
+    Line(Point2<f64>, Point2<f64>),
+}
+
+/// A lumen of constant half-width around straight pieces (walls are offset lines).
+#[derive(Clone, Debug)]
+pub struct Tube {
+    pub pieces: Vec<Piece>,
+    pub half_width: f64,
+}
+
+fn seg_dist(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
+    let d = b - a;
+    let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
+    (p - (a + d * t)).norm()
+}
+
+impl Tube {
+    /// Exact signed distance to the walls (positive inside).
+    pub fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+        let d = self
+            .pieces
+            .iter()
+            .map(|Piece::Line(a, b)| seg_dist(p, a, b))
+            .fold(f64::INFINITY, f64::min);
+        self.half_width - d
+    }
+}
+
+/// A curve integrated from a heading and a curvature profile κ(s) (1/m), fine steps.
+pub fn integrate(
+    start: Point2<f64>,
+    heading: f64,
+    length: f64,
+    kappa: impl Fn(f64) -> f64,
+) -> Vec<Point2<f64>> {
+    let n = (length / (0.005 * MM)).ceil() as usize;
+    let h = length / n as f64;
+    let mut pts = vec![start];
+    let mut theta = heading;
+    let mut p = start;
+    for i in 0..n {
+        // Midpoint rule for θ, exact-enough position step.
+        let s = (i as f64 + 0.5) * h;
+        let th_mid = theta + 0.5 * h * kappa(s);
+        p += nalgebra::Vector2::new(th_mid.cos(), th_mid.sin()) * h;
+        theta += h * kappa(s);
+        pts.push(p);
+    }
+    pts
+}
+
+/// The polyline's point at arc length `s`.
+pub fn point_at(line: &[Point2<f64>], s: f64) -> Point2<f64> {
+    let mut acc = 0.0;
+    for w in line.windows(2) {
+        let h = (w[1] - w[0]).norm();
+        if acc + h >= s {
+            return w[0] + (w[1] - w[0]) * ((s - acc) / h);
+        }
+        acc += h;
+    }
+    *line.last().unwrap()
+}
+
+pub fn length(line: &[Point2<f64>]) -> f64 {
+    line.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// Distance from `p` to a polyline.
+pub fn dist_to(line: &[Point2<f64>], p: &Point2<f64>) -> f64 {
+    line.windows(2)
+        .map(|w| seg_dist(p, &w[0], &w[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// TDA by its definition (SPEC §4): chord from half the free length to the tip, in the
+/// base frame; rad in (−π, π].
+pub fn tda(free: &[Point2<f64>], base_heading: f64) -> f64 {
+    let mid = point_at(free, 0.5 * length(free));
+    let c = free.last().unwrap() - mid;
+    let a = c.y.atan2(c.x) - base_heading;
+    let w = a.sin().atan2(a.cos());
+    if w == -std::f64::consts::PI {
+        std::f64::consts::PI
+    } else {
+        w
+    }
+}
+
+/// How the camera sees the scene.
+#[derive(Clone, Copy, Debug)]
+pub struct Look {
+    pub lumen: f64,
+    pub wall: f64,
+    pub robot: f64,
+    /// Relative light drop from one corner to the other (0 = even).
+    pub light_drop: f64,
+    pub blur_px: f32,
+    pub noise: f64,
+    pub seed: u64,
+}
+
+impl Default for Look {
+    fn default() -> Self {
+        Look {
+            lumen: 215.0,
+            wall: 70.0,
+            robot: 30.0,
+            light_drop: 0.4,
+            blur_px: 1.2,
+            noise: 3.0,
+            seed: 7,
+        }
+    }
+}
+
+/// A scene on a pixel grid (SPEC §2 mapping, written out here on purpose).
+pub struct Scene {
+    pub width: u32,
+    pub height: u32,
+    pub mm_per_px: f64,
+    pub tube: Tube,
+    /// The robot's centerline from outside the image to the tip (m).
+    pub robot: Vec<Point2<f64>>,
+    pub radius: f64,
+}
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        // SplitMix64 → uniform (0, 1).
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 1e-17
+    }
+    fn gauss(&mut self) -> f64 {
+        let (u, v) = (self.next(), self.next());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+impl Scene {
+    pub fn to_m(&self, col: f64, row: f64) -> Point2<f64> {
+        let s = self.mm_per_px * MM;
+        Point2::new(
+            (col + 0.5 - 0.5 * self.width as f64) * s,
+            (0.5 * self.height as f64 - row - 0.5) * s,
+        )
+    }
+
+    /// Distance (m) from each pixel centre to the robot's centerline, within a band.
+    fn robot_distance(&self) -> Vec<f64> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let s = self.mm_per_px * MM;
+        let band = self.radius + 2.0 * s;
+        let mut d = vec![f64::INFINITY; w * h];
+        for seg in self.robot.windows(2) {
+            let lo = seg[0].coords.inf(&seg[1].coords).add_scalar(-band);
+            let hi = seg[0].coords.sup(&seg[1].coords).add_scalar(band);
+            let to_px =
+                |x: f64, y: f64| (x / s + 0.5 * w as f64 - 0.5, 0.5 * h as f64 - 0.5 - y / s);
+            let (c0, r1) = to_px(lo.x, lo.y);
+            let (c1, r0) = to_px(hi.x, hi.y);
+            for r in
+                (r0.floor().max(0.0) as usize)..=(r1.ceil().min(h as f64 - 1.0).max(0.0) as usize)
+            {
+                for c in (c0.floor().max(0.0) as usize)
+                    ..=(c1.ceil().min(w as f64 - 1.0).max(0.0) as usize)
+                {
+                    let p = self.to_m(c as f64, r as f64);
+                    let v = seg_dist(&p, &seg[0], &seg[1]);
+                    let i = r * w + c;
+                    if v < d[i] {
+                        d[i] = v;
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    /// Renders the frame; `with_robot = false` gives the phantom image of the same view.
+    pub fn render(&self, look: &Look, with_robot: bool) -> GrayImage {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let s = self.mm_per_px * MM;
+        let robot = if with_robot {
+            self.robot_distance()
+        } else {
+            vec![f64::INFINITY; w * h]
+        };
+        // Anti-aliasing: coverage of a pixel by a straight edge at signed distance d is
+        // ≈ clamp(0.5 + d/px).
+        let cover = |d: f64| (0.5 + d / s).clamp(0.0, 1.0);
+        let img = ImageBuffer::<Luma<f32>, Vec<f32>>::from_fn(self.width, self.height, |c, r| {
+            let p = self.to_m(c as f64, r as f64);
+            let lumen = cover(self.tube.wall_distance(&p));
+            let base = look.wall + (look.lumen - look.wall) * lumen;
+            let body = cover(self.radius - robot[r as usize * w + c as usize]);
+            let v = base + (look.robot - base) * body;
+            let u = (c as f64 / w as f64 + r as f64 / h as f64) * 0.5;
+            let light = 1.0 - look.light_drop * u * u;
+            Luma([(v * light) as f32])
+        });
+        let img = if look.blur_px > 0.0 {
+            imageproc::filter::gaussian_blur_f32(&img, look.blur_px)
+        } else {
+            img
+        };
+        let mut rng = Rng(look.seed ^ u64::from(with_robot));
+        GrayImage::from_fn(self.width, self.height, |c, r| {
+            let v = f64::from(img.get_pixel(c, r)[0]) + look.noise * rng.gauss();
+            Luma([v.round().clamp(0.0, 255.0) as u8])
+        })
+    }
+}
