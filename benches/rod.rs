@@ -1,7 +1,101 @@
-//! Placeholder until this stage's benchmarks land.
+//! Rod equilibrium of the 25 mm default tip in a two-magnet + electromagnet field: cold
+//! (from straight) and warm (from the equilibrium before a 0.2 mm magnet move), with the
+//! exact cylinder magnets (N50, 3.5 x 7 mm) and with their dipoles.
+use std::hint::black_box;
+
 use criterion::{Criterion, criterion_group, criterion_main};
+use magplan::field::{CylinderMagnet, FieldModel, Sources, UniformField};
+use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+use nalgebra::{Point2, Point3, Vector3};
 
-fn placeholder(_c: &mut Criterion) {}
+/// Magnets at 15-30 mm from the tip's base, out of its reach; 5 mT from the electromagnet.
+fn rig(offset_m: f64, model: FieldModel) -> Sources {
+    let magnet = |c: Point3<f64>, d: Vector3<f64>| {
+        CylinderMagnet::new(c, d, 3.5e-3, 7e-3, 1.42).expect("valid magnet")
+    };
+    Sources::new(
+        vec![
+            magnet(Point3::new(0.012 + offset_m, 0.028, 0.0), -Vector3::y()),
+            magnet(Point3::new(0.030, -0.018, 0.0), Vector3::x()),
+        ],
+        UniformField::everywhere(Vector3::new(0.0, 0.005, 0.0)),
+        model,
+    )
+}
 
-criterion_group!(benches, placeholder);
+fn equilibrium(c: &mut Criterion) {
+    for (name, model) in [
+        ("cylinders", FieldModel::Exact),
+        ("dipoles", FieldModel::Dipole),
+    ] {
+        solve_in(c, name, model);
+    }
+}
+
+fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
+    let tip = Robot::default().free_part(0.025).unwrap();
+    let settings = SolverSettings::default();
+    let base = BasePose::new(Point2::origin(), 0.0);
+    let before = rig(0.0, model);
+    let after = rig(0.0002, model);
+    let prev = solve(
+        &RodProblem {
+            robot: &tip,
+            base,
+            field: &before,
+        },
+        &settings,
+        Start::Straight,
+    );
+    let problem = RodProblem {
+        robot: &tip,
+        base,
+        field: &after,
+    };
+    let cold = solve(&problem, &settings, Start::Straight);
+    let warm = solve(&problem, &settings, Start::Warm(&prev));
+    assert!(cold.converged && cold.stable && warm.converged && warm.stable);
+    eprintln!(
+        "rod bench ({name}): {} elements, cold {} iterations, warm {} iterations",
+        cold.theta.len(),
+        cold.iterations,
+        warm.iterations
+    );
+    c.bench_function(&format!("rod/cold_25mm_tip_2{name}_em"), |b| {
+        b.iter(|| solve(black_box(&problem), &settings, Start::Straight))
+    });
+    c.bench_function(&format!("rod/warm_25mm_tip_2{name}_em"), |b| {
+        b.iter(|| solve(black_box(&problem), &settings, Start::Warm(&prev)))
+    });
+}
+
+/// The parts of one Newton iteration, to see where the time goes.
+fn parts(c: &mut Criterion) {
+    use magplan::rod::{DiscreteRod, Loading};
+    let tip = Robot::default().free_part(0.025).unwrap();
+    let settings = SolverSettings::default();
+    let rod = DiscreteRod::new(&tip, &settings.discretisation);
+    let field = rig(0.0, FieldModel::Exact);
+    let load = Loading {
+        field: &field,
+        base: BasePose::new(Point2::origin(), 0.0),
+        load_scale: 1.0,
+    };
+    let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.01 * j as f64).collect();
+    c.bench_function("rod/part/energy", |b| {
+        b.iter(|| rod.energy(&load, black_box(&theta)))
+    });
+    c.bench_function("rod/part/gradient", |b| {
+        b.iter(|| rod.evaluate(&load, black_box(&theta), None))
+    });
+    c.bench_function("rod/part/gradient_hessian", |b| {
+        b.iter(|| rod.evaluate(&load, black_box(&theta), Some(1e-5)))
+    });
+    let h = rod.evaluate(&load, &theta, Some(1e-5)).hessian;
+    c.bench_function("rod/part/cholesky", |b| {
+        b.iter(|| black_box(&h).clone().cholesky())
+    });
+}
+
+criterion_group!(benches, equilibrium, parts);
 criterion_main!(benches);
