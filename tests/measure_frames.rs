@@ -166,7 +166,7 @@ fn true_min_wall(c: &Case) -> f64 {
 
 fn check(c: &Case, r: &Run, classes: [ShapeClass; 2], with_base: bool, what: &str) {
     let m = &r.m;
-    assert_centerline(&m.centerline, &c.visible, 0.1 * MM, what);
+    assert_centerline(&m.robot.centerline, &c.visible, 0.1 * MM, what);
     let (truth_free, truth_class) = if with_base {
         (&c.free, classes[0])
     } else {
@@ -198,7 +198,7 @@ fn check(c: &Case, r: &Run, classes: [ShapeClass; 2], with_base: bool, what: &st
         d.to_degrees(),
         wall / MM,
         truth / MM,
-        m.body_width / MM,
+        m.robot.body_width / MM,
         m.free.descriptors.pattern()
     );
     assert!(
@@ -208,9 +208,9 @@ fn check(c: &Case, r: &Run, classes: [ShapeClass; 2], with_base: bool, what: &st
         truth / MM
     );
     assert!(
-        (m.body_width - 0.6 * MM).abs() < 0.1 * MM,
+        (m.robot.body_width - 0.6 * MM).abs() < 0.1 * MM,
         "{what}: width {}",
-        m.body_width / MM
+        m.robot.body_width / MM
     );
 }
 

@@ -34,18 +34,26 @@
 pub mod contrast;
 
 mod body;
+mod comparison;
 mod deviation;
+mod picture;
 mod pixels;
 mod polynomial;
+mod predicted;
 mod registration;
+mod report;
 mod ridge;
 mod vessel;
 
+pub use comparison::{Comparison, choose_sample};
 pub use contrast::Background;
 pub use deviation::{Deviation, project};
+pub use picture::picture;
 pub use pixels::PixelFrame;
 pub use polynomial::ArcPolynomial;
+pub use predicted::{PlanPhantom, PlanReadError, PredictedSample, read_plan_step};
 pub use registration::Homography;
+pub use report::{MEASURE_FORMAT, MeasureReport, PolynomialReport, PredictedReport, ReportSources};
 pub use vessel::{FnVessel, Vessel};
 
 use image::GrayImage;
@@ -213,23 +221,32 @@ pub struct FreePart {
     pub raw_tda_rad: f64,
 }
 
-/// Everything measured in one frame.
+/// The robot found in a frame: its sub-pixel centerline and how it looked.
 #[derive(Debug, Clone)]
-pub struct Measurement {
+pub struct TracedRobot {
     /// Sub-pixel centerline, introducer end to tip, phantom frame, m.
     pub centerline: Vec<Point2<f64>>,
     /// Its length, m.
     pub length: f64,
-    /// Median full width at half contrast of the body, m (0.6 mm expected).
+    /// Median full width at half contrast of the body, m (0.6 mm expected; blur widens it).
     pub body_width: f64,
     /// Median contrast on the ridge (0–1).
     pub ridge_contrast: f64,
+    /// Median blur (Gaussian σ) of the body's edges, m.
+    pub edge_blur: f64,
     /// Segmentation threshold used (contrast).
     pub threshold: f64,
     /// Pixels in the robot's component.
     pub area_px: usize,
     /// Whether the centerline starts at the image border (the introducer is outside).
     pub starts_at_border: bool,
+}
+
+/// Everything measured in one frame.
+#[derive(Debug, Clone)]
+pub struct Measurement {
+    /// The robot as traced.
+    pub robot: TracedRobot,
     /// The free part.
     pub free: FreePart,
     /// Wall clearance, when a vessel was given.
@@ -239,7 +256,11 @@ pub struct Measurement {
 impl Measurement {
     /// The measured tip, m.
     pub fn tip(&self) -> Point2<f64> {
-        *self.centerline.last().expect("a measurement has points")
+        *self
+            .robot
+            .centerline
+            .last()
+            .expect("a measurement has points")
     }
 }
 
@@ -300,11 +321,20 @@ fn min_wall(vessel: &dyn Vessel, p: &[Point2<f64>], step: f64) -> (f64, Point2<f
     best
 }
 
-/// Measures the robot in a (registered) frame.
+/// Measures the robot in a (registered) frame: [`trace`], then [`describe_free`].
 pub fn measure(
     input: &MeasureInput<'_>,
     settings: &MeasureSettings,
 ) -> Result<Measurement, MeasureError> {
+    describe_free(trace(input, settings)?, input.base, input.vessel, settings)
+}
+
+/// Finds the robot in the frame and its sub-pixel centerline (`input.base`, or else the
+/// vessel's entry, tells which end is the introducer's).
+pub fn trace(
+    input: &MeasureInput<'_>,
+    settings: &MeasureSettings,
+) -> Result<TracedRobot, MeasureError> {
     let px = input.pixels;
     let frame_size = input.frame.dimensions();
     let body_px = settings.body_diameter / px.m_per_px();
@@ -355,16 +385,35 @@ pub fn measure(
             length_mm: length * 1e3,
         });
     }
-    let starts_at_border = px.border_distance_px(ridge.points[0]) < 1.0;
+    Ok(TracedRobot {
+        starts_at_border: px.border_distance_px(ridge.points[0]) < 1.0,
+        centerline,
+        length,
+        body_width: ridge.width_px * px.m_per_px(),
+        ridge_contrast: ridge.level,
+        edge_blur: ridge.sigma_px * px.m_per_px(),
+        threshold: body.threshold,
+        area_px: body.area_px,
+    })
+}
 
-    let (base_s, base_offset) = match input.base {
+/// The free part from `base` (else from the introducer end): the polynomial fit, TDA, tip
+/// angle and class on it, and the wall clearance against `vessel`.
+pub fn describe_free(
+    robot: TracedRobot,
+    base: Option<Base>,
+    vessel: Option<&dyn Vessel>,
+    settings: &MeasureSettings,
+) -> Result<Measurement, MeasureError> {
+    let centerline = &robot.centerline;
+    let (base_s, base_offset) = match base {
         Some(b) => {
-            let (s, d, _) = project(&centerline, &b.point);
+            let (s, d, _) = project(centerline, &b.point);
             (s, d)
         }
         None => (0.0, 0.0),
     };
-    let free_line = cut_from(&centerline, base_s);
+    let free_line = cut_from(centerline, base_s);
     if polyline_length(&free_line) < 1e-3 {
         return Err(MeasureError::RobotTooShort {
             length_mm: polyline_length(&free_line) * 1e3,
@@ -372,7 +421,7 @@ pub fn measure(
     }
     let polynomial = ArcPolynomial::fit(&free_line, settings.polynomial_degree)?;
     let fitted = polynomial.sample(settings.descriptor_spacing);
-    let (heading, heading_given) = match input.base.and_then(|b| b.heading_rad) {
+    let (heading, heading_given) = match base.and_then(|b| b.heading_rad) {
         Some(h) => (h, true),
         None => {
             let start = take_length(&free_line, settings.heading_window);
@@ -382,8 +431,8 @@ pub fn measure(
     };
     let descriptors = describe(&fitted, heading)?;
     let raw_tda_rad = tda_rad(&free_line, heading)?;
-    let wall = input.vessel.map(|v| {
-        let (min_distance, at, at_s) = min_wall(v, &centerline, settings.wall_step);
+    let wall = vessel.map(|v| {
+        let (min_distance, at, at_s) = min_wall(v, centerline, settings.wall_step);
         let free_min_distance = min_wall(v, &free_line, settings.wall_step).0;
         WallClearance {
             min_distance,
@@ -393,12 +442,6 @@ pub fn measure(
         }
     });
     Ok(Measurement {
-        length,
-        body_width: ridge.width_px * px.m_per_px(),
-        ridge_contrast: ridge.level,
-        threshold: body.threshold,
-        area_px: body.area_px,
-        starts_at_border,
         free: FreePart {
             base: free_line[0],
             base_offset,
@@ -412,6 +455,6 @@ pub fn measure(
             raw_tda_rad,
         },
         wall,
-        centerline,
+        robot,
     })
 }

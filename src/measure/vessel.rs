@@ -37,3 +37,18 @@ impl<F: Fn(&Point2<f64>) -> f64> Vessel for FnVessel<F> {
         (self.0)(p)
     }
 }
+
+/// A loaded phantom is the vessel: its lumen, fast wall distance and snapped entry.
+impl Vessel for crate::phantom::Phantom {
+    fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+        crate::phantom::Phantom::wall_distance(self, p)
+    }
+
+    fn in_lumen(&self, p: &Point2<f64>) -> bool {
+        crate::phantom::Phantom::in_lumen(self, p)
+    }
+
+    fn entry(&self) -> Option<Point2<f64>> {
+        Some(crate::phantom::Phantom::entry(self))
+    }
+}

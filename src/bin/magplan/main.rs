@@ -5,6 +5,7 @@
 mod centerline;
 mod exit;
 mod field;
+mod measure;
 mod plan;
 mod shape;
 
@@ -28,6 +29,8 @@ enum Command {
     Field(field::Args),
     /// Solve the robot's equilibrium shape under given sources.
     Shape(shape::Args),
+    /// Measure the robot in a camera frame: centerline, TDA, class, wall distance.
+    Measure(measure::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -37,6 +40,7 @@ fn main() -> std::process::ExitCode {
         Command::Centerline(a) => centerline::run(a),
         Command::Field(a) => field::run(a),
         Command::Shape(a) => shape::run(a),
+        Command::Measure(a) => measure::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
