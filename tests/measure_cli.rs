@@ -10,8 +10,6 @@ use measure_support::*;
 use nalgebra::Point2;
 use serde_json::{Value, json};
 
-const FREE: f64 = 25.0 * MM;
-
 /// The S-shaped robot of `measure_frames` in a wide straight channel.
 fn scene() -> (Scene, Vec<Point2<f64>>, Point2<f64>) {
     let base = Point2::new(-12.0 * MM, 0.0);

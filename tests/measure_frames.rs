@@ -17,7 +17,6 @@ use nalgebra::{Matrix3, Point2};
 const W: u32 = 400;
 const H: u32 = 240;
 const BASE_X: f64 = -12.0 * MM;
-const FREE: f64 = 25.0 * MM;
 
 struct Case {
     scene: Scene,

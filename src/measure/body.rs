@@ -66,23 +66,27 @@ fn farthest(dist: &[u32]) -> usize {
         .expect("the start pixel is reachable")
 }
 
-/// Segments the robot and traces it. `lumen` (one flag a pixel) limits the search;
+/// Segments the robot and traces it. `lumen` (pixel index → inside?) limits the search
+/// and is asked only about pixels dark enough to matter;
 /// `introducer_hint` (pixels) picks which end is the introducer's, else the end nearer
 /// the image border.
 pub(crate) fn trace(
     contrast: &FloatImage,
-    lumen: Option<&[bool]>,
+    lumen: Option<&dyn Fn(usize) -> bool>,
     min_contrast: f64,
     threshold_fraction: f64,
     introducer_hint: Option<[f64; 2]>,
 ) -> Result<BodyPixels, MeasureError> {
     let (w, h) = (contrast.width() as usize, contrast.height() as usize);
     let raw = contrast.as_raw();
-    let inside = |i: usize| lumen.is_none_or(|m| m[i]);
-    let peak = (0..raw.len())
-        .filter(|&i| inside(i))
-        .map(|i| f64::from(raw[i]))
-        .fold(0.0, f64::max);
+    let inside = |i: usize| lumen.is_none_or(|m| m(i));
+    let mut peak = 0.0f32;
+    for (i, &v) in raw.iter().enumerate() {
+        if v > peak && inside(i) {
+            peak = v;
+        }
+    }
+    let peak = f64::from(peak);
     if peak < min_contrast {
         return Err(MeasureError::NoRobot {
             peak_contrast: peak,

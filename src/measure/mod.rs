@@ -351,12 +351,10 @@ pub fn trace(
         },
     };
     let k = contrast::contrast(input.frame, background, settings.smoothing_sigma_px);
-    let lumen: Option<Vec<bool>> = input.vessel.map(|v| {
-        let (w, h) = frame_size;
-        (0..h as usize * w as usize)
-            .map(|i| v.in_lumen(&px.to_m((i % w as usize) as f64, (i / w as usize) as f64)))
-            .collect()
-    });
+    let w = frame_size.0 as usize;
+    let lumen = input
+        .vessel
+        .map(|v| move |i: usize| v.in_lumen(&px.to_m((i % w) as f64, (i / w) as f64)));
     let hint = input
         .base
         .map(|b| b.point)
@@ -364,7 +362,7 @@ pub fn trace(
         .map(|p| px.to_px(&p));
     let body = body::trace(
         &k,
-        lumen.as_deref(),
+        lumen.as_ref().map(|f| f as &dyn Fn(usize) -> bool),
         settings.min_contrast,
         settings.threshold_fraction,
         hint,

@@ -5,9 +5,13 @@
 #![allow(dead_code)]
 
 use image::{GrayImage, ImageBuffer, Luma};
+use magplan::phantom::synthetic::{Tube as SynthTube, shipped};
+use magplan::phantom::{Phantom, PhantomOverrides};
 use nalgebra::Point2;
 
 pub const MM: f64 = 1e-3;
+/// Free length of the test robots, m.
+pub const FREE: f64 = 25.0 * MM;
 
 /// A piece of a vessel's centerline.
 #[derive(Clone, Copy, Debug)]
@@ -198,6 +202,26 @@ impl Scene {
 
     /// Renders the frame; `with_robot = false` gives the phantom image of the same view.
     pub fn render(&self, look: &Look, with_robot: bool) -> GrayImage {
+        let s = self.mm_per_px * MM;
+        self.render_with(look, with_robot, |c, r| {
+            cover(self.tube.wall_distance(&self.to_m(c as f64, r as f64)), s)
+        })
+    }
+
+    /// Renders the robot over a phantom mask image (lumen = 255) of the scene's size,
+    /// photographed with `look`; the scene's tube is not used.
+    pub fn render_over(&self, mask: &GrayImage, look: &Look, with_robot: bool) -> GrayImage {
+        self.render_with(look, with_robot, |c, r| {
+            f64::from(mask.get_pixel(c, r)[0]) / 255.0
+        })
+    }
+
+    fn render_with(
+        &self,
+        look: &Look,
+        with_robot: bool,
+        lumen: impl Fn(u32, u32) -> f64,
+    ) -> GrayImage {
         let (w, h) = (self.width as usize, self.height as usize);
         let s = self.mm_per_px * MM;
         let robot = if with_robot {
@@ -205,14 +229,9 @@ impl Scene {
         } else {
             vec![f64::INFINITY; w * h]
         };
-        // Anti-aliasing: coverage of a pixel by a straight edge at signed distance d is
-        // ≈ clamp(0.5 + d/px).
-        let cover = |d: f64| (0.5 + d / s).clamp(0.0, 1.0);
         let img = ImageBuffer::<Luma<f32>, Vec<f32>>::from_fn(self.width, self.height, |c, r| {
-            let p = self.to_m(c as f64, r as f64);
-            let lumen = cover(self.tube.wall_distance(&p));
-            let base = look.wall + (look.lumen - look.wall) * lumen;
-            let body = cover(self.radius - robot[r as usize * w + c as usize]);
+            let base = look.wall + (look.lumen - look.wall) * lumen(c, r);
+            let body = cover(self.radius - robot[r as usize * w + c as usize], s);
             let v = base + (look.robot - base) * body;
             let u = (c as f64 / w as f64 + r as f64 / h as f64) * 0.5;
             let light = 1.0 - look.light_drop * u * u;
@@ -228,5 +247,90 @@ impl Scene {
             let v = f64::from(img.get_pixel(c, r)[0]) + look.noise * rng.gauss();
             Luma([v.round().clamp(0.0, 255.0) as u8])
         })
+    }
+}
+
+/// Anti-aliasing: the coverage of a pixel of side `px` by a straight edge at signed
+/// distance `d` from its centre is ≈ clamp(0.5 + d/px).
+fn cover(d: f64, px: f64) -> f64 {
+    (0.5 + d / px).clamp(0.0, 1.0)
+}
+
+/// The robot of a known shape in the shipped serpentine phantom: it lies on the lumen's
+/// centerline up to a base 5 mm before the first bend, and its 25 mm free part bends 20 %
+/// more than the lumen (class L C L), drifting toward the outer wall.
+pub struct SerpentineCase {
+    pub scene: Scene,
+    /// The shipped image (lumen = 255).
+    pub mask: GrayImage,
+    /// The shipped image loaded as a phantom.
+    pub phantom: Phantom,
+    pub base: Point2<f64>,
+    pub heading: f64,
+    pub free: Vec<Point2<f64>>,
+    /// The analytic serpentine the image was rendered from.
+    pub tube: SynthTube,
+}
+
+pub fn serpentine_case() -> SerpentineCase {
+    let tube = shipped::serpentine_tube(3.0);
+    let lumen: Vec<Point2<f64>> = tube
+        .centerline_mm
+        .iter()
+        .map(|p| Point2::new(p[0] * MM, p[1] * MM))
+        .collect();
+    // Curvature of the lumen along its arc length, from heading changes over ±0.5 mm.
+    let heading_at = |s: f64| {
+        let d = point_at(&lumen, s + 0.01 * MM) - point_at(&lumen, (s - 0.01 * MM).max(0.0));
+        d.y.atan2(d.x)
+    };
+    let kappa_lumen = |s: f64| {
+        let a = heading_at(s + 0.5 * MM) - heading_at(s - 0.5 * MM);
+        a.sin().atan2(a.cos()) / (1.0 * MM)
+    };
+    let s_bend = (0..)
+        .map(|i| 2.0 * MM + i as f64 * 0.1 * MM)
+        .find(|&s| kappa_lumen(s).abs() > 10.0)
+        .unwrap();
+    // Base 5 mm before the first bend; the free part bends 20 % more than the lumen.
+    let s_base = s_bend - 5.0 * MM;
+    let base = point_at(&lumen, s_base);
+    let heading = heading_at(s_base);
+    let free = integrate(base, heading, FREE, |s| 1.2 * kappa_lumen(s_base + s));
+    // The robot lies on the lumen's centerline up to the base (clamped by the introducer).
+    let mut s_acc = 0.0;
+    let mut robot = vec![lumen[0]];
+    for w in lumen.windows(2) {
+        s_acc += (w[1] - w[0]).norm();
+        if s_acc >= s_base {
+            break;
+        }
+        robot.push(w[1]);
+    }
+    robot.extend_from_slice(&free);
+
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms");
+    let mask = image::open(dir.join("serpentine.png"))
+        .unwrap()
+        .into_luma8();
+    let phantom = Phantom::load(&dir.join("serpentine.png"), &PhantomOverrides::default()).unwrap();
+    SerpentineCase {
+        scene: Scene {
+            width: mask.width(),
+            height: mask.height(),
+            mm_per_px: phantom.mm_per_px(),
+            tube: Tube {
+                pieces: vec![],
+                half_width: 0.0,
+            },
+            robot,
+            radius: 0.3 * MM,
+        },
+        mask,
+        phantom,
+        base,
+        heading,
+        free,
+        tube,
     }
 }
