@@ -39,13 +39,13 @@ fn robot_overshooting_the_first_bend_of_the_serpentine() {
         .free
         .centerline
         .iter()
-        .map(|p| dist_to(&free, p))
+        .map(|p| dist_to(free, p))
         .fold(0.0, f64::max);
     let back = (0..=100)
         .map(|i| {
             dist_to(
                 &m.free.centerline,
-                &point_at(&free, FREE * i as f64 / 100.0),
+                &point_at(free, FREE * i as f64 / 100.0),
             )
         })
         .fold(0.0, f64::max);
@@ -55,7 +55,7 @@ fn robot_overshooting_the_first_bend_of_the_serpentine() {
         "{worst} {back} {tip}"
     );
     // TDA and class.
-    let truth_tda = tda(&free, heading);
+    let truth_tda = tda(free, heading);
     let d_tda = (m.free.descriptors.tda_rad - truth_tda).to_degrees();
     assert!(d_tda.abs() < 1.0, "TDA off by {d_tda}°");
     assert_eq!(
@@ -67,7 +67,7 @@ fn robot_overshooting_the_first_bend_of_the_serpentine() {
     // Minimum wall distance: the analytic lumen (3 mm minus the distance to its centerline).
     let truth_wall = (0..=500)
         .map(|i| {
-            let p = point_at(&free, FREE * i as f64 / 500.0);
+            let p = point_at(free, FREE * i as f64 / 500.0);
             (shipped::SEED_HALF_WIDTH_MM - tube.nearest([p.x / MM, p.y / MM]).distance_mm) * MM
         })
         .fold(shipped::SEED_HALF_WIDTH_MM * MM, f64::min);
