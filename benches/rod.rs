@@ -6,6 +6,9 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "support/cpu_time.rs"]
+mod cpu_time;
 use magplan::field::{CylinderMagnet, FieldModel, FieldSample, FieldSource, Sources, UniformField};
 use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::{Point2, Point3, Vector3};
@@ -25,28 +28,16 @@ fn rig(offset_m: f64, model: FieldModel) -> Sources {
     )
 }
 
-/// This process's CPU time, ns: a fair per-core figure on a shared, loaded machine.
-fn cpu_now_ns() -> u64 {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime failed");
-    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
-}
-
 /// Benchmarks `f` by wall time and, as `cpu/<name>`, by process CPU time.
 fn both_clocks<R>(c: &mut Criterion, name: &str, mut f: impl FnMut() -> R) {
     c.bench_function(name, |b| b.iter(&mut f));
     c.bench_function(&format!("cpu/{name}"), |b| {
         b.iter_custom(|iters| {
-            let start = cpu_now_ns();
+            let start = cpu_time::process_cpu_ns();
             for _ in 0..iters {
                 black_box(f());
             }
-            std::time::Duration::from_nanos(cpu_now_ns() - start)
+            std::time::Duration::from_nanos(cpu_time::process_cpu_ns() - start)
         })
     });
 }

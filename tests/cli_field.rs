@@ -13,21 +13,8 @@ const SOURCES: &str = r#"{"magnets": [
      "diameter_mm": 3.5, "length_mm": 7.0, "remanence_T": 1.42}],
   "em_field_mT": [2.0, -1.0, 0.5]}"#;
 
-struct Dir(tempfile::TempDir);
-
-impl Dir {
-    fn new() -> Self {
-        Self(tempfile::tempdir().unwrap())
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.path().join(name)
-    }
-}
+mod common;
+use common::Dir;
 
 fn magplan(args: &[&Path]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_magplan"))

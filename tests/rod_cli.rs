@@ -1,7 +1,6 @@
 //! `magplan shape` end to end (SPEC §7): output keys and values against independent
 //! references, the seed models, and bad input (exit 2, clear message, nothing on stdout).
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use magplan::rod::{Robot, seed::closed_form_tip_angle};
@@ -11,18 +10,8 @@ const MAGNET: &str = r#"{"magnets": [{"arm": "arm1", "center_mm": [12.0, 28.0, 0
     "direction": [0.0, -1.0, 0.0], "diameter_mm": 3.5, "length_mm": 7.0, "remanence_T": 1.42}],
     "em_field_mT": [0.0, 5.0, 0.0]}"#;
 
-struct Dir(tempfile::TempDir);
-
-impl Dir {
-    fn new() -> Self {
-        Self(tempfile::tempdir().unwrap())
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
+mod common;
+use common::Dir;
 
 fn shape(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_magplan"))
