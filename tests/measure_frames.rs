@@ -366,3 +366,35 @@ fn s_shape_under_a_poor_camera() {
         );
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+
+    /// A straight robot at any angle and sub-pixel offset (so any slant of the pixel grid)
+    /// is recovered within 0.05 mm along its length and 0.1 mm at the tip.
+    #[test]
+    fn straight_robot_at_any_angle(y0 in -1.0f64..1.0, angle in -0.5f64..0.5, len in 6.0f64..10.0, seed in 0u64..1000) {
+        let start = Point2::new(-9.0 * MM, y0 * MM);
+        let dir = nalgebra::Vector2::new(angle.cos(), angle.sin());
+        let tip = Point2::new(-8.0 * MM, y0 * MM) + dir * (len * MM);
+        let scene = Scene {
+            width: 160,
+            height: 140,
+            mm_per_px: 0.1,
+            tube: channel(0.0, 30.0 * MM),
+            robot: vec![start, tip],
+            radius: 0.3 * MM,
+        };
+        let frame = scene.render(&Look { seed, ..Look::default() }, true);
+        let px = PixelFrame { width: 160, height: 140, mm_per_px: 0.1 };
+        let m = measure(&MeasureInput::new(&frame, px), &MeasureSettings::default()).unwrap();
+        let truth = [start, tip];
+        let worst = m.robot.centerline.iter().map(|p| dist_to(&truth, p)).fold(0.0, f64::max);
+        proptest::prop_assert!(worst < 0.05 * MM, "off the line by {} mm", worst / MM);
+        let tip_err = (m.tip() - tip).norm();
+        proptest::prop_assert!(tip_err < 0.1 * MM, "tip off by {} mm", tip_err / MM);
+        let d_tda = (m.free.descriptors.tda_rad - 0.0).abs().to_degrees();
+        proptest::prop_assert!(d_tda < 1.0, "TDA {d_tda}° on a straight robot");
+        proptest::prop_assert_eq!(m.free.descriptors.class, ShapeClass::Straight);
+    }
+}
