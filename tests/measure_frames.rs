@@ -339,6 +339,28 @@ fn a_frame_without_the_robot_is_no_robot() {
     }
 }
 
+/// The frame is exposed 15 % darker than the phantom image it is compared with.
+#[test]
+fn frame_exposed_darker_than_the_phantom_image() {
+    let c = arc_case();
+    let phantom = c.scene.render(&Look::default(), false);
+    let dim = Look {
+        lumen: 0.85 * 215.0,
+        wall: 0.85 * 70.0,
+        robot: 0.85 * 30.0,
+        ..Look::default()
+    };
+    let frame = c.scene.render(&dim, true);
+    let r = run(&c, &frame, Some(&phantom), true);
+    check(
+        &c,
+        &r,
+        [ShapeClass::Curved, ShapeClass::StraightCurved],
+        true,
+        "dim arc",
+    );
+}
+
 /// Heavier blur, noise and a darker corner still meet the tolerances.
 #[test]
 fn s_shape_under_a_poor_camera() {

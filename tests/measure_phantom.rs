@@ -42,12 +42,7 @@ fn robot_overshooting_the_first_bend_of_the_serpentine() {
         .map(|p| dist_to(free, p))
         .fold(0.0, f64::max);
     let back = (0..=100)
-        .map(|i| {
-            dist_to(
-                &m.free.centerline,
-                &point_at(free, FREE * i as f64 / 100.0),
-            )
-        })
+        .map(|i| dist_to(&m.free.centerline, &point_at(free, FREE * i as f64 / 100.0)))
         .fold(0.0, f64::max);
     let tip = (m.tip() - free.last().unwrap()).norm();
     assert!(

@@ -106,12 +106,39 @@ pub fn grey_closing(img: &FloatImage, radius_px: usize) -> FloatImage {
     separable_extreme(&separable_extreme(img, radius_px, true), radius_px, false)
 }
 
+/// The frame's exposure relative to the background: the median of f/b over every 7th
+/// pixel of the brighter part of the background (the robot covers too few to move it).
+fn exposure(f: &FloatImage, b: &FloatImage) -> f32 {
+    let bright = 0.25 * b.as_raw().iter().copied().fold(0.0f32, f32::max);
+    let mut ratios: Vec<f32> = f
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .step_by(7)
+        .filter(|(_, bv)| **bv > bright.max(1.0))
+        .map(|(fv, bv)| fv / bv)
+        .collect();
+    if ratios.is_empty() {
+        return 1.0;
+    }
+    let mid = ratios.len() / 2;
+    *ratios.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
 /// The contrast image of `frame` against `background` after Gaussian smoothing with
-/// `sigma_px` (pixels; 0 for none). `background` images must match the frame's size.
+/// `sigma_px` (pixels; 0 for none). A background image must match the frame's size; the
+/// frame's overall exposure is matched to it first (a camera's auto-exposure or a lamp
+/// that changed between the two pictures).
 pub fn contrast(frame: &GrayImage, background: Background<'_>, sigma_px: f64) -> FloatImage {
     let f = blur(&to_float(frame), sigma_px);
     let b = match background {
-        Background::Image(bg) => blur(&to_float(bg), sigma_px),
+        Background::Image(bg) => {
+            let b = blur(&to_float(bg), sigma_px);
+            let gain = exposure(&f, &b);
+            FloatImage::from_fn(b.width(), b.height(), |c, r| {
+                Luma([b.get_pixel(c, r)[0] * gain])
+            })
+        }
         Background::Closing { radius_px } => {
             blur(&grey_closing(&f, radius_px), 0.5 * radius_px as f64)
         }
