@@ -443,13 +443,28 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         .chain(plan.steps.iter().map(|s| s.min_wall_distance_mm))
         .fold(3.0f64, f64::max)
         .ceil();
+    // Negative distances (a predicted crossing of the wall) are drawn below zero, down to
+    // the worst step or transition, so a poor step is never hidden.
+    let ymin = plan
+        .steps
+        .iter()
+        .flat_map(|s| {
+            std::iter::once(s.min_wall_distance_mm)
+                .chain(s.transition.map(|t| t.min_wall_distance_mm))
+        })
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::min)
+        .max(-20.0)
+        .floor();
     let ph = (h as i32 - top - bottom) as f64;
     let pw = (w as i32 - left - right) as f64;
-    let yp = |v: f64| top + (ph * (1.0 - v.clamp(0.0, ymax) / ymax)).round() as i32;
+    let yp =
+        |v: f64| top + (ph * (1.0 - (v.clamp(ymin, ymax) - ymin) / (ymax - ymin))).round() as i32;
     let xp = |k: f64| left + (pw * k / n as f64).round() as i32;
     let grey = Rgb([200, 200, 200]);
-    // Grid and y labels every 0.5 mm.
-    let mut v = 0.0;
+    // Grid and y labels every 0.5 mm (every 2 mm when the range is wide).
+    let tick = if ymax - ymin > 6.0 { 2.0 } else { 0.5 };
+    let mut v = (ymin / tick).ceil() * tick;
     while v <= ymax + 1e-9 {
         let y = yp(v);
         draw_line_segment_mut(
@@ -459,15 +474,18 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
             grey,
         );
         draw_label(&mut img, 20, y - 9, 16.0, BLACK, &format!("{v:.1}"));
-        v += 0.5;
+        v += tick;
     }
     for (k, s) in plan.steps.iter().enumerate() {
         let (x0, x1) = (xp(k as f64 + 0.15), xp(k as f64 + 0.85));
-        let y = yp(s.min_wall_distance_mm.max(0.0));
-        let rect = Rect::at(x0, y).of_size((x1 - x0).max(1) as u32, (yp(0.0) - y).max(1) as u32);
+        let (ya, yb) = (
+            yp(s.min_wall_distance_mm.max(0.0)),
+            yp(s.min_wall_distance_mm.min(0.0)),
+        );
+        let rect = Rect::at(x0, ya).of_size((x1 - x0).max(1) as u32, (yb - ya).max(1) as u32);
         draw_filled_rect_mut(&mut img, rect, PALETTE[k % PALETTE.len()]);
         if let Some(t) = &s.transition {
-            let yt = yp(t.min_wall_distance_mm.max(0.0));
+            let yt = yp(t.min_wall_distance_mm);
             let xr = xp(k as f64 + 1.0);
             draw_thick_segment(
                 &mut img,
@@ -491,7 +509,7 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         draw_label(
             &mut img,
             (x0 + x1) / 2 - lw as i32 / 2,
-            yp(0.0) + 6,
+            h as i32 - bottom + 6,
             16.0,
             BLACK,
             &label,
@@ -508,7 +526,7 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
     draw_line_segment_mut(
         &mut img,
         (left as f32, top as f32),
-        (left as f32, yp(0.0) as f32),
+        (left as f32, yp(ymin) as f32),
         BLACK,
     );
     draw_line_segment_mut(
@@ -594,6 +612,12 @@ mod tests {
         assert_eq!(st.dimensions(), ov.dimensions());
         let clear = clearance_picture(&plan, &[3.0, 3.0]);
         assert!(png_bytes(&clear).unwrap().starts_with(b"\x89PNG"));
+        // A step that crosses the wall shows below zero.
+        let mut bad = plan.clone();
+        bad.steps[1].min_wall_distance_mm = -4.0;
+        let low = clearance_picture(&bad, &[3.0, 3.0]);
+        let below = (380..470).any(|r| low.get_pixel(600, r) == &PALETTE[1]);
+        assert!(below, "the negative bar is drawn below the zero line");
         // The first bar is step 1's colour.
         let coloured = clear.pixels().filter(|p| **p == PALETTE[0]).count();
         assert!(coloured > 1000, "{coloured}");
