@@ -10,6 +10,7 @@
 
 mod entry;
 mod families;
+mod fit;
 mod grid;
 mod index;
 mod store;
@@ -20,6 +21,7 @@ pub use entry::{
     normalise_deg, resample_m, resample_mm,
 };
 pub use families::{Strategy, SweepSettings, SweepSettingsError};
+pub use fit::{FitError, FitReport, FitSettings, least_squares};
 pub use grid::{axis, serpentine};
 pub use index::{DESCRIPTOR_DIM, Neighbour, ShapeIndex};
 pub use store::{
