@@ -145,9 +145,16 @@ impl SweepSettings {
                 "is finer than the arms' 0.2 mm resolution; use at least 0.2",
             );
         }
-        for (field, r) in [("x_range_mm", self.x_range_mm), ("y_range_mm", self.y_range_mm)] {
+        for (field, r) in [
+            ("x_range_mm", self.x_range_mm),
+            ("y_range_mm", self.y_range_mm),
+        ] {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
-                return err(field, format!("{r:?}"), "must be [low, high] with low ≤ high");
+                return err(
+                    field,
+                    format!("{r:?}"),
+                    "must be [low, high] with low ≤ high",
+                );
             }
         }
         if self.y_range_mm[0] <= 0.0 {
@@ -220,8 +227,7 @@ impl SweepSettings {
             }
             Family::PullPull | Family::PushPush | Family::PushPull => {
                 let split = free_length_mm / 2.0;
-                let (first_xs, second_xs): (Vec<f64>, Vec<f64>) = if family == Family::PushPull
-                {
+                let (first_xs, second_xs): (Vec<f64>, Vec<f64>) = if family == Family::PushPull {
                     (xs.clone(), xs.clone())
                 } else {
                     (
@@ -338,8 +344,11 @@ mod tests {
         assert!(first[0].position_mm[1] > 0.0 && first[0].direction_deg == -90.0);
         assert!(first[1].position_mm[1] < 0.0 && first[1].direction_deg == -90.0);
         let pull = s.chains(Family::PullPull, 25.0);
-        assert!(pull.iter().flatten().all(|a| a.magnets[0].position_mm[0] <= 12.5
-            && a.magnets[1].position_mm[0] > 12.5));
+        assert!(
+            pull.iter()
+                .flatten()
+                .all(|a| a.magnets[0].position_mm[0] <= 12.5 && a.magnets[1].position_mm[0] > 12.5)
+        );
         let counts: usize = s.chains(Family::PullPull, 25.0).iter().map(Vec::len).sum();
         assert_eq!(counts, (7 * 9) * (7 * 9));
     }

@@ -240,7 +240,11 @@ mod tests {
         assert!(fit.converged);
         assert!((fit.params[0] - 3.0).abs() < 0.02 && (fit.params[1] - 0.7).abs() < 0.02);
         assert!(fit.rmse < 0.0101 && fit.rmse_start > 0.5);
-        assert!(fit.standard_errors.iter().all(|e| e.is_finite() && *e < 0.02));
+        assert!(
+            fit.standard_errors
+                .iter()
+                .all(|e| e.is_finite() && *e < 0.02)
+        );
         assert!(fit.identifiable(1e-6));
     }
 
@@ -262,6 +266,9 @@ mod tests {
             FitError::BadStart
         );
         let err = least_squares(|_: &[f64]| Some(vec![1.0]), &[1.0, 2.0], &settings).unwrap_err();
-        assert!(err.to_string().contains("1 measurement(s) cannot determine 2"));
+        assert!(
+            err.to_string()
+                .contains("1 measurement(s) cannot determine 2")
+        );
     }
 }

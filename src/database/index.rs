@@ -94,13 +94,18 @@ impl ShapeIndex {
     /// assert_eq!(index.by_class(2, 15.0..=35.0), vec![3, 1]);
     /// ```
     pub fn by_class(&self, class: u8, tda_deg: RangeInclusive<f64>) -> Vec<usize> {
-        let Some(list) = class.checked_sub(1).and_then(|c| self.by_class.get(usize::from(c)))
+        let Some(list) = class
+            .checked_sub(1)
+            .and_then(|c| self.by_class.get(usize::from(c)))
         else {
             return Vec::new();
         };
         let lo = list.partition_point(|(t, _)| *t < *tda_deg.start());
         let hi = list.partition_point(|(t, _)| *t <= *tda_deg.end());
-        list[lo..hi.max(lo)].iter().map(|(_, i)| *i as usize).collect()
+        list[lo..hi.max(lo)]
+            .iter()
+            .map(|(_, i)| *i as usize)
+            .collect()
     }
 
     /// How many entries can be found by shape.
@@ -162,7 +167,9 @@ impl ShapeIndex {
             ranked.truncate(k);
             // Any entry not fetched has descriptor distance ≥ the last fetched one, hence
             // an RMS of at least sqrt(d²/n): stop when that cannot beat the k-th best.
-            let bound = found.last().map_or(0.0, |nb| (nb.distance / n_points).sqrt());
+            let bound = found
+                .last()
+                .map_or(0.0, |nb| (nb.distance / n_points).sqrt());
             let kth = ranked.last().map_or(f64::INFINITY, |nb| nb.rms_mm);
             if fetch_n == self.items.len() || bound >= kth {
                 return ranked;
@@ -238,7 +245,11 @@ mod tests {
         }
     }
 
-    fn brute(entries: &[Entry], wanted: &[[f64; 2]; CENTERLINE_POINTS - 1], k: usize) -> Vec<usize> {
+    fn brute(
+        entries: &[Entry],
+        wanted: &[[f64; 2]; CENTERLINE_POINTS - 1],
+        k: usize,
+    ) -> Vec<usize> {
         let mut all: Vec<(f64, usize)> = entries
             .iter()
             .enumerate()

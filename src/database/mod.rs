@@ -12,7 +12,10 @@ mod entry;
 mod families;
 mod fit;
 mod grid;
+mod import;
 mod index;
+mod info;
+mod phase;
 mod store;
 mod sweep;
 
@@ -23,7 +26,12 @@ pub use entry::{
 pub use families::{Strategy, SweepSettings, SweepSettingsError};
 pub use fit::{FitError, FitReport, FitSettings, least_squares};
 pub use grid::{axis, serpentine};
+pub use import::{ImportError, Measurement, parse_measurements, read_measurements};
 pub use index::{DESCRIPTOR_DIM, Neighbour, ShapeIndex};
+pub use info::{ClassRange, FamilyInfo, Info, class_ranges};
+pub use phase::{
+    PhaseError, PhaseMap, PhaseSettings, class_color, phase_map, render_phase, tda_color,
+};
 pub use store::{
     Database, DatabaseError, FORMAT_VERSION, FamilySummary, Header, MAGIC, MODEL_VERSION,
     ModelSettings,

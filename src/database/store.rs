@@ -244,7 +244,8 @@ impl Database {
             _ => {}
         }
         let as_value = |m: &ModelSettings| serde_json::to_value(m).expect("settings encode");
-        if let Some(detail) = first_difference("model", &as_value(&self.header.model), &as_value(model))
+        if let Some(detail) =
+            first_difference("model", &as_value(&self.header.model), &as_value(model))
         {
             return Err(DatabaseError::ModelMismatch {
                 path: path.to_path_buf(),
@@ -256,7 +257,11 @@ impl Database {
 }
 
 /// The first place two JSON values differ, as `where: file X, expected Y`.
-fn first_difference(at: &str, file: &serde_json::Value, want: &serde_json::Value) -> Option<String> {
+fn first_difference(
+    at: &str,
+    file: &serde_json::Value,
+    want: &serde_json::Value,
+) -> Option<String> {
     use serde_json::Value;
     match (file, want) {
         (Value::Object(a), Value::Object(b)) => {
@@ -284,7 +289,7 @@ fn first_difference(at: &str, file: &serde_json::Value, want: &serde_json::Value
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::database::entry::{Actuation, MagnetPose, Provenance};
 
@@ -372,7 +377,10 @@ mod tests {
         let err = db.check_compatible(p, stiffer, &model).unwrap_err();
         let text = err.to_string();
         assert!(matches!(err, DatabaseError::RobotMismatch { .. }));
-        assert!(text.contains("robot.sections[0].youngs_modulus_kPa: file has 150.0, expected 180.0"), "{text}");
+        assert!(
+            text.contains("robot.sections[0].youngs_modulus_kPa: file has 150.0, expected 180.0"),
+            "{text}"
+        );
         let newer = ModelSettings {
             model_version: MODEL_VERSION + 1,
             ..model.clone()

@@ -153,7 +153,10 @@ mod tests {
         assert_eq!(at(&out[1], 4), Ok(1.0)); // load 0 on the way down
         assert_eq!(at(&out[0], 0), Err(Rejection::Gap));
         let mut counts = RejectionCounts::default();
-        out.iter().flatten().filter_map(|r| r.err()).for_each(|r| counts.add(r));
+        out.iter()
+            .flatten()
+            .filter_map(|r| r.err())
+            .for_each(|r| counts.add(r));
         assert_eq!(counts.gap, 4);
         assert_eq!(counts.total(), 4);
     }
@@ -161,7 +164,11 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_the_thread_count() {
         let chains: Vec<Vec<f64>> = (0..40)
-            .map(|c| (0..50).map(|i| ((c * 50 + i) as f64 * 0.37).sin() * 3.0).collect())
+            .map(|c| {
+                (0..50)
+                    .map(|i| ((c * 50 + i) as f64 * 0.37).sin() * 3.0)
+                    .collect()
+            })
             .collect();
         let serial = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
