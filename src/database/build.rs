@@ -170,16 +170,28 @@ impl<'a> Simulator<'a> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The stable equilibrium under `actuation`, warm-started from `warm`, without the
-    /// checks of [`Simulator::step`].
+    /// The equilibrium in `sources`: from `warm` by Newton alone, or (no warm start) from
+    /// the straight rod with the solver's load-stepping continuation. Unchecked: see
+    /// [`Simulator::step`].
     pub fn equilibrium(&self, sources: &Sources, warm: Option<&Equilibrium>) -> Equilibrium {
         let problem = RodProblem {
             robot: &self.free,
             base: BasePose::new(Point2::origin(), 0.0),
             field: sources,
         };
-        let start = warm.map_or(Start::Straight, Start::Warm);
-        solve_discrete(&self.rod, &problem, &self.settings.solver, start)
+        match warm {
+            // The sweep's own continuation: a neighbour's equilibrium. When Newton cannot
+            // follow it the branch has ended (the real robot snaps through), so no load
+            // stepping from the straight rod, which would only find another branch slowly.
+            Some(w) => {
+                let settings = SolverSettings {
+                    continuation: false,
+                    ..self.settings.solver
+                };
+                solve_discrete(&self.rod, &problem, &settings, Start::Warm(w))
+            }
+            None => solve_discrete(&self.rod, &problem, &self.settings.solver, Start::Straight),
+        }
     }
 
     /// One sweep step: checks the rig's limits and the gap on the straight robot, solves,

@@ -8,6 +8,8 @@
 //! - [`ShapeIndex`]: entries by class and TDA range, and the nearest shapes to a wanted
 //!   centerline (exact k-d tree search).
 
+mod build;
+mod calibrate;
 mod entry;
 mod families;
 mod fit;
@@ -19,6 +21,10 @@ mod phase;
 mod store;
 mod sweep;
 
+pub use build::{BuildError, BuildSettings, Simulator, build, rig_json};
+pub use calibrate::{
+    CalibrationError, CalibrationReport, CalibrationSettings, calibrate, predicted_tdas, scaled_robot,
+};
 pub use entry::{
     Actuation, CENTERLINE_POINTS, CompactCenterline, Entry, Family, MagnetPose, Provenance,
     normalise_deg, resample_m, resample_mm,

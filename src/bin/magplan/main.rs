@@ -2,7 +2,9 @@
 //! file and runs in three stages: parse (clap), validate (into library types, exit 2 on
 //! bad input), work (library calls, exit 1 on internal failure).
 
+mod calibrate;
 mod centerline;
+mod db;
 mod exit;
 mod field;
 mod plan;
@@ -28,6 +30,10 @@ enum Command {
     Field(field::Args),
     /// Solve the robot's equilibrium shape under given sources.
     Shape(shape::Args),
+    /// Build, inspect, draw and extend the shape/TDA database.
+    Db(db::Args),
+    /// Fit the robot's stiffness and magnetisation to measured TDAs.
+    Calibrate(calibrate::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -37,6 +43,8 @@ fn main() -> std::process::ExitCode {
         Command::Centerline(a) => centerline::run(a),
         Command::Field(a) => field::run(a),
         Command::Shape(a) => shape::run(a),
+        Command::Db(a) => db::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,0 +1,106 @@
+//! Calibration recovers known parameters from noisy synthetic measurements.
+
+use magplan::database::{
+    Actuation, BuildSettings, CalibrationSettings, Family, MagnetPose, Measurement, calibrate,
+    predicted_tdas, scaled_robot,
+};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+
+/// Deterministic standard normal samples (xorshift64* + Box-Muller).
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+fn conditions() -> Vec<Measurement> {
+    let mut out = Vec::new();
+    let mut push = |family, magnets: Vec<MagnetPose>, em: [f64; 2]| {
+        out.push(Measurement {
+            line: out.len() + 2,
+            family,
+            actuation: Actuation {
+                magnets,
+                em_field_mt: em,
+            },
+            tda_deg: 0.0,
+            class: 1,
+            free_length_mm: None,
+        })
+    };
+    for angle in [45.0f64, 90.0, 135.0] {
+        for b in [1.5, 4.0, 9.0] {
+            let (s, c) = angle.to_radians().sin_cos();
+            push(Family::EmOnly, vec![], [b * c, b * s]);
+        }
+    }
+    for (x, y) in [(10.0, -15.0), (20.0, -15.0), (15.0, -20.0), (25.0, -20.0), (5.0, -25.0), (20.0, -25.0)] {
+        let magnet = MagnetPose {
+            position_mm: [x, y],
+            direction_deg: -90.0,
+        };
+        push(Family::OneMagnetPull, vec![magnet], [0.0, 0.0]);
+    }
+    out
+}
+
+/// Measurements made with a robot `stiffness` times stiffer than nominal and the first
+/// magnet `strength` times its nominal remanence, with 0.3° of TDA noise.
+fn synthetic(stiffness: f64, strength: f64) -> Vec<Measurement> {
+    let truth = scaled_robot(&Robot::default(), stiffness, 1.0);
+    let mut m = conditions();
+    let tdas = predicted_tdas(&truth, &Rig::default(), &BuildSettings::default(), &m, &[strength, 1.0])
+        .expect("every synthetic condition solves");
+    let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
+    for (meas, t) in m.iter_mut().zip(tdas) {
+        meas.tda_deg = t + 0.3 * noise.normal();
+    }
+    m
+}
+
+#[test]
+fn recovers_stiffness_and_magnet_strength_within_two_percent() {
+    let measurements = synthetic(1.3, 0.9);
+    let settings = CalibrationSettings {
+        stiffness: true,
+        magnetization: false,
+        magnet_strength: true,
+        ..CalibrationSettings::default()
+    };
+    let report = calibrate(&Robot::default(), &Rig::default(), &BuildSettings::default(), &measurements, &settings)
+        .unwrap();
+    assert!(report.converged, "{report:?}");
+    assert!((report.stiffness_factor / 1.3 - 1.0).abs() < 0.02, "{report:?}");
+    assert!((report.magnet_strength[0] / 0.9 - 1.0).abs() < 0.02, "{report:?}");
+    assert_eq!(report.magnet_strength[1], 1.0);
+    // The fit explains the data down to its noise; the nominal model did not.
+    assert!(report.rmse_after_deg < 0.45 && report.rmse_before_deg > 1.0, "{report:?}");
+    assert!(report.notes.is_empty(), "{:?}", report.notes);
+}
+
+#[test]
+fn stiffness_and_magnetisation_alone_are_a_ratio_and_the_fit_says_so() {
+    // Scaling both by the same factor changes no equilibrium (the physics behind the note).
+    let m = conditions();
+    let (rig, build) = (Rig::default(), BuildSettings::default());
+    let nominal = predicted_tdas(&Robot::default(), &rig, &build, &m, &[1.0, 1.0]).unwrap();
+    let both = predicted_tdas(&scaled_robot(&Robot::default(), 1.7, 1.7), &rig, &build, &m, &[1.0, 1.0]).unwrap();
+    for (a, b) in nominal.iter().zip(&both) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    let measurements = synthetic(1.25, 1.0);
+    let report = calibrate(&Robot::default(), &rig, &build, &measurements, &CalibrationSettings::default()).unwrap();
+    assert!(report.notes.iter().any(|n| n.contains("not separately identifiable")), "{:?}", report.notes);
+    let ratio = report.stiffness_factor / report.magnetization_factor;
+    assert!((ratio / 1.25 - 1.0).abs() < 0.02, "{report:?}");
+}
