@@ -32,7 +32,9 @@ fn three_arcs(k: [f64; 3]) -> Vec<Point2<f64>> {
 
 /// Deterministic pseudo-random numbers in [−1, 1).
 fn lcg(state: &mut u64) -> f64 {
-    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
 }
 
@@ -43,7 +45,10 @@ fn synthetic_entries(n: usize) -> Vec<Entry> {
             let k = [0.12 * lcg(&mut s), 0.12 * lcg(&mut s), 0.12 * lcg(&mut s)];
             Entry {
                 family: Family::ALL[i % 8],
-                actuation: Actuation { magnets: vec![], em_field_mt: [0.0, 0.0] },
+                actuation: Actuation {
+                    magnets: vec![],
+                    em_field_mt: [0.0, 0.0],
+                },
                 class: (i % 10) as u8 + 1,
                 tda_deg: 180.0 * lcg(&mut s),
                 tip_angle_deg: 0.0,
@@ -72,7 +77,9 @@ fn queries(c: &mut Criterion) {
     g.bench_function("by_class_tda_10deg", |b| {
         b.iter(|| black_box(index.by_class(black_box(3), 10.0..=20.0)))
     });
-    g.bench_function("index_build", |b| b.iter(|| black_box(ShapeIndex::new(&entries))));
+    g.bench_function("index_build", |b| {
+        b.iter(|| black_box(ShapeIndex::new(&entries)))
+    });
     g.finish();
 }
 

@@ -44,7 +44,14 @@ fn conditions() -> Vec<Measurement> {
             push(Family::EmOnly, vec![], [b * c, b * s]);
         }
     }
-    for (x, y) in [(10.0, -15.0), (20.0, -15.0), (15.0, -20.0), (25.0, -20.0), (5.0, -25.0), (20.0, -25.0)] {
+    for (x, y) in [
+        (25.0, -25.0),
+        (30.0, -30.0),
+        (35.0, -35.0),
+        (15.0, -40.0),
+        (25.0, -40.0),
+        (35.0, -20.0),
+    ] {
         let magnet = MagnetPose {
             position_mm: [x, y],
             direction_deg: -90.0,
@@ -59,8 +66,14 @@ fn conditions() -> Vec<Measurement> {
 fn synthetic(stiffness: f64, strength: f64) -> Vec<Measurement> {
     let truth = scaled_robot(&Robot::default(), stiffness, 1.0);
     let mut m = conditions();
-    let tdas = predicted_tdas(&truth, &Rig::default(), &BuildSettings::default(), &m, &[strength, 1.0])
-        .expect("every synthetic condition solves");
+    let tdas = predicted_tdas(
+        &truth,
+        &Rig::default(),
+        &BuildSettings::default(),
+        &m,
+        &[strength, 1.0],
+    )
+    .expect("every synthetic condition solves");
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
     for (meas, t) in m.iter_mut().zip(tdas) {
         meas.tda_deg = t + 0.3 * noise.normal();
@@ -77,14 +90,30 @@ fn recovers_stiffness_and_magnet_strength_within_two_percent() {
         magnet_strength: true,
         ..CalibrationSettings::default()
     };
-    let report = calibrate(&Robot::default(), &Rig::default(), &BuildSettings::default(), &measurements, &settings)
-        .unwrap();
+    let report = calibrate(
+        &Robot::default(),
+        &Rig::default(),
+        &BuildSettings::default(),
+        &measurements,
+        &settings,
+    )
+    .unwrap();
+    eprintln!("calibration: {}", serde_json::to_string(&report).unwrap());
     assert!(report.converged, "{report:?}");
-    assert!((report.stiffness_factor / 1.3 - 1.0).abs() < 0.02, "{report:?}");
-    assert!((report.magnet_strength[0] / 0.9 - 1.0).abs() < 0.02, "{report:?}");
+    assert!(
+        (report.stiffness_factor / 1.3 - 1.0).abs() < 0.02,
+        "{report:?}"
+    );
+    assert!(
+        (report.magnet_strength[0] / 0.9 - 1.0).abs() < 0.02,
+        "{report:?}"
+    );
     assert_eq!(report.magnet_strength[1], 1.0);
     // The fit explains the data down to its noise; the nominal model did not.
-    assert!(report.rmse_after_deg < 0.45 && report.rmse_before_deg > 1.0, "{report:?}");
+    assert!(
+        report.rmse_after_deg < 0.45 && report.rmse_before_deg > 1.0,
+        "{report:?}"
+    );
     assert!(report.notes.is_empty(), "{:?}", report.notes);
 }
 
@@ -94,13 +123,35 @@ fn stiffness_and_magnetisation_alone_are_a_ratio_and_the_fit_says_so() {
     let m = conditions();
     let (rig, build) = (Rig::default(), BuildSettings::default());
     let nominal = predicted_tdas(&Robot::default(), &rig, &build, &m, &[1.0, 1.0]).unwrap();
-    let both = predicted_tdas(&scaled_robot(&Robot::default(), 1.7, 1.7), &rig, &build, &m, &[1.0, 1.0]).unwrap();
+    let both = predicted_tdas(
+        &scaled_robot(&Robot::default(), 1.7, 1.7),
+        &rig,
+        &build,
+        &m,
+        &[1.0, 1.0],
+    )
+    .unwrap();
     for (a, b) in nominal.iter().zip(&both) {
         assert!((a - b).abs() < 1e-6, "{a} vs {b}");
     }
     let measurements = synthetic(1.25, 1.0);
-    let report = calibrate(&Robot::default(), &rig, &build, &measurements, &CalibrationSettings::default()).unwrap();
-    assert!(report.notes.iter().any(|n| n.contains("not separately identifiable")), "{:?}", report.notes);
+    let report = calibrate(
+        &Robot::default(),
+        &rig,
+        &build,
+        &measurements,
+        &CalibrationSettings::default(),
+    )
+    .unwrap();
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("not separately identifiable")),
+        "{:?}",
+        report.notes
+    );
+    eprintln!("calibration: {}", serde_json::to_string(&report).unwrap());
     let ratio = report.stiffness_factor / report.magnetization_factor;
     assert!((ratio / 1.25 - 1.0).abs() < 0.02, "{report:?}");
 }

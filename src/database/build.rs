@@ -12,8 +12,8 @@ use super::sweep::{Rejection, RejectionCounts, Step, run_chains};
 use crate::field::{CylinderMagnet, FieldModel, Sources, UniformField};
 use crate::rig::Rig;
 use crate::rod::{
-    BasePose, DiscreteRod, Equilibrium, Robot, RobotError, RodProblem, SolverSettings, Start,
-    solve_discrete,
+    BasePose, DiscreteRod, Discretisation, Equilibrium, Robot, RobotError, RodProblem,
+    SolverSettings, Start, solve_discrete,
 };
 use crate::units::{mm_to_m, mt_to_t};
 
@@ -24,7 +24,7 @@ pub struct BuildSettings {
     pub sweep: SweepSettings,
     /// Magnet field model (the seed's: exact cylinder).
     pub field_model: FieldModel,
-    /// Rod solver settings (discretisation, tolerance).
+    /// Rod solver settings (discretisation, tolerance; iteration caps cut failures short).
     pub solver: SolverSettings,
     /// Free length swept, mm (the 25 mm magnetic tip).
     pub free_length_mm: f64,
@@ -38,7 +38,21 @@ impl Default for BuildSettings {
         Self {
             sweep: SweepSettings::default(),
             field_model: FieldModel::Exact,
-            solver: SolverSettings::default(),
+            // Sweeps meet many conditions with no equilibrium (the robot would snap onto a
+            // magnet); a converged solve needs ~4 iterations from its neighbour and ~10
+            // cold, so failures are cut short instead of costing hundreds of iterations.
+            // 1 mm elements (25 on the tip): 4x faster than the solver's 0.5 mm default,
+            // and the TDA moves by less than 0.1° (see BENCHMARKS.md), far below the
+            // seed's 6.5° model error; the file records it and the planner refines.
+            solver: SolverSettings {
+                discretisation: Discretisation {
+                    max_element_length_m: 1.0e-3,
+                    ..Discretisation::default()
+                },
+                max_iterations: 30,
+                max_load_steps: 12,
+                ..SolverSettings::default()
+            },
             free_length_mm: 25.0,
             body_gap_check_mm: 20.0,
         }
@@ -210,7 +224,10 @@ impl<'a> Simulator<'a> {
             Ok(s) => s,
             Err(r) => return reject(r),
         };
-        let straight = [Point2::origin(), Point2::new(mm_to_m(self.settings.free_length_mm), 0.0)];
+        let straight = [
+            Point2::origin(),
+            Point2::new(mm_to_m(self.settings.free_length_mm), 0.0),
+        ];
         if self.gap_margin(actuation, &straight) < 0.0 {
             return reject(Rejection::Gap);
         }
@@ -281,9 +298,11 @@ pub fn build(
     let mut entries = Vec::new();
     let mut summaries = Vec::new();
     for (family, chains) in &plans {
-        let outcomes = run_chains(chains, progress, |a: &Actuation, warm: Option<&Equilibrium>| {
-            simulator.step(*family, a, warm)
-        });
+        let outcomes = run_chains(
+            chains,
+            progress,
+            |a: &Actuation, warm: Option<&Equilibrium>| simulator.step(*family, a, warm),
+        );
         let mut rejected = RejectionCounts::default();
         let mut accepted = Vec::new();
         for outcome in outcomes.into_iter().flatten() {

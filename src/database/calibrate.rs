@@ -139,8 +139,16 @@ impl Layout {
     /// (stiffness, magnetisation, magnet factors) from log-parameters.
     fn factors(&self, p: &[f64], slots: usize) -> (f64, f64, Vec<f64>) {
         let mut it = p.iter().map(|x| x.exp());
-        let k = if self.stiffness { it.next().unwrap_or(1.0) } else { 1.0 };
-        let m = if self.magnetization { it.next().unwrap_or(1.0) } else { 1.0 };
+        let k = if self.stiffness {
+            it.next().unwrap_or(1.0)
+        } else {
+            1.0
+        };
+        let m = if self.magnetization {
+            it.next().unwrap_or(1.0)
+        } else {
+            1.0
+        };
         let mut magnets: Vec<f64> = it.collect();
         magnets.resize(slots, 1.0);
         (k, m, magnets)
@@ -180,12 +188,15 @@ pub fn predicted_tdas(
             let k = lengths.iter().position(|x| *x == l).expect("length listed");
             let sim = &simulators[k];
             let unsolvable = CalibrationError::Unsolvable { line: m.line };
-            let sources = sim.sources(&m.actuation).map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
+            let sources = sim
+                .sources(&m.actuation)
+                .map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
             let eq = sim.equilibrium(&sources, None);
             if !(eq.converged && eq.stable) {
                 return Err(unsolvable);
             }
-            let d = crate::shape::describe(&eq.centerline, 0.0).map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
+            let d = crate::shape::describe(&eq.centerline, 0.0)
+                .map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
             Ok(d.tda_rad.to_degrees())
         })
         .collect()
@@ -209,7 +220,11 @@ pub fn calibrate(
     let mut layout = Layout {
         stiffness: settings.stiffness,
         magnetization: settings.magnetization,
-        magnets: if settings.magnet_strength { used_slots } else { 0 },
+        magnets: if settings.magnet_strength {
+            used_slots
+        } else {
+            0
+        },
     };
     if layout.len() == 0 {
         return Err(CalibrationError::NothingToFit);
@@ -230,13 +245,24 @@ pub fn calibrate(
     };
     // The nominal model must solve every measurement; name the first that it cannot.
     predicted_tdas(robot, rig, build, measurements, &vec![1.0; slots])?;
-    let mut report = least_squares(residuals_for(layout), &vec![0.0; layout.len()], &settings.fit)?;
-    if !report.identifiable(settings.identifiability_ratio) && layout.stiffness && layout.magnetization {
+    let mut report = least_squares(
+        residuals_for(layout),
+        &vec![0.0; layout.len()],
+        &settings.fit,
+    )?;
+    if !report.identifiable(settings.identifiability_ratio)
+        && layout.stiffness
+        && layout.magnetization
+    {
         notes.push(
             "stiffness and magnetisation are not separately identifiable from these measurements (the equilibrium depends on their ratio); magnetisation held at its nominal value, the stiffness factor carries the ratio".into(),
         );
         layout.magnetization = false;
-        report = least_squares(residuals_for(layout), &vec![0.0; layout.len()], &settings.fit)?;
+        report = least_squares(
+            residuals_for(layout),
+            &vec![0.0; layout.len()],
+            &settings.fit,
+        )?;
     }
     if !report.identifiable(settings.identifiability_ratio) {
         notes.push("some fitted factors are poorly determined by these measurements (near-singular Jacobian); add electromagnet-only and single-magnet conditions".into());

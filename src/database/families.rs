@@ -102,7 +102,7 @@ impl Default for SweepSettings {
             x_range_mm: [-20.0, 45.0],
             y_range_mm: [5.0, 45.0],
             hybrid_em_max_mt: 15.0,
-            hybrid_em_step_mt: 1.0,
+            hybrid_em_step_mt: 0.5,
             em_only_max_mt: 20.0,
             em_only_step_mt: 0.5,
             em_only_angle_step_deg: 15.0,
@@ -323,7 +323,7 @@ mod tests {
                     // One grid step of one magnet, or one field step, never both.
                     assert!(
                         (moved - 5.0).abs() < 1e-9 && em == 0.0
-                            || moved == 0.0 && em > 0.0 && em <= 1.0 + 1e-9,
+                            || moved == 0.0 && em > 0.0 && em <= 0.5 + 1e-9,
                         "{family}: {w:?}"
                     );
                 }

@@ -23,7 +23,8 @@ mod sweep;
 
 pub use build::{BuildError, BuildSettings, Simulator, build, rig_json};
 pub use calibrate::{
-    CalibrationError, CalibrationReport, CalibrationSettings, calibrate, predicted_tdas, scaled_robot,
+    CalibrationError, CalibrationReport, CalibrationSettings, calibrate, predicted_tdas,
+    scaled_robot,
 };
 pub use entry::{
     Actuation, CENTERLINE_POINTS, CompactCenterline, Entry, Family, MagnetPose, Provenance,

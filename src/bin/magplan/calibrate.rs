@@ -49,15 +49,21 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let rig = args.model.rig()?;
     let build = args.model.build_settings()?;
     let measurements = read_measurements(&args.measurements).map_err(bad_input)?;
-    let report = calibrate(&robot, &rig, &build, &measurements, &settings).map_err(|e| match e {
-        CalibrationError::Unsolvable { .. } | CalibrationError::NothingToFit | CalibrationError::Build(_) => {
-            bad_input(anyhow!("{}: {e}", args.measurements.display()))
-        }
-        CalibrationError::Fit(_) => bad_input(anyhow!("{}: {e}", args.measurements.display())),
-    })?;
+    let report =
+        calibrate(&robot, &rig, &build, &measurements, &settings).map_err(|e| match e {
+            CalibrationError::Unsolvable { .. }
+            | CalibrationError::NothingToFit
+            | CalibrationError::Build(_) => {
+                bad_input(anyhow!("{}: {e}", args.measurements.display()))
+            }
+            CalibrationError::Fit(_) => bad_input(anyhow!("{}: {e}", args.measurements.display())),
+        })?;
     if let Some(out) = &args.out {
         write_atomic_bytes(out, report.robot.to_json_string().as_bytes()).map_err(internal)?;
     }
-    println!("{}", serde_json::to_string_pretty(&report).map_err(internal)?);
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).map_err(internal)?
+    );
     Ok(())
 }

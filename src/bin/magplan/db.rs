@@ -190,7 +190,10 @@ fn run_build(args: BuildArgs) -> Result<(), Failure> {
     let mut settings = args.model.build_settings()?;
     settings.sweep.strategy = args.strategy;
     settings.sweep.grid_mm = args.grid;
-    settings.sweep.validate().map_err(|e| bad_input(anyhow!("--grid/--strategy: {e}")))?;
+    settings
+        .sweep
+        .validate()
+        .map_err(|e| bad_input(anyhow!("--grid/--strategy: {e}")))?;
     let progress = ProgressBar::new(0);
     progress.set_style(
         ProgressStyle::with_template(
@@ -232,11 +235,15 @@ fn run_phase(args: PhaseArgs) -> Result<(), Failure> {
         fixed_mm: args.fixed,
         ..PhaseSettings::default()
     };
-    let map = phase_map(&db, &settings).map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
+    let map = phase_map(&db, &settings)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
     let img = render_phase(&map, settings.cell_px);
     let mut bytes = Vec::new();
     image::DynamicImage::ImageRgb8(img)
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
         .context("encoding the PNG")
         .map_err(internal)?;
     write_atomic_bytes(&args.out, &bytes).map_err(internal)?;
@@ -247,10 +254,11 @@ fn run_import(args: ImportArgs) -> Result<(), Failure> {
     let mut db = load(&args.db)?;
     let measurements = read_measurements(&args.csv).map_err(bad_input)?;
     let added = measurements.len();
-    db.entries.extend(measurements.into_iter().map(|m| match args.base {
-        Some([x, y, h]) => m.into_base_frame([x, y], h).to_entry(),
-        None => m.to_entry(),
-    }));
+    db.entries
+        .extend(measurements.into_iter().map(|m| match args.base {
+            Some([x, y, h]) => m.into_base_frame([x, y], h).to_entry(),
+            None => m.to_entry(),
+        }));
     let out = args.out.as_ref().unwrap_or(&args.db);
     db.save(out).map_err(internal)?;
     eprintln!("added {added} measured entries -> {}", out.display());
