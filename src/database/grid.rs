@@ -53,7 +53,8 @@ pub fn serpentine(dims: &[usize]) -> Vec<Vec<usize>> {
 /// `count` values from `start` in steps of `step` (inclusive of the end when it lands on
 /// the grid): `axis(-40.0, -5.0, 5.0)` is −40, −35, …, −5.
 pub fn axis(start: f64, end: f64, step: f64) -> Vec<f64> {
-    if !(step > 0.0) || !start.is_finite() || !end.is_finite() || end < start {
+    let usable = step > 0.0 && start.is_finite() && end.is_finite() && end >= start;
+    if !usable {
         return if start.is_finite() && start == end {
             vec![start]
         } else {
