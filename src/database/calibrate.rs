@@ -187,16 +187,13 @@ pub fn predicted_tdas(
             let l = m.free_length_mm.unwrap_or(build.free_length_mm);
             let k = lengths.iter().position(|x| *x == l).expect("length listed");
             let sim = &simulators[k];
-            let unsolvable = CalibrationError::Unsolvable { line: m.line };
-            let sources = sim
-                .sources(&m.actuation)
-                .map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
+            let unsolvable = || CalibrationError::Unsolvable { line: m.line };
+            let sources = sim.sources(&m.actuation).map_err(|_| unsolvable())?;
             let eq = sim.equilibrium(&sources, None);
             if !(eq.converged && eq.stable) {
-                return Err(unsolvable);
+                return Err(unsolvable());
             }
-            let d = crate::shape::describe(&eq.centerline, 0.0)
-                .map_err(|_| CalibrationError::Unsolvable { line: m.line })?;
+            let d = crate::shape::describe(&eq.centerline, 0.0).map_err(|_| unsolvable())?;
             Ok(d.tda_rad.to_degrees())
         })
         .collect()

@@ -3,8 +3,8 @@
 //!
 //! For two-magnet families the first magnet stays at one position (as in the seed, where
 //! one arm was fixed and the other swept); for hybrid families the electromagnet magnitude
-//! is fixed. Cells are the grid positions; white cells are positions the sweep kept out
-//! (too close to the robot, or no stable converged equilibrium).
+//! is fixed. Cells are the grid positions; light grey cells are positions the sweep kept
+//! out (too close to the robot, or no stable converged equilibrium).
 
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_rect_mut, draw_hollow_rect_mut, draw_line_segment_mut};
@@ -107,8 +107,10 @@ pub fn phase_map(db: &Database, settings: &PhaseSettings) -> Result<PhaseMap, Ph
     }
     let mut fixed_mm = None;
     if family.magnet_count() == 2 {
+        // Fixed positions of the swept (not mirrored) side, as the seed drew them.
         let firsts: Vec<[f64; 2]> = slice
             .iter()
+            .filter(|e| e.provenance == Provenance::Simulated)
             .map(|e| e.actuation.magnets[0].position_mm)
             .collect();
         let want = settings.fixed_mm;
@@ -143,11 +145,21 @@ pub fn phase_map(db: &Database, settings: &PhaseSettings) -> Result<PhaseMap, Ph
             .map(|m| &m.position_mm)
             .expect("has a magnet")
     };
+    // A uniform axis over the positions present (rows without any, such as y = 0 on the
+    // robot's axis, stay as blank rows so the drawing keeps its scale).
     let grid = |coord: usize| {
         let mut v: Vec<f64> = of.iter().map(|e| moving(e)[coord]).collect();
         v.sort_by(f64::total_cmp);
         v.dedup_by(|a, b| (*a - *b).abs() < SAME);
-        v
+        let step = v
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        if v.len() < 2 || !step.is_finite() {
+            return v;
+        }
+        let n = ((v[v.len() - 1] - v[0]) / step).round() as usize + 1;
+        (0..n).map(|i| v[0] + step * i as f64).collect::<Vec<f64>>()
     };
     let (xs_mm, ys_mm) = (grid(0), grid(1));
     let find = |v: &[f64], x: f64| v.iter().position(|g| (g - x).abs() < SAME);
@@ -199,6 +211,8 @@ pub fn tda_color(tda_deg: f64, max_abs_deg: f64) -> Rgb<u8> {
 const MARGIN: u32 = 36;
 const LEGEND: u32 = 64;
 const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
+/// Cells the sweep kept out (or never tried).
+pub const KEPT_OUT: Rgb<u8> = Rgb([236, 236, 236]);
 
 /// Draws the map: class panel (number in each cell) on the left, TDA panel on the right,
 /// the straight robot and the fixed magnet over both, a class legend and a TDA scale below.
@@ -240,6 +254,8 @@ pub fn render_phase(map: &PhaseMap, cell_px: u32) -> RgbImage {
                             Rgb([255, 255, 255]),
                         );
                     }
+                } else {
+                    draw_filled_rect_mut(&mut img, rect, KEPT_OUT);
                 }
                 draw_hollow_rect_mut(&mut img, rect, Rgb([200, 200, 200]));
             }
@@ -393,11 +409,8 @@ mod tests {
         let img = render_phase(&map, 28);
         // Top-left cell (x = 0, y = −10) is class 2; sample a corner pixel away from the digit.
         assert_eq!(*img.get_pixel(MARGIN + 3, MARGIN + 3), class_color(2));
-        // Bottom-left (x = 0, y = −15) was kept out: white.
-        assert_eq!(
-            *img.get_pixel(MARGIN + 3, MARGIN + 28 + 3),
-            Rgb([255, 255, 255])
-        );
+        // Bottom-left (x = 0, y = −15) was kept out.
+        assert_eq!(*img.get_pixel(MARGIN + 3, MARGIN + 28 + 3), KEPT_OUT);
         // The TDA panel's bottom-right is the strongest positive TDA: full red.
         let tda_x = 2 * MARGIN + 2 * 28;
         assert_eq!(
