@@ -4,31 +4,107 @@
 //! Shape distance: the RMS over the stored points (all but the base, which every entry
 //! shares) of the distance between corresponding arc-length points, mm. The nearest
 //! search uses a k-d tree ([kiddo]'s immutable tree, a maintained and benchmarked
-//! implementation) over an 8-D descriptor: the base-frame (x, y) of the points at 1/4, 1/2,
-//! 3/4 and all of the free length. Those are four of the stored points, so the descriptor
-//! distance bounds the full one from below (D₄² ≤ Σ over all points), and the search is
-//! *exact*: it fetches candidates in descriptor order, ranks them by the full distance,
-//! and widens until no unfetched entry can beat the k-th best.
+//! implementation) over a 9-D descriptor: the projection of a shape's 40 coordinates
+//! onto the 8 principal directions of the indexed shapes, and the norm of what is left.
+//! The projection is orthonormal and |‖r_a‖ − ‖r_b‖| ≤ ‖r_a − r_b‖ for the residuals, so
+//! descriptor distance never exceeds the full one and the search is *exact*: it
+//! fetches candidates in descriptor order, ranks them by the full distance, and widens
+//! until no unfetched entry can beat the k-th best. Body shapes are smooth, so 8
+//! principal directions hold nearly all their variation and few candidates are needed.
 
 use std::num::NonZero;
 use std::ops::RangeInclusive;
 
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
-use nalgebra::{Point2, Rotation2};
+use nalgebra::{DMatrix, Point2, Rotation2, SymmetricEigen};
 
 use super::entry::{CENTERLINE_POINTS, Entry, resample_m};
 
-/// Dimension of the shape descriptor.
-pub const DESCRIPTOR_DIM: usize = 8;
+/// Dimension of the shape descriptor: 8 principal components and the residual norm.
+pub const DESCRIPTOR_DIM: usize = PRINCIPAL + 1;
 
-/// Indices (into a stored centerline) of the descriptor's points.
-const DESCRIPTOR_POINTS: [usize; 4] = [
-    (CENTERLINE_POINTS - 1) / 4,
-    (CENTERLINE_POINTS - 1) / 2,
-    3 * (CENTERLINE_POINTS - 1) / 4,
-    CENTERLINE_POINTS - 1,
-];
+/// Principal directions kept.
+const PRINCIPAL: usize = 8;
+
+/// Coordinates of a stored shape without its base point.
+const COORDS: usize = 2 * (CENTERLINE_POINTS - 1);
+
+/// Entries sampled (every `PCA_STRIDE`-th) to find the principal directions.
+const PCA_STRIDE: usize = 8;
+
+/// Mean shape and orthonormal principal directions (rows) of the indexed shapes.
+struct Projection {
+    mean: [f64; COORDS],
+    basis: [[f64; COORDS]; PRINCIPAL],
+}
+
+impl Projection {
+    /// Principal directions of `shapes` (identity-like axes when there are too few).
+    fn fit(shapes: &[[[f64; 2]; CENTERLINE_POINTS - 1]]) -> Projection {
+        let sample: Vec<&[[f64; 2]; CENTERLINE_POINTS - 1]> =
+            shapes.iter().step_by(PCA_STRIDE).collect();
+        let mut mean = [0.0; COORDS];
+        for s in &sample {
+            for (m, v) in mean.iter_mut().zip(s.as_flattened()) {
+                *m += v / sample.len() as f64;
+            }
+        }
+        let mut cov = DMatrix::<f64>::zeros(COORDS, COORDS);
+        for s in &sample {
+            let d: Vec<f64> = s
+                .as_flattened()
+                .iter()
+                .zip(&mean)
+                .map(|(v, m)| v - m)
+                .collect();
+            for i in 0..COORDS {
+                for j in i..COORDS {
+                    cov[(i, j)] += d[i] * d[j];
+                }
+            }
+        }
+        for i in 0..COORDS {
+            for j in 0..i {
+                cov[(i, j)] = cov[(j, i)];
+            }
+        }
+        let eig = SymmetricEigen::new(cov);
+        let mut order: Vec<usize> = (0..COORDS).collect();
+        order.sort_by(|&a, &b| {
+            eig.eigenvalues[b]
+                .total_cmp(&eig.eigenvalues[a])
+                .then(a.cmp(&b))
+        });
+        let mut basis = [[0.0; COORDS]; PRINCIPAL];
+        for (row, &k) in basis.iter_mut().zip(&order) {
+            for (b, v) in row.iter_mut().zip(eig.eigenvectors.column(k).iter()) {
+                *b = *v;
+            }
+        }
+        Projection { mean, basis }
+    }
+
+    fn descriptor(&self, points: &[[f64; 2]; CENTERLINE_POINTS - 1]) -> [f64; DESCRIPTOR_DIM] {
+        let flat = points.as_flattened();
+        let mut d = [0.0; DESCRIPTOR_DIM];
+        let total: f64 = flat
+            .iter()
+            .zip(&self.mean)
+            .map(|(v, m)| (v - m).powi(2))
+            .sum();
+        for (out, row) in d.iter_mut().zip(&self.basis) {
+            *out = row
+                .iter()
+                .zip(flat.iter().zip(&self.mean))
+                .map(|(b, (v, m))| b * (v - m))
+                .sum();
+        }
+        let in_plane: f64 = d[..PRINCIPAL].iter().map(|c| c * c).sum();
+        d[PRINCIPAL] = (total - in_plane).max(0.0).sqrt();
+        d
+    }
+}
 
 /// A query answer: an entry and its shape distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +117,7 @@ pub struct Neighbour {
 
 /// The query structures over a database's entries (built once, then read-only).
 pub struct ShapeIndex {
+    projection: Projection,
     tree: ImmutableKdTree<f64, u32, DESCRIPTOR_DIM, 32>,
     /// Entry index of each tree item.
     items: Vec<u32>,
@@ -57,7 +134,6 @@ impl ShapeIndex {
         let mut by_class = vec![Vec::new(); 10];
         let mut items = Vec::new();
         let mut shapes = Vec::new();
-        let mut descriptors = Vec::new();
         for (i, e) in entries.iter().enumerate() {
             if (1..=10).contains(&e.class) && e.tda_deg.is_finite() {
                 by_class[usize::from(e.class - 1)].push((e.tda_deg, i as u32));
@@ -67,7 +143,6 @@ impl ShapeIndex {
                 for (p, q) in pts.iter_mut().zip(&e.centerline_mm[1..]) {
                     *p = [f64::from(q[0]), f64::from(q[1])];
                 }
-                descriptors.push(descriptor(&pts));
                 shapes.push(pts);
                 items.push(i as u32);
             }
@@ -75,7 +150,11 @@ impl ShapeIndex {
         for list in &mut by_class {
             list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         }
+        let projection = Projection::fit(&shapes);
+        let descriptors: Vec<[f64; DESCRIPTOR_DIM]> =
+            shapes.iter().map(|s| projection.descriptor(s)).collect();
         ShapeIndex {
+            projection,
             tree: ImmutableKdTree::new_from_slice(&descriptors),
             items,
             shapes,
@@ -144,7 +223,7 @@ impl ShapeIndex {
         wanted: &[[f64; 2]; CENTERLINE_POINTS - 1],
         k: usize,
     ) -> Vec<Neighbour> {
-        let query = descriptor(wanted);
+        let query = self.projection.descriptor(wanted);
         let k = k.min(self.items.len());
         let n_points = (CENTERLINE_POINTS - 1) as f64;
         let mut fetch = (8 * k).max(64);
@@ -165,8 +244,9 @@ impl ShapeIndex {
                 .collect();
             ranked.sort_by(|a, b| a.rms_mm.total_cmp(&b.rms_mm).then(a.entry.cmp(&b.entry)));
             ranked.truncate(k);
-            // Any entry not fetched has descriptor distance ≥ the last fetched one, hence
-            // an RMS of at least sqrt(d²/n): stop when that cannot beat the k-th best.
+            // Any entry not fetched has descriptor distance ≥ the last fetched one, and the
+            // orthonormal projection only shortens distances, so its RMS is at least
+            // sqrt(d²/n): stop when that cannot beat the k-th best.
             let bound = found
                 .last()
                 .map_or(0.0, |nb| (nb.distance / n_points).sqrt());
@@ -177,16 +257,6 @@ impl ShapeIndex {
             fetch *= 4;
         }
     }
-}
-
-fn descriptor(points: &[[f64; 2]; CENTERLINE_POINTS - 1]) -> [f64; DESCRIPTOR_DIM] {
-    let mut d = [0.0; DESCRIPTOR_DIM];
-    for (k, &i) in DESCRIPTOR_POINTS.iter().enumerate() {
-        // Stored points skip the base, so point i of the centerline is points[i - 1].
-        d[2 * k] = points[i - 1][0];
-        d[2 * k + 1] = points[i - 1][1];
-    }
-    d
 }
 
 fn rms(a: &[[f64; 2]; CENTERLINE_POINTS - 1], b: &[[f64; 2]; CENTERLINE_POINTS - 1]) -> f64 {
