@@ -1,7 +1,7 @@
 //! A built database is deterministic, round-trips byte for byte, and refuses to be used
 //! with another robot or model.
 
-use magplan::database::{BuildSettings, Database, DatabaseError, Strategy, build};
+use magplan::database::{BuildSettings, Database, DatabaseError, Strategy, build, rig_json};
 use magplan::field::FieldModel;
 use magplan::rig::Rig;
 use magplan::rod::{Robot, Stiffness};
@@ -32,8 +32,13 @@ fn same_inputs_give_the_same_bytes_on_any_thread_count_and_round_trip() {
     let path = dir.path().join("shapes.db");
     one.save(&path).unwrap();
     assert_eq!(std::fs::read(&path).unwrap(), bytes);
-    let back =
-        Database::load_for(&path, &robot.to_json_string(), &settings.model_settings()).unwrap();
+    let back = Database::load_for(
+        &path,
+        &robot.to_json_string(),
+        &rig_json(&rig),
+        &settings.model_settings(),
+    )
+    .unwrap();
     assert_eq!(back, one);
     assert_eq!(back.to_bytes(), bytes);
 }
@@ -50,8 +55,13 @@ fn another_robot_or_model_is_refused() {
 
     let mut stiffer = robot.clone();
     stiffer.sections[1].stiffness = Stiffness::YoungsModulusKpa(300.0);
-    let err = Database::load_for(&path, &stiffer.to_json_string(), &settings.model_settings())
-        .unwrap_err();
+    let err = Database::load_for(
+        &path,
+        &stiffer.to_json_string(),
+        &rig_json(&rig),
+        &settings.model_settings(),
+    )
+    .unwrap_err();
     assert!(matches!(err, DatabaseError::RobotMismatch { .. }), "{err}");
     let text = err.to_string();
     assert!(
@@ -64,8 +74,13 @@ fn another_robot_or_model_is_refused() {
         field_model: FieldModel::Dipole,
         ..settings.clone()
     };
-    let err =
-        Database::load_for(&path, &robot.to_json_string(), &dipole.model_settings()).unwrap_err();
+    let err = Database::load_for(
+        &path,
+        &robot.to_json_string(),
+        &rig_json(&rig),
+        &dipole.model_settings(),
+    )
+    .unwrap_err();
     assert!(matches!(err, DatabaseError::ModelMismatch { .. }), "{err}");
     assert!(
         err.to_string()
@@ -75,7 +90,35 @@ fn another_robot_or_model_is_refused() {
 
     let mut finer = settings.clone();
     finer.solver.discretisation.max_element_length_m = 0.25e-3;
-    let err =
-        Database::load_for(&path, &robot.to_json_string(), &finer.model_settings()).unwrap_err();
+    let err = Database::load_for(
+        &path,
+        &robot.to_json_string(),
+        &rig_json(&rig),
+        &finer.model_settings(),
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("max_element_mm"), "{err}");
+}
+
+#[test]
+fn another_rig_is_refused_but_moved_arms_are_not() {
+    let (robot, rig) = (Robot::default(), Rig::default());
+    let mut settings = small();
+    settings.sweep.strategy = Strategy::Pm1;
+    settings.sweep.grid_mm = 20.0;
+    let db = build(&robot, &rig, &settings, None).unwrap();
+    let path = std::path::Path::new("pm1.db");
+    db.check_rig(path, &rig_json(&rig)).unwrap();
+    let mut moved = rig.clone();
+    moved.arms[0].base_mm[0] += 10.0;
+    db.check_rig(path, &rig_json(&moved)).unwrap();
+    let mut weaker = rig.clone();
+    weaker.arms[0].magnet.remanence_t = 1.2;
+    let err = db.check_rig(path, &rig_json(&weaker)).unwrap_err();
+    assert!(matches!(err, DatabaseError::RigMismatch { .. }), "{err}");
+    assert!(err.to_string().contains("remanence_T"), "{err}");
+    let mut wider_gap = rig;
+    wider_gap.min_magnet_gap_mm = 4.0;
+    let err = db.check_rig(path, &rig_json(&wider_gap)).unwrap_err();
+    assert!(err.to_string().contains("min_magnet_gap_mm"), "{err}");
 }

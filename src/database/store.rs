@@ -4,7 +4,7 @@
 //! (a stable, documented serde wire format) encodings of the format version (`u32`), the
 //! [`Header`] and the entries. The header keeps the robot and rig as their JSON text and
 //! the model settings, so a database is never used with a robot or model it was not built
-//! for: [`Database::check_compatible`] names the first value that differs. The encoding has
+//! for: [`Database::load_for`] names the first value that differs. The encoding has
 //! no maps, timestamps or thread-dependent order, so the same build gives the same bytes.
 
 use std::path::{Path, PathBuf};
@@ -137,6 +137,16 @@ pub enum DatabaseError {
         /// The first value that differs.
         detail: String,
     },
+    /// The file was built for a rig with other magnets, gap or field limit.
+    #[error(
+        "{path} was built for another rig ({detail}); rebuild it for this rig with `magplan db build --rig FILE`"
+    )]
+    RigMismatch {
+        /// The file.
+        path: PathBuf,
+        /// The first value that differs.
+        detail: String,
+    },
     /// The file was built with another model or model settings.
     #[error(
         "{path} was built with another model ({detail}); rebuild it with this magplan's `magplan db build`"
@@ -206,14 +216,17 @@ impl Database {
         Database::from_bytes(&bytes, path)
     }
 
-    /// Reads a database and refuses it unless it was built for `robot_json` and `model`.
+    /// Reads a database and refuses it unless it was built for `robot_json`, a rig like
+    /// `rig_json` (see [`Database::check_rig`]) and `model`.
     pub fn load_for(
         path: &Path,
         robot_json: &str,
+        rig_json: &str,
         model: &ModelSettings,
     ) -> Result<Database, DatabaseError> {
         let db = Database::load(path)?;
         db.check_compatible(path, robot_json, model)?;
+        db.check_rig(path, rig_json)?;
         Ok(db)
     }
 
@@ -253,6 +266,29 @@ impl Database {
             });
         }
         Ok(())
+    }
+
+    /// Refuses a database built for a rig whose magnets (size, remanence, in arm order),
+    /// magnet height, minimum gap or electromagnet limit differ from `rig_json`'s: those
+    /// change the entries. Arm bases and reach do not (entries are in the robot's base
+    /// frame; the planner checks reach).
+    pub fn check_rig(&self, path: &Path, rig_json: &str) -> Result<(), DatabaseError> {
+        let relevant = |text: &str| {
+            let v: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
+            serde_json::json!({
+                "magnets": v["arms"].as_array().map(|a| a.iter().map(|arm| arm["magnet"].clone()).collect::<Vec<_>>()),
+                "magnet_height_mm": v["magnet_height_mm"],
+                "min_magnet_gap_mm": v["min_magnet_gap_mm"],
+                "electromagnet_max_field_mT": v["electromagnet"]["max_field_mT"],
+            })
+        };
+        match first_difference("rig", &relevant(&self.header.rig_json), &relevant(rig_json)) {
+            Some(detail) => Err(DatabaseError::RigMismatch {
+                path: path.to_path_buf(),
+                detail,
+            }),
+            None => Ok(()),
+        }
     }
 }
 
