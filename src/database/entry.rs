@@ -67,8 +67,10 @@ impl Family {
     pub fn magnet_count(self) -> usize {
         match self {
             Family::EmOnly => 0,
-            Family::OneMagnetPull | Family::OneMagnetPush | Family::HybridEm0 => 1,
-            Family::HybridEm90 => 1,
+            Family::OneMagnetPull
+            | Family::OneMagnetPush
+            | Family::HybridEm0
+            | Family::HybridEm90 => 1,
             Family::PushPull | Family::PullPull | Family::PushPush => 2,
         }
     }
