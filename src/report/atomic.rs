@@ -81,6 +81,18 @@ fn current_umask() -> u32 {
     })
 }
 
+/// Encodes `picture` as PNG and writes it atomically.
+pub fn write_png(path: &Path, picture: &image::RgbImage) -> Result<(), WriteError> {
+    let mut png = Vec::new();
+    picture
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| WriteError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e),
+        })?;
+    write_atomic_bytes(path, &png)
+}
+
 /// [`write_atomic`] for a ready buffer.
 pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic(path, |w| w.write_all(bytes))
@@ -114,6 +126,16 @@ mod tests {
         write_atomic_bytes(&atomic, b"x").unwrap();
         let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode(&atomic), mode(&plain));
+    }
+
+    #[test]
+    fn png_reads_back_pixel_for_pixel() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.png");
+        let pic =
+            image::RgbImage::from_fn(7, 5, |x, y| image::Rgb([x as u8 * 30, y as u8 * 50, 9]));
+        write_png(&path, &pic).unwrap();
+        assert_eq!(image::open(&path).unwrap().to_rgb8(), pic);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::report::{push_f64_mm_from_m, write_atomic, write_atomic_bytes};
+use magplan::report::{push_f64_mm_from_m, write_atomic_bytes, write_png};
 
 use crate::exit::{Failure, bad_input, internal};
 
@@ -66,13 +66,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     if let Some(path) = &args.picture {
         let pic = phantom.picture();
-        write_atomic(path, |w| {
-            let mut buf = Vec::new();
-            pic.write_to(&mut std::io::Cursor::new(&mut buf), image::ImageFormat::Png)
-                .map_err(std::io::Error::other)?;
-            w.write_all(&buf)
-        })
-        .map_err(internal)?;
+        write_png(path, &pic).map_err(internal)?;
     }
     Ok(())
 }

@@ -30,7 +30,7 @@ use magplan::measure::{
     ReportSources, Vessel, choose_sample, describe_free, picture, read_plan_step, trace,
 };
 use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::report::{write_atomic, write_atomic_bytes};
+use magplan::report::{write_atomic, write_png};
 use nalgebra::{Matrix3, Point2};
 use serde::Deserialize;
 
@@ -330,10 +330,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let json = serde_json::to_string_pretty(&report).map_err(internal)? + "\n";
     if let Some(path) = &args.picture {
         let pic = picture(&frame, &px, &m, sample.map(|s| s.centerline.as_slice()));
-        let mut png = Vec::new();
-        pic.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(internal)?;
-        write_atomic_bytes(path, &png).map_err(internal)?;
+        write_png(path, &pic).map_err(internal)?;
     }
     match &args.out {
         Some(path) => write_atomic(path, |w| w.write_all(json.as_bytes())).map_err(internal)?,
