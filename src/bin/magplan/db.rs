@@ -3,14 +3,14 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, anyhow};
+use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::database::{
     BuildSettings, Database, Family, PhaseSettings, Strategy, build, phase_map, read_measurements,
     render_phase,
 };
 use magplan::field::FieldModel;
-use magplan::report::write_atomic_bytes;
+use magplan::report::write_png;
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 
@@ -238,15 +238,7 @@ fn run_phase(args: PhaseArgs) -> Result<(), Failure> {
     let map = phase_map(&db, &settings)
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
     let img = render_phase(&map, settings.cell_px);
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgb8(img)
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .context("encoding the PNG")
-        .map_err(internal)?;
-    write_atomic_bytes(&args.out, &bytes).map_err(internal)?;
+    write_png(&args.out, &img).map_err(internal)?;
     Ok(())
 }
 

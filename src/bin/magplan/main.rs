@@ -7,6 +7,7 @@ mod centerline;
 mod db;
 mod exit;
 mod field;
+mod measure;
 mod plan;
 mod shape;
 
@@ -34,6 +35,8 @@ enum Command {
     Db(db::Args),
     /// Fit the robot's stiffness and magnetisation to measured TDAs.
     Calibrate(calibrate::Args),
+    /// Measure the robot in a camera frame: centerline, TDA, class, wall distance.
+    Measure(measure::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -45,6 +48,7 @@ fn main() -> std::process::ExitCode {
         Command::Shape(a) => shape::run(a),
         Command::Db(a) => db::run(a),
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Measure(a) => measure::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
