@@ -2,7 +2,9 @@
 //! file and runs in three stages: parse (clap), validate (into library types, exit 2 on
 //! bad input), work (library calls, exit 1 on internal failure).
 
+mod calibrate;
 mod centerline;
+mod db;
 mod exit;
 mod field;
 mod measure;
@@ -29,6 +31,10 @@ enum Command {
     Field(field::Args),
     /// Solve the robot's equilibrium shape under given sources.
     Shape(shape::Args),
+    /// Build, inspect, draw and extend the shape/TDA database.
+    Db(db::Args),
+    /// Fit the robot's stiffness and magnetisation to measured TDAs.
+    Calibrate(calibrate::Args),
     /// Measure the robot in a camera frame: centerline, TDA, class, wall distance.
     Measure(measure::Args),
 }
@@ -40,6 +46,8 @@ fn main() -> std::process::ExitCode {
         Command::Centerline(a) => centerline::run(a),
         Command::Field(a) => field::run(a),
         Command::Shape(a) => shape::run(a),
+        Command::Db(a) => db::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
         Command::Measure(a) => measure::run(a),
     };
     match result {
