@@ -13,6 +13,7 @@
 //! about; queries there fall back to the exact BVH query.
 
 use super::raster::Grid;
+use super::segment::row_runs;
 use super::walls::WallSegments;
 
 /// Nearest-wall field in working pixel coordinates.
@@ -46,24 +47,10 @@ impl NearestWall {
     pub fn new(walls: &WallSegments, band: &Grid<u8>) -> NearestWall {
         let (w, h) = (walls.width, walls.height);
         // Band pixels as runs per row.
-        let runs: Vec<Vec<(usize, usize)>> = (0..h)
-            .map(|y| {
-                let row = &band.data[y * w..(y + 1) * w];
-                let mut out = Vec::new();
-                let mut x = 0;
-                while x < w {
-                    if row[x] != 0 {
-                        let x0 = x;
-                        while x < w && row[x] != 0 {
-                            x += 1;
-                        }
-                        out.push((x0, x));
-                    } else {
-                        x += 1;
-                    }
-                }
-                out
-            })
+        let runs: Vec<Vec<(usize, usize)>> = band
+            .data
+            .chunks_exact(w)
+            .map(|row| row_runs(row, 1).collect())
             .collect();
         // Seeds: band pixels at a corner of a cell that holds wall segments.
         let mut nearest = vec![NONE; w * h];

@@ -399,8 +399,7 @@ impl Phantom {
         frame.pad = pad;
         let field = seg
             .f
-            .padded_replicate(pad)
-            .gaussian_blur(settings.segmentation.smoothing_px);
+            .padded_gaussian_blur(pad, settings.segmentation.smoothing_px);
         let (pw, ph) = (field.width, field.height);
         let raw = Grid {
             width: pw,
@@ -409,18 +408,15 @@ impl Phantom {
         };
 
         // 2. The component holding the entry (or the largest one with a border opening).
-        let (labels, areas) = segment::label(&raw, 1, false);
+        let comps = segment::label(&raw, 1, false);
+        let areas = &comps.areas;
         let in_image = |i: usize| {
             let (x, y) = (i % pw, i / pw);
             x >= pad && y >= pad && x < pad + w && y < pad + h
         };
-        let on_border = |i: usize| {
-            let (x, y) = (i % pw, i / pw);
-            in_image(i) && (x == pad || y == pad || x == pad + w - 1 || y == pad + h - 1)
-        };
         let lumen_label = if let Some(e) = entry_img {
             let (c, r) = to_pixel(e);
-            let l = labels[(r + pad) * pw + c + pad];
+            let l = comps.label_at(c + pad, r + pad);
             if l == 0 {
                 return Err(outside_lumen(
                     "entry",
@@ -434,9 +430,9 @@ impl Phantom {
             l
         } else {
             let mut touching = vec![false; areas.len()];
-            (0..pw * ph)
-                .filter(|&i| on_border(i))
-                .for_each(|i| touching[labels[i] as usize] = true);
+            for (x, y) in image_border(&frame) {
+                touching[comps.label_at(x, y) as usize] = true;
+            }
             touching[0] = false;
             match (1..areas.len())
                 .filter(|&l| touching[l])
@@ -458,11 +454,7 @@ impl Phantom {
                 }
             }
         };
-        let mut mask = Grid {
-            width: pw,
-            height: ph,
-            data: labels.iter().map(|&l| (l == lumen_label) as u8).collect(),
-        };
+        let mut mask = comps.mask_of(lumen_label);
         let hole_px = (settings.segmentation.max_hole_mm2 / (mm_per_px * mm_per_px)) as usize;
         segment::fill_small_holes(&mut mask, hole_px);
         let mut field = field;
@@ -476,7 +468,7 @@ impl Phantom {
         if let Some(t) = target_img {
             let (c, r) = to_pixel(t);
             let i = (r + pad) * pw + c + pad;
-            if mask.data[i] == 0 && labels[i] != 0 {
+            if mask.data[i] == 0 && comps.label_of(i) != 0 {
                 let e = frame.to_m(
                     entry_img.map_or(0.0, |e| e[0] + pad as f64),
                     entry_img.map_or(0.0, |e| e[1] + pad as f64),
@@ -529,16 +521,11 @@ impl Phantom {
         // 4. Skeleton, pruned; protect ends in the padding (they run out of openings).
         let mut skel = skeleton::thin(&mask);
         let margin = 6usize;
-        for (i, v) in skel.data.iter_mut().enumerate() {
-            let (x, y) = (i % pw, i / pw);
-            if x + margin < pad
-                || y + margin < pad
-                || x >= pad + w + margin
-                || y >= pad + h + margin
-            {
-                *v = 0;
-            }
-        }
+        clear_outside(
+            &mut skel,
+            (pad.saturating_sub(margin), pad + w + margin),
+            (pad.saturating_sub(margin), pad + h + margin),
+        );
         let radius = |i: usize| {
             nearest
                 .distance_px(&segs, [(i % pw) as f64, (i / pw) as f64])
@@ -568,14 +555,15 @@ impl Phantom {
             target_y_mm: t.y * 1e3,
             detail: detail.to_string(),
         };
-        let start = snap(entry_px, &|i| labels[i] == lumen_label || mask.data[i] != 0).ok_or_else(
-            || {
-                no_path(
-                    entry_m,
-                    "the lumen has no centerline (it is too thin); give a sharper image",
-                )
-            },
-        )?;
+        let start = snap(entry_px, &|i| {
+            comps.label_of(i) == lumen_label || mask.data[i] != 0
+        })
+        .ok_or_else(|| {
+            no_path(
+                entry_m,
+                "the lumen has no centerline (it is too thin); give a sharper image",
+            )
+        })?;
         let geo = skeleton::Geodesic::from(&skel, start);
         let reachable = |i: usize| geo.dist.contains_key(&i);
         let (target_px, end) = match target_img {
@@ -901,25 +889,37 @@ fn border_openings(mask: &Grid<u8>, frame: &Frame) -> Vec<[f64; 2]> {
     out
 }
 
-/// The mask grown by `r` pixels (square).
+/// The pixels of the image's outermost ring, working pixel coordinates.
+fn image_border(frame: &Frame) -> impl Iterator<Item = (usize, usize)> {
+    let (w, h, p) = (frame.width, frame.height, frame.pad);
+    let rows = (p..p + w).flat_map(move |x| [(x, p), (x, p + h - 1)]);
+    let cols = (p..p + h).flat_map(move |y| [(p, y), (p + w - 1, y)]);
+    rows.chain(cols)
+}
+
+/// Sets every pixel outside `xs.0..xs.1` × `ys.0..ys.1` to 0, a row slice at a time.
+fn clear_outside(g: &mut Grid<u8>, xs: (usize, usize), ys: (usize, usize)) {
+    let w = g.width;
+    for (y, row) in g.data.chunks_exact_mut(w).enumerate() {
+        if y < ys.0 || y >= ys.1 {
+            row.fill(0);
+        } else {
+            row[..xs.0.min(w)].fill(0);
+            row[xs.1.min(w)..].fill(0);
+        }
+    }
+}
+
+/// The mask grown by `r` pixels (square): each lumen run, widened by `r`, is written
+/// into the `2r + 1` rows around it (the same as growing every pixel, but run by run).
 fn dilate(mask: &Grid<u8>, r: usize) -> Grid<u8> {
     let (w, h) = (mask.width, mask.height);
-    let mut out = mask.clone();
-    for y in 0..h {
-        for x in 0..w {
-            if mask.at(x, y) == 0 {
-                continue;
-            }
-            let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || {
-                mask.at(x - 1, y) == 0
-                    || mask.at(x + 1, y) == 0
-                    || mask.at(x, y - 1) == 0
-                    || mask.at(x, y + 1) == 0
-            };
-            if edge {
-                for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
-                    out.data[yy * w + x.saturating_sub(r)..yy * w + (x + r + 1).min(w)].fill(1);
-                }
+    let mut out = Grid::new(w, h, 0u8);
+    for (y, row) in mask.data.chunks_exact(w).enumerate() {
+        for (x0, x1) in segment::row_runs(row, 1) {
+            let (a, b) = (x0.saturating_sub(r), (x1 + r).min(w));
+            for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                out.data[yy * w + a..yy * w + b].fill(1);
             }
         }
     }

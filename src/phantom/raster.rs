@@ -72,8 +72,15 @@ impl Grid<f32> {
 
     /// Separable Gaussian blur with standard deviation `sigma` pixels (edges clamped).
     pub fn gaussian_blur(&self, sigma: f64) -> Grid<f32> {
+        self.padded_gaussian_blur(0, sigma)
+    }
+
+    /// [`Grid::padded_replicate`] by `pad` followed by [`Grid::gaussian_blur`], in one
+    /// go and to the same values: the horizontal pass runs on the image rows only (the
+    /// padding rows are copies of the edge rows) and the vertical pass reads them back.
+    pub fn padded_gaussian_blur(&self, pad: usize, sigma: f64) -> Grid<f32> {
         if sigma <= 0.0 {
-            return self.clone();
+            return self.padded_replicate(pad);
         }
         let r = (2.0 * sigma).ceil() as usize; // truncated at 2σ and renormalised
         let mut k: Vec<f32> = (0..=2 * r)
@@ -85,38 +92,39 @@ impl Grid<f32> {
         let sum: f32 = k.iter().sum();
         k.iter_mut().for_each(|v| *v /= sum);
         let (w, h) = (self.width, self.height);
-        // Horizontal pass.
-        let mut tmp = vec![0f32; w * h];
-        let mut line = vec![0f32; w + 2 * r];
+        let (pw, ph) = (w + 2 * pad, h + 2 * pad);
+        // Horizontal pass, tap by tap so the inner loop runs along contiguous memory.
+        let e = pad + r;
+        let mut tmp = vec![0f32; pw * h];
+        let mut line = vec![0f32; w + 2 * e];
         for y in 0..h {
             let row = &self.data[y * w..(y + 1) * w];
-            line[..r].fill(row[0]);
-            line[r..r + w].copy_from_slice(row);
-            line[r + w..].fill(row[w - 1]);
-            let out = &mut tmp[y * w..(y + 1) * w];
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = k
-                    .iter()
-                    .zip(&line[x..x + 2 * r + 1])
-                    .map(|(a, b)| a * b)
-                    .sum();
+            line[..e].fill(row[0]);
+            line[e..e + w].copy_from_slice(row);
+            line[e + w..].fill(row[w - 1]);
+            let out = &mut tmp[y * pw..(y + 1) * pw];
+            for (j, &kj) in k.iter().enumerate() {
+                for (o, &v) in out.iter_mut().zip(&line[j..j + pw]) {
+                    *o += kj * v;
+                }
             }
         }
-        // Vertical pass, row by row so the inner loop runs along contiguous memory.
-        let mut out = vec![0f32; w * h];
-        for y in 0..h {
-            let o = &mut out[y * w..(y + 1) * w];
-            for (j, kj) in k.iter().enumerate() {
-                let sy = (y + j).saturating_sub(r).min(h - 1);
-                let src = &tmp[sy * w..(sy + 1) * w];
-                for (a, b) in o.iter_mut().zip(src) {
+        // Vertical pass, row by row; padded row `py` reads image row `py - pad`, clamped.
+        let mut out = vec![0f32; pw * ph];
+        for py in 0..ph {
+            let o = &mut out[py * pw..(py + 1) * pw];
+            for (j, &kj) in k.iter().enumerate() {
+                let sy = (py + j).saturating_sub(r).min(ph - 1);
+                let sy = sy.saturating_sub(pad).min(h - 1);
+                let src = &tmp[sy * pw..(sy + 1) * pw];
+                for (a, &b) in o.iter_mut().zip(src) {
                     *a += kj * b;
                 }
             }
         }
         Grid {
-            width: w,
-            height: h,
+            width: pw,
+            height: ph,
             data: out,
         }
     }

@@ -167,10 +167,13 @@ pub(crate) fn lumen_field(
         let fy = fy as f32;
         let out = &mut f.data[y * w..(y + 1) * w];
         let row = &px[y * w..(y + 1) * w];
-        for x in 0..w {
-            let t = tx[y0][x] * (1.0 - fy) + tx[y1][x] * fy;
-            let c = cx[y0][x] * (1.0 - fy) + cx[y1][x] * fy;
-            out[x] = (0.5 + sign * (row[x] as f32 - t) / c).clamp(0.0, 1.0);
+        // Zipped slices (no indexing) so the loop vectorises.
+        let thr = tx[y0].iter().zip(&tx[y1]);
+        let con = cx[y0].iter().zip(&cx[y1]);
+        for (((o, &v), (&t0, &t1)), (&c0, &c1)) in out.iter_mut().zip(row).zip(thr).zip(con) {
+            let t = t0 * (1.0 - fy) + t1 * fy;
+            let c = c0 * (1.0 - fy) + c1 * fy;
+            *o = (0.5 + sign * (v as f32 - t) / c).clamp(0.0, 1.0);
         }
     }
     Ok(Field { f, lumen_bright })
@@ -205,10 +208,76 @@ fn fill_missing(thr: &mut [f64], con: &mut [f64], bw: usize, bh: usize) {
     }
 }
 
+/// The runs `[x0, x1)` of bytes equal to `value` in a raster row, in order. Scans with
+/// `position`, which the compiler turns into a fast byte search, so mostly-background
+/// rows cost little.
+pub(crate) fn row_runs(row: &[u8], value: u8) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut x = 0;
+    std::iter::from_fn(move || {
+        let x0 = x + row[x..].iter().position(|&v| v == value)?;
+        let x1 = x0
+            + row[x0..]
+                .iter()
+                .position(|&v| v != value)
+                .unwrap_or(row.len() - x0);
+        x = x1;
+        Some((x0, x1))
+    })
+}
+
+/// Connected components of a binary raster as labelled row runs (no per-pixel label
+/// image: the lumen is a small part of the raster, so runs are far fewer than pixels).
+pub(crate) struct Components {
+    width: usize,
+    height: usize,
+    /// Runs `(x0, x1)` half-open, row by row.
+    runs: Vec<(u32, u32)>,
+    /// `row_start[y]..row_start[y + 1]` are the runs of row `y`.
+    row_start: Vec<usize>,
+    /// Label of each run (1..).
+    run_label: Vec<u32>,
+    /// Area of each component by label (index 0 unused, 0).
+    pub areas: Vec<usize>,
+}
+
+impl Components {
+    /// Label of pixel `(x, y)` (0 when it is not of the labelled value).
+    pub fn label_at(&self, x: usize, y: usize) -> u32 {
+        let r = &self.runs[self.row_start[y]..self.row_start[y + 1]];
+        let k = r.partition_point(|&(_, x1)| x1 as usize <= x);
+        match r.get(k) {
+            Some(&(x0, _)) if x0 as usize <= x => self.run_label[self.row_start[y] + k],
+            _ => 0,
+        }
+    }
+
+    /// Label of the pixel with raster index `i`.
+    pub fn label_of(&self, i: usize) -> u32 {
+        self.label_at(i % self.width, i / self.width)
+    }
+
+    /// Runs of component `l` as `(y, x0, x1)`.
+    pub fn runs_of(&self, l: u32) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.height).flat_map(move |y| {
+            (self.row_start[y]..self.row_start[y + 1])
+                .filter(move |&k| self.run_label[k] == l)
+                .map(move |k| (y, self.runs[k].0 as usize, self.runs[k].1 as usize))
+        })
+    }
+
+    /// A mask that is 1 on component `l`.
+    pub fn mask_of(&self, l: u32) -> Grid<u8> {
+        let mut m = Grid::new(self.width, self.height, 0u8);
+        for (y, x0, x1) in self.runs_of(l) {
+            m.data[y * self.width + x0..y * self.width + x1].fill(1);
+        }
+        m
+    }
+}
+
 /// Labels 4-connected (`eight == false`) or 8-connected regions of pixels equal to
-/// `value`: labels (0 = other pixels, 1.. = component) and each component's area.
-/// Run-based union-find: work is proportional to the number of runs, not pixels.
-pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<usize>) {
+/// `value`. Run-based union-find: work is proportional to the number of runs, not pixels.
+pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> Components {
     let (w, h) = (mask.width, mask.height);
     // Runs per row: (x0, x1) half-open, and the index of each row's first run.
     let mut runs: Vec<(u32, u32)> = Vec::new();
@@ -216,18 +285,7 @@ pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<u
     for y in 0..h {
         row_start.push(runs.len());
         let row = &mask.data[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            if row[x] == value {
-                let x0 = x;
-                while x < w && row[x] == value {
-                    x += 1;
-                }
-                runs.push((x0 as u32, x as u32));
-            } else {
-                x += 1;
-            }
-        }
+        runs.extend(row_runs(row, value).map(|(a, b)| (a as u32, b as u32)));
     }
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
@@ -260,22 +318,28 @@ pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<u
             }
         }
     }
+    // Labels numbered in raster order of the components' first runs.
     let mut id = vec![0u32; runs.len()];
     let mut areas = vec![0usize];
-    let mut labels = vec![0u32; w * h];
-    for y in 0..h {
-        for (k, &(x0, x1)) in runs[row_start[y]..row_start[y + 1]].iter().enumerate() {
-            let root = find(&mut parent, (row_start[y] + k) as u32) as usize;
-            if id[root] == 0 {
-                id[root] = areas.len() as u32;
-                areas.push(0);
-            }
-            let l = id[root];
-            areas[l as usize] += (x1 - x0) as usize;
-            labels[y * w + x0 as usize..y * w + x1 as usize].fill(l);
+    let mut run_label = Vec::with_capacity(runs.len());
+    for (k, &(x0, x1)) in runs.iter().enumerate() {
+        let root = find(&mut parent, k as u32) as usize;
+        if id[root] == 0 {
+            id[root] = areas.len() as u32;
+            areas.push(0);
         }
+        let l = id[root];
+        areas[l as usize] += (x1 - x0) as usize;
+        run_label.push(l);
     }
-    (labels, areas)
+    Components {
+        width: w,
+        height: h,
+        runs,
+        row_start,
+        run_label,
+        areas,
+    }
 }
 
 /// The eight neighbour offsets.
@@ -293,24 +357,27 @@ pub(crate) const NEIGHBOURS8: [(isize, isize); 8] = [
 /// Fills holes (background regions that do not reach the raster edge) smaller than
 /// `max_hole_px` pixels.
 pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
-    let (labels, areas) = label(mask, 0, true);
+    let holes = label(mask, 0, true);
     let (w, h) = (mask.width, mask.height);
-    if areas.iter().skip(1).all(|&a| a > max_hole_px) {
+    if holes.areas.iter().skip(1).all(|&a| a > max_hole_px) {
         return;
     }
-    let mut touches = vec![false; areas.len()];
-    for x in 0..w {
-        touches[labels[x] as usize] = true;
-        touches[labels[(h - 1) * w + x] as usize] = true;
+    let mut touches = vec![false; holes.areas.len()];
+    for (y, row) in holes.row_start.windows(2).enumerate() {
+        for k in row[0]..row[1] {
+            let (x0, x1) = holes.runs[k];
+            if y == 0 || y == h - 1 || x0 == 0 || x1 as usize == w {
+                touches[holes.run_label[k] as usize] = true;
+            }
+        }
     }
-    for y in 0..h {
-        touches[labels[y * w] as usize] = true;
-        touches[labels[y * w + w - 1] as usize] = true;
-    }
-    for (i, l) in labels.iter().enumerate() {
-        let l = *l as usize;
-        if l != 0 && !touches[l] && areas[l] <= max_hole_px {
-            mask.data[i] = 1;
+    for (y, row) in holes.row_start.windows(2).enumerate() {
+        for k in row[0]..row[1] {
+            let l = holes.run_label[k] as usize;
+            if !touches[l] && holes.areas[l] <= max_hole_px {
+                let (x0, x1) = holes.runs[k];
+                mask.data[y * w + x0 as usize..y * w + x1 as usize].fill(1);
+            }
         }
     }
 }
