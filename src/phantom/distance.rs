@@ -112,15 +112,18 @@ impl NearestWall {
                         } else {
                             seg_dist2(p, &walls.segs[best as usize])
                         };
+                        let mut last = NONE;
                         for &(dx, dy) in &fwd {
                             let (nx, ny) = (x + sign * dx, y + sign * dy);
                             if nx < 0 || ny < 0 || nx >= w || ny >= h {
                                 continue;
                             }
                             let s = self.nearest[(ny * w + nx) as usize];
-                            if s == best || s == NONE {
+                            // Neighbours mostly share a segment: offer each one once.
+                            if s == best || s == NONE || s == last {
                                 continue;
                             }
+                            last = s;
                             // The neighbour's segment; if it wins, walk on along the wall.
                             let dd = seg_dist2(p, &walls.segs[s as usize]);
                             if dd < bd {

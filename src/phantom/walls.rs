@@ -24,20 +24,40 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
     let mut keys: Vec<[u64; 2]> = Vec::new();
     let mut cell_start = vec![0u32; w * h + 1];
     let d = &g.data;
+    // Fast path: the cases of a whole row of cells are built from the inside flags of
+    // its two sample rows in one vectorisable pass; only cells that the wall crosses
+    // (case neither 0 nor 15, a few percent) are then visited one by one.
+    let flags = |y: usize, out: &mut Vec<u8>| {
+        out.clear();
+        out.extend(d[y * w..(y + 1) * w].iter().map(|&a| (a > 0.5) as u8));
+    };
+    let (mut top, mut bottom, mut cases) = (Vec::new(), Vec::new(), vec![0u8; w]);
+    flags(0, &mut top);
     for y in 0..h {
-        for x in 0..w {
+        if y + 1 >= h {
+            cell_start[y * w..(y + 1) * w].fill(segs.len() as u32);
+            continue;
+        }
+        flags(y + 1, &mut bottom);
+        for (x, c) in cases[..w - 1].iter_mut().enumerate() {
+            *c = top[x] | top[x + 1] << 1 | bottom[x + 1] << 2 | bottom[x] << 3;
+        }
+        cases[w - 1] = 0;
+        let mut x = 0;
+        while x < w {
+            let next = cases[x..]
+                .iter()
+                .position(|&c| c != 0 && c != 15)
+                .map_or(w, |k| x + k);
+            cell_start[y * w + x..y * w + next].fill(segs.len() as u32);
+            if next == w {
+                break;
+            }
+            x = next;
             let c = y * w + x;
             cell_start[c] = segs.len() as u32;
-            if x + 1 >= w || y + 1 >= h {
-                continue;
-            }
+            let case = cases[x];
             let v = [d[c], d[c + 1], d[c + w + 1], d[c + w]]; // tl, tr, br, bl
-            let ins = v.map(|a| a > 0.5);
-            let case =
-                ins[0] as u8 | (ins[1] as u8) << 1 | (ins[2] as u8) << 2 | (ins[3] as u8) << 3;
-            if case == 0 || case == 15 {
-                continue;
-            }
             // Edges: 0 top (tl-tr), 1 right (tr-br), 2 bottom (bl-br), 3 left (tl-bl).
             let cross = |e: usize| -> ([f64; 2], u64) {
                 let (a, b, pa, pb, key) = match e {
@@ -83,7 +103,9 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
                 segs.push([p[0], p[1], q[0], q[1]]);
                 keys.push([k0, k1]);
             }
+            x += 1;
         }
+        std::mem::swap(&mut top, &mut bottom);
     }
     cell_start[w * h] = segs.len() as u32;
     // Link segments sharing an edge crossing.
