@@ -52,24 +52,22 @@ impl NearestWall {
             .chunks_exact(w)
             .map(|row| row_runs(row, 1).collect())
             .collect();
-        // Seeds: band pixels at a corner of a cell that holds wall segments.
+        // Seeds: band pixels at a corner of a cell that holds wall segments take the
+        // nearest of those segments. Segments come in raster order of their cells, so
+        // ties go to the first, as a scan over each pixel's four cells would give.
         let mut nearest = vec![NONE; w * h];
-        for (y, row) in runs.iter().enumerate() {
-            for &(x0, x1) in row {
-                for x in x0..x1 {
-                    let cells = [
-                        (x.wrapping_sub(1), y.wrapping_sub(1)),
-                        (x, y.wrapping_sub(1)),
-                        (x.wrapping_sub(1), y),
-                        (x, y),
-                    ];
-                    let cands = cells
-                        .into_iter()
-                        .filter(|&(cx, cy)| cx < w && cy < h)
-                        .flat_map(|(cx, cy)| {
-                            walls.cell_start[cy * w + cx]..walls.cell_start[cy * w + cx + 1]
-                        });
-                    nearest[y * w + x] = best_of(walls, [x as f64, y as f64], cands);
+        for (k, (seg, &c)) in walls.segs.iter().zip(&walls.cell).enumerate() {
+            let (cx, cy) = (c as usize % w, c as usize / w);
+            for (x, y) in [(cx, cy), (cx + 1, cy), (cx, cy + 1), (cx + 1, cy + 1)] {
+                if x >= w || y >= h || band.data[y * w + x] == 0 {
+                    continue;
+                }
+                let i = y * w + x;
+                let p = [x as f64, y as f64];
+                if nearest[i] == NONE
+                    || seg_dist2(p, seg) < seg_dist2(p, &walls.segs[nearest[i] as usize])
+                {
+                    nearest[i] = k as u32;
                 }
             }
         }
@@ -229,19 +227,6 @@ fn with_links(walls: &WallSegments, s: u32) -> impl Iterator<Item = u32> + '_ {
         walls.links[s as usize]
     };
     [s, l[0], l[1]].into_iter().filter(|&c| c != NONE)
-}
-
-fn best_of(walls: &WallSegments, p: [f64; 2], candidates: impl Iterator<Item = u32>) -> u32 {
-    let mut best = NONE;
-    let mut bd = f64::INFINITY;
-    for s in candidates {
-        let dd = seg_dist2(p, &walls.segs[s as usize]);
-        if dd < bd {
-            bd = dd;
-            best = s;
-        }
-    }
-    best
 }
 
 #[cfg(test)]

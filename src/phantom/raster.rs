@@ -93,30 +93,48 @@ impl Grid<f32> {
         k.iter_mut().for_each(|v| *v /= sum);
         let (w, h) = (self.width, self.height);
         let (pw, ph) = (w + 2 * pad, h + 2 * pad);
-        // Horizontal pass, tap by tap so the inner loop runs along contiguous memory.
+        // Horizontal pass of image row `y` into `out` (`pw` wide), tap by tap so the
+        // inner loop runs along contiguous memory and vectorises.
         let e = pad + r;
-        let mut tmp = vec![0f32; pw * h];
         let mut line = vec![0f32; w + 2 * e];
-        for y in 0..h {
+        let mut horizontal = |y: usize, out: &mut [f32]| {
             let row = &self.data[y * w..(y + 1) * w];
             line[..e].fill(row[0]);
             line[e..e + w].copy_from_slice(row);
             line[e + w..].fill(row[w - 1]);
-            let out = &mut tmp[y * pw..(y + 1) * pw];
+            out.fill(0.0);
             for (j, &kj) in k.iter().enumerate() {
                 for (o, &v) in out.iter_mut().zip(&line[j..j + pw]) {
                     *o += kj * v;
                 }
             }
-        }
+        };
         // Vertical pass, row by row; padded row `py` reads image row `py - pad`, clamped.
+        // The horizontally blurred rows live in a ring of 2r + 1 rows (slot = row mod
+        // 2r + 1), each computed once, instead of a whole intermediate raster.
+        let n = 2 * r + 1;
+        let mut ring = vec![0f32; n * pw];
+        let mut held = vec![usize::MAX; n];
         let mut out = vec![0f32; pw * ph];
+        let src_row = |py: usize, j: usize| {
+            (py + j)
+                .saturating_sub(r)
+                .min(ph - 1)
+                .saturating_sub(pad)
+                .min(h - 1)
+        };
         for py in 0..ph {
+            for j in 0..n {
+                let sy = src_row(py, j);
+                if held[sy % n] != sy {
+                    horizontal(sy, &mut ring[(sy % n) * pw..(sy % n + 1) * pw]);
+                    held[sy % n] = sy;
+                }
+            }
             let o = &mut out[py * pw..(py + 1) * pw];
             for (j, &kj) in k.iter().enumerate() {
-                let sy = (py + j).saturating_sub(r).min(ph - 1);
-                let sy = sy.saturating_sub(pad).min(h - 1);
-                let src = &tmp[sy * pw..(sy + 1) * pw];
+                let sy = src_row(py, j) % n;
+                let src = &ring[sy * pw..(sy + 1) * pw];
                 for (a, &b) in o.iter_mut().zip(src) {
                     *a += kj * b;
                 }

@@ -8,9 +8,9 @@ use super::raster::Grid;
 pub(crate) struct WallSegments {
     /// Segment end points `[ax, ay, bx, by]`.
     pub segs: Vec<[f64; 4]>,
-    /// `cell_start[c]..cell_start[c + 1]` are the segments of cell `c` (cells are indexed
-    /// by their top-left sample, `width` per row).
-    pub cell_start: Vec<u32>,
+    /// The cell of each segment (cells are indexed by their top-left sample, `width`
+    /// per row); segments are in raster order of their cells.
+    pub cell: Vec<u32>,
     /// Previous and next segment along the wall (`u32::MAX` at an open end).
     pub links: Vec<[u32; 2]>,
     pub width: usize,
@@ -22,7 +22,7 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
     let (w, h) = (g.width, g.height);
     let mut segs = Vec::new();
     let mut keys: Vec<[u64; 2]> = Vec::new();
-    let mut cell_start = vec![0u32; w * h + 1];
+    let mut cell = Vec::new();
     let d = &g.data;
     // Fast path: the cases of a whole row of cells are built from the inside flags of
     // its two sample rows in one vectorisable pass; only cells that the wall crosses
@@ -35,7 +35,6 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
     flags(0, &mut top);
     for y in 0..h {
         if y + 1 >= h {
-            cell_start[y * w..(y + 1) * w].fill(segs.len() as u32);
             continue;
         }
         flags(y + 1, &mut bottom);
@@ -49,13 +48,11 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
                 .iter()
                 .position(|&c| c != 0 && c != 15)
                 .map_or(w, |k| x + k);
-            cell_start[y * w + x..y * w + next].fill(segs.len() as u32);
             if next == w {
                 break;
             }
             x = next;
             let c = y * w + x;
-            cell_start[c] = segs.len() as u32;
             let case = cases[x];
             let v = [d[c], d[c + 1], d[c + w + 1], d[c + w]]; // tl, tr, br, bl
             // Edges: 0 top (tl-tr), 1 right (tr-br), 2 bottom (bl-br), 3 left (tl-bl).
@@ -102,12 +99,12 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
                 let (q, k1) = cross(e1);
                 segs.push([p[0], p[1], q[0], q[1]]);
                 keys.push([k0, k1]);
+                cell.push(c as u32);
             }
             x += 1;
         }
         std::mem::swap(&mut top, &mut bottom);
     }
-    cell_start[w * h] = segs.len() as u32;
     // Link segments sharing an edge crossing.
     let mut by_key: std::collections::HashMap<u64, [u32; 2]> =
         std::collections::HashMap::with_capacity(segs.len() * 2);
@@ -133,7 +130,7 @@ pub(crate) fn marching_squares(g: &Grid<f32>) -> WallSegments {
         .collect();
     WallSegments {
         segs,
-        cell_start,
+        cell,
         links,
         width: w,
         height: h,
