@@ -76,8 +76,8 @@ impl NearestWall {
             height: h,
             nearest,
         };
-        // Two forward/backward rounds carry the seeds' segments across the lumen.
-        field.propagate(walls, &runs);
+        // One forward/backward round carries the seeds' segments across the lumen (with
+        // the walk along the wall a second round changed nothing on the shipped phantoms).
         field.propagate(walls, &runs);
         field.descend(walls, &runs);
         field
