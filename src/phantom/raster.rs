@@ -93,19 +93,34 @@ impl Grid<f32> {
         k.iter_mut().for_each(|v| *v /= sum);
         let (w, h) = (self.width, self.height);
         let (pw, ph) = (w + 2 * pad, h + 2 * pad);
+        // Fast path for the mostly-empty rasters of clean masks: the work is done in
+        // chunks of CHUNK columns, and a chunk whose inputs are all zero is skipped (its
+        // output is exactly zero, and the zeroed output pages are never touched).
+        const CHUNK: usize = 64;
+        let nch = pw.div_ceil(CHUNK);
+        let chunks = move |c: usize| c * CHUNK..((c + 1) * CHUNK).min(pw);
         // Horizontal pass of image row `y` into `out` (`pw` wide), tap by tap so the
-        // inner loop runs along contiguous memory and vectorises.
+        // inner loop runs along contiguous memory and vectorises; `live[c]` tells
+        // whether chunk `c` may be nonzero.
         let e = pad + r;
         let mut line = vec![0f32; w + 2 * e];
-        let mut horizontal = |y: usize, out: &mut [f32]| {
+        let mut horizontal = |y: usize, out: &mut [f32], live: &mut [bool]| {
             let row = &self.data[y * w..(y + 1) * w];
             line[..e].fill(row[0]);
             line[e..e + w].copy_from_slice(row);
             line[e + w..].fill(row[w - 1]);
-            out.fill(0.0);
-            for (j, &kj) in k.iter().enumerate() {
-                for (o, &v) in out.iter_mut().zip(&line[j..j + pw]) {
-                    *o += kj * v;
+            for (c, l) in live.iter_mut().enumerate() {
+                let xs = chunks(c);
+                let o = &mut out[xs.clone()];
+                o.fill(0.0);
+                *l = line[xs.start..xs.end + 2 * r].iter().any(|&v| v != 0.0);
+                if !*l {
+                    continue;
+                }
+                for (j, &kj) in k.iter().enumerate() {
+                    for (o, &v) in o.iter_mut().zip(&line[xs.start + j..xs.end + j]) {
+                        *o += kj * v;
+                    }
                 }
             }
         };
@@ -114,6 +129,7 @@ impl Grid<f32> {
         // 2r + 1), each computed once, instead of a whole intermediate raster.
         let n = 2 * r + 1;
         let mut ring = vec![0f32; n * pw];
+        let mut ring_live = vec![false; n * nch];
         let mut held = vec![usize::MAX; n];
         let mut out = vec![0f32; pw * ph];
         let src_row = |py: usize, j: usize| {
@@ -126,17 +142,28 @@ impl Grid<f32> {
         for py in 0..ph {
             for j in 0..n {
                 let sy = src_row(py, j);
-                if held[sy % n] != sy {
-                    horizontal(sy, &mut ring[(sy % n) * pw..(sy % n + 1) * pw]);
-                    held[sy % n] = sy;
+                let slot = sy % n;
+                if held[slot] != sy {
+                    horizontal(
+                        sy,
+                        &mut ring[slot * pw..(slot + 1) * pw],
+                        &mut ring_live[slot * nch..(slot + 1) * nch],
+                    );
+                    held[slot] = sy;
                 }
             }
             let o = &mut out[py * pw..(py + 1) * pw];
-            for (j, &kj) in k.iter().enumerate() {
-                let sy = src_row(py, j) % n;
-                let src = &ring[sy * pw..(sy + 1) * pw];
-                for (a, &b) in o.iter_mut().zip(src) {
-                    *a += kj * b;
+            for c in 0..nch {
+                if !(0..n).any(|j| ring_live[(src_row(py, j) % n) * nch + c]) {
+                    continue;
+                }
+                let xs = chunks(c);
+                for (j, &kj) in k.iter().enumerate() {
+                    let slot = src_row(py, j) % n;
+                    let src = &ring[slot * pw + xs.start..slot * pw + xs.end];
+                    for (a, &b) in o[xs.clone()].iter_mut().zip(src) {
+                        *a += kj * b;
+                    }
                 }
             }
         }
@@ -217,6 +244,48 @@ mod tests {
         assert!((p.y - 39.95e-3).abs() < 1e-15);
         let back = f.to_px(&p);
         assert!((back[0] - 7.0).abs() < 1e-9 && (back[1] - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn padded_blur_equals_a_direct_convolution_of_the_padded_raster() {
+        // Mostly zero with a few blobs, so both the skipped and the computed chunks count.
+        let (w, h, pad, sigma) = (150usize, 40usize, 9usize, 1.0);
+        let mut rng = crate::phantom::synthetic::SplitMix(3);
+        let mut g = Grid::new(w, h, 0f32);
+        for _ in 0..6 {
+            let (cx, cy) = (rng.uniform() * w as f64, rng.uniform() * h as f64);
+            for y in 0..h {
+                for x in 0..w {
+                    if (x as f64 - cx).hypot(y as f64 - cy) < 5.0 {
+                        g.set(x, y, rng.uniform() as f32);
+                    }
+                }
+            }
+        }
+        let fast = g.padded_gaussian_blur(pad, sigma);
+        let p = g.padded_replicate(pad);
+        let r = 2isize;
+        let k: Vec<f64> = (-r..=r).map(|d| (-0.5 * (d * d) as f64).exp()).collect();
+        let ks: f64 = k.iter().sum();
+        let (pw, ph) = (p.width as isize, p.height as isize);
+        for y in 0..ph {
+            for x in 0..pw {
+                let mut v = 0.0;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let (sx, sy) = ((x + dx).clamp(0, pw - 1), (y + dy).clamp(0, ph - 1));
+                        v += k[(dx + r) as usize]
+                            * k[(dy + r) as usize]
+                            * p.at(sx as usize, sy as usize) as f64;
+                    }
+                }
+                let f = fast.at(x as usize, y as usize) as f64;
+                assert!(
+                    (f - v / (ks * ks)).abs() < 1e-6,
+                    "at ({x}, {y}): {f} vs {v}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -90,6 +90,29 @@ fn otsu(hist: &[u32; 256]) -> (usize, f64, f64, f64, f64) {
     (t, m0, m1, w0, w1)
 }
 
+/// 256-bin histogram of the pixels of `rows`. Counted into four interleaved
+/// sub-histograms: a clean mask's long runs of one grey level would otherwise make every
+/// increment wait for the previous one on the same counter.
+fn histogram<'a>(rows: impl Iterator<Item = &'a [u8]>) -> [u32; 256] {
+    let mut sub = [[0u32; 256]; 4];
+    for row in rows {
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            for (s, &v) in sub.iter_mut().zip(q) {
+                s[v as usize] += 1;
+            }
+        }
+        for &v in quads.remainder() {
+            sub[0][v as usize] += 1;
+        }
+    }
+    let mut hist = [0u32; 256];
+    for s in &sub {
+        hist.iter_mut().zip(s).for_each(|(a, b)| *a += b);
+    }
+    hist
+}
+
 /// Computes the lumen-ness field. The lumen is the minority class (bright or dark) of
 /// the image, as a vessel is in a phantom.
 pub(crate) fn lumen_field(
@@ -98,8 +121,21 @@ pub(crate) fn lumen_field(
 ) -> Result<Field, SegmentFailure> {
     let (w, h) = (gray.width() as usize, gray.height() as usize);
     let px = gray.as_raw();
+    // Block histograms first; the image's histogram is their sum.
+    let bs = settings.block_px.max(8);
+    let (bw, bh) = (w.div_ceil(bs), h.div_ceil(bs));
+    let mut blocks = vec![[0u32; 256]; bw * bh];
+    for by in 0..bh {
+        for bx in 0..bw {
+            let rows = (by * bs..((by + 1) * bs).min(h))
+                .map(|y| &px[y * w + bx * bs..y * w + ((bx + 1) * bs).min(w)]);
+            blocks[by * bw + bx] = histogram(rows);
+        }
+    }
     let mut hist = [0u32; 256];
-    px.iter().for_each(|&v| hist[v as usize] += 1);
+    for hb in &blocks {
+        hist.iter_mut().zip(hb).for_each(|(a, b)| *a += b);
+    }
     let (_, m0, m1, n0, n1) = otsu(&hist);
     let contrast = (m1 - m0) / 255.0;
     if contrast < settings.min_contrast {
@@ -109,19 +145,11 @@ pub(crate) fn lumen_field(
 
     // Local threshold and contrast per block; blocks without both classes borrow from
     // their neighbours.
-    let bs = settings.block_px.max(8);
-    let (bw, bh) = (w.div_ceil(bs), h.div_ceil(bs));
     let mut thr = vec![f64::NAN; bw * bh];
     let mut con = vec![f64::NAN; bw * bh];
     for by in 0..bh {
         for bx in 0..bw {
-            let mut hb = [0u32; 256];
-            for y in by * bs..((by + 1) * bs).min(h) {
-                for &v in &px[y * w + bx * bs..y * w + ((bx + 1) * bs).min(w)] {
-                    hb[v as usize] += 1;
-                }
-            }
-            let (_, b0, b1, c0, c1) = otsu(&hb);
+            let (_, b0, b1, c0, c1) = otsu(&blocks[by * bw + bx]);
             let n = c0 + c1;
             if b1 - b0 >= 0.5 * (m1 - m0) && c0 >= 0.01 * n && c1 >= 0.01 * n {
                 thr[by * bw + bx] = 0.5 * (b0 + b1);
