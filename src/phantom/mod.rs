@@ -394,12 +394,17 @@ impl Phantom {
         })?;
 
         // Pad so lumen openings continue straight on beyond the border.
-        let widest = widest_border_run(&seg.f);
+        let lumen_bright = seg.lumen_bright;
+        let widest = widest_border_run(&seg);
         let pad = (widest + 16).max(16);
         frame.pad = pad;
-        let field = seg
-            .f
-            .padded_gaussian_blur(pad, settings.segmentation.smoothing_px);
+        let field = raster::padded_gaussian_blur_rows(
+            w,
+            h,
+            |y, out| seg.row(y, out),
+            pad,
+            settings.segmentation.smoothing_px,
+        );
         let (pw, ph) = (field.width, field.height);
         let raw = Grid {
             width: pw,
@@ -660,7 +665,7 @@ impl Phantom {
             name,
             frame,
             gray,
-            lumen_bright: seg.lumen_bright,
+            lumen_bright,
             centerline,
             walls,
             exact,
@@ -817,7 +822,7 @@ fn exact_polyline(segs: &WallSegments, frame: &Frame) -> Polyline {
 }
 
 /// Longest run of lumen (f > 0.5) along any side of the image, pixels.
-fn widest_border_run(f: &Grid<f32>) -> usize {
+fn widest_border_run(f: &segment::Field) -> usize {
     let (w, h) = (f.width, f.height);
     let sides: [Vec<f32>; 4] = [
         (0..w).map(|x| f.at(x, 0)).collect(),

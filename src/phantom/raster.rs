@@ -79,99 +79,116 @@ impl Grid<f32> {
     /// go and to the same values: the horizontal pass runs on the image rows only (the
     /// padding rows are copies of the edge rows) and the vertical pass reads them back.
     pub fn padded_gaussian_blur(&self, pad: usize, sigma: f64) -> Grid<f32> {
-        if sigma <= 0.0 {
-            return self.padded_replicate(pad);
+        let w = self.width;
+        let rows = |y: usize, out: &mut [f32]| out.copy_from_slice(&self.data[y * w..(y + 1) * w]);
+        padded_gaussian_blur_rows(w, self.height, rows, pad, sigma)
+    }
+}
+
+/// [`Grid::padded_gaussian_blur`] of a `w × h` raster given a row at a time by `rows(y,
+/// out)`, so a raster computed on the fly need never be stored whole.
+pub(crate) fn padded_gaussian_blur_rows(
+    w: usize,
+    h: usize,
+    mut rows: impl FnMut(usize, &mut [f32]),
+    pad: usize,
+    sigma: f64,
+) -> Grid<f32> {
+    if sigma <= 0.0 {
+        let mut g = Grid::new(w, h, 0f32);
+        for (y, row) in g.data.chunks_exact_mut(w).enumerate() {
+            rows(y, row);
         }
-        let r = (2.0 * sigma).ceil() as usize; // truncated at 2σ and renormalised
-        let mut k: Vec<f32> = (0..=2 * r)
-            .map(|i| {
-                let d = i as f64 - r as f64;
-                (-0.5 * d * d / (sigma * sigma)).exp() as f32
-            })
-            .collect();
-        let sum: f32 = k.iter().sum();
-        k.iter_mut().for_each(|v| *v /= sum);
-        let (w, h) = (self.width, self.height);
-        let (pw, ph) = (w + 2 * pad, h + 2 * pad);
-        // Fast path for the mostly-empty rasters of clean masks: the work is done in
-        // chunks of CHUNK columns, and a chunk whose inputs are all zero is skipped (its
-        // output is exactly zero, and the zeroed output pages are never touched).
-        const CHUNK: usize = 64;
-        let nch = pw.div_ceil(CHUNK);
-        let chunks = move |c: usize| c * CHUNK..((c + 1) * CHUNK).min(pw);
-        // Horizontal pass of image row `y` into `out` (`pw` wide), tap by tap so the
-        // inner loop runs along contiguous memory and vectorises; `live[c]` tells
-        // whether chunk `c` may be nonzero.
-        let e = pad + r;
-        let mut line = vec![0f32; w + 2 * e];
-        let mut horizontal = |y: usize, out: &mut [f32], live: &mut [bool]| {
-            let row = &self.data[y * w..(y + 1) * w];
-            line[..e].fill(row[0]);
-            line[e..e + w].copy_from_slice(row);
-            line[e + w..].fill(row[w - 1]);
-            for (c, l) in live.iter_mut().enumerate() {
-                let xs = chunks(c);
-                let o = &mut out[xs.clone()];
-                o.fill(0.0);
-                *l = line[xs.start..xs.end + 2 * r].iter().any(|&v| v != 0.0);
-                if !*l {
-                    continue;
-                }
-                for (j, &kj) in k.iter().enumerate() {
-                    for (o, &v) in o.iter_mut().zip(&line[xs.start + j..xs.end + j]) {
-                        *o += kj * v;
-                    }
-                }
+        return g.padded_replicate(pad);
+    }
+    let r = (2.0 * sigma).ceil() as usize; // truncated at 2σ and renormalised
+    let mut k: Vec<f32> = (0..=2 * r)
+        .map(|i| {
+            let d = i as f64 - r as f64;
+            (-0.5 * d * d / (sigma * sigma)).exp() as f32
+        })
+        .collect();
+    let sum: f32 = k.iter().sum();
+    k.iter_mut().for_each(|v| *v /= sum);
+    let (pw, ph) = (w + 2 * pad, h + 2 * pad);
+    // Fast path for the mostly-empty rasters of clean masks: the work is done in
+    // chunks of CHUNK columns, and a chunk whose inputs are all zero is skipped (its
+    // output is exactly zero, and the zeroed output pages are never touched).
+    const CHUNK: usize = 64;
+    let nch = pw.div_ceil(CHUNK);
+    let chunks = move |c: usize| c * CHUNK..((c + 1) * CHUNK).min(pw);
+    // Horizontal pass of image row `y` into `out` (`pw` wide), tap by tap so the
+    // inner loop runs along contiguous memory and vectorises; `live[c]` tells
+    // whether chunk `c` may be nonzero.
+    let e = pad + r;
+    let mut line = vec![0f32; w + 2 * e];
+    let mut horizontal = |y: usize, out: &mut [f32], live: &mut [bool]| {
+        rows(y, &mut line[e..e + w]);
+        let (first, last) = (line[e], line[e + w - 1]);
+        line[..e].fill(first);
+        line[e + w..].fill(last);
+        for (c, l) in live.iter_mut().enumerate() {
+            let xs = chunks(c);
+            let o = &mut out[xs.clone()];
+            o.fill(0.0);
+            *l = line[xs.start..xs.end + 2 * r].iter().any(|&v| v != 0.0);
+            if !*l {
+                continue;
             }
-        };
-        // Vertical pass, row by row; padded row `py` reads image row `py - pad`, clamped.
-        // The horizontally blurred rows live in a ring of 2r + 1 rows (slot = row mod
-        // 2r + 1), each computed once, instead of a whole intermediate raster.
-        let n = 2 * r + 1;
-        let mut ring = vec![0f32; n * pw];
-        let mut ring_live = vec![false; n * nch];
-        let mut held = vec![usize::MAX; n];
-        let mut out = vec![0f32; pw * ph];
-        let src_row = |py: usize, j: usize| {
-            (py + j)
-                .saturating_sub(r)
-                .min(ph - 1)
-                .saturating_sub(pad)
-                .min(h - 1)
-        };
-        for py in 0..ph {
-            for j in 0..n {
-                let sy = src_row(py, j);
-                let slot = sy % n;
-                if held[slot] != sy {
-                    horizontal(
-                        sy,
-                        &mut ring[slot * pw..(slot + 1) * pw],
-                        &mut ring_live[slot * nch..(slot + 1) * nch],
-                    );
-                    held[slot] = sy;
-                }
-            }
-            let o = &mut out[py * pw..(py + 1) * pw];
-            for c in 0..nch {
-                if !(0..n).any(|j| ring_live[(src_row(py, j) % n) * nch + c]) {
-                    continue;
-                }
-                let xs = chunks(c);
-                for (j, &kj) in k.iter().enumerate() {
-                    let slot = src_row(py, j) % n;
-                    let src = &ring[slot * pw + xs.start..slot * pw + xs.end];
-                    for (a, &b) in o[xs.clone()].iter_mut().zip(src) {
-                        *a += kj * b;
-                    }
+            for (j, &kj) in k.iter().enumerate() {
+                for (o, &v) in o.iter_mut().zip(&line[xs.start + j..xs.end + j]) {
+                    *o += kj * v;
                 }
             }
         }
-        Grid {
-            width: pw,
-            height: ph,
-            data: out,
+    };
+    // Vertical pass, row by row; padded row `py` reads image row `py - pad`, clamped.
+    // The horizontally blurred rows live in a ring of 2r + 1 rows (slot = row mod
+    // 2r + 1), each computed once, instead of a whole intermediate raster.
+    let n = 2 * r + 1;
+    let mut ring = vec![0f32; n * pw];
+    let mut ring_live = vec![false; n * nch];
+    let mut held = vec![usize::MAX; n];
+    let mut out = vec![0f32; pw * ph];
+    let src_row = |py: usize, j: usize| {
+        (py + j)
+            .saturating_sub(r)
+            .min(ph - 1)
+            .saturating_sub(pad)
+            .min(h - 1)
+    };
+    for py in 0..ph {
+        for j in 0..n {
+            let sy = src_row(py, j);
+            let slot = sy % n;
+            if held[slot] != sy {
+                horizontal(
+                    sy,
+                    &mut ring[slot * pw..(slot + 1) * pw],
+                    &mut ring_live[slot * nch..(slot + 1) * nch],
+                );
+                held[slot] = sy;
+            }
         }
+        let o = &mut out[py * pw..(py + 1) * pw];
+        for c in 0..nch {
+            if !(0..n).any(|j| ring_live[(src_row(py, j) % n) * nch + c]) {
+                continue;
+            }
+            let xs = chunks(c);
+            for (j, &kj) in k.iter().enumerate() {
+                let slot = src_row(py, j) % n;
+                let src = &ring[slot * pw + xs.start..slot * pw + xs.end];
+                for (a, &b) in o[xs.clone()].iter_mut().zip(src) {
+                    *a += kj * b;
+                }
+            }
+        }
+    }
+    Grid {
+        width: pw,
+        height: ph,
+        data: out,
     }
 }
 

@@ -41,11 +41,60 @@ pub(crate) enum SegmentFailure {
     NoContrast { contrast: f64 },
 }
 
-/// The lumen-ness field `f` (0 background, 1 lumen, 0.5 at the wall) before choosing
-/// the component, on the unpadded image; and whether the lumen is the bright class.
-pub(crate) struct Field {
-    pub f: Grid<f32>,
+/// The lumen-ness field (0 background, 1 lumen, 0.5 at the wall) before choosing the
+/// component, on the unpadded image, and whether the lumen is the bright class. It is
+/// computed a row at a time where it is used ([`Field::row`]), not stored as a raster.
+pub(crate) struct Field<'a> {
     pub lumen_bright: bool,
+    pub width: usize,
+    pub height: usize,
+    px: &'a [u8],
+    /// +1 when the lumen is bright, -1 when dark.
+    sign: f32,
+    block_px: usize,
+    /// Threshold and contrast per block row, interpolated along x (one value per column).
+    thr_x: Vec<Vec<f32>>,
+    con_x: Vec<Vec<f32>>,
+}
+
+/// Interpolation between block centres for pixel `p` of `nb` blocks of `bs` pixels:
+/// the two blocks and the weight of the second; linear, extrapolated linearly beyond
+/// the outer centres.
+fn block_pos(p: usize, nb: usize, bs: usize) -> (usize, usize, f64) {
+    if nb == 1 {
+        return (0, 0, 0.0);
+    }
+    let u = (p as f64 + 0.5) / bs as f64 - 0.5;
+    let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
+    (i0, i0 + 1, u - i0 as f64)
+}
+
+impl Field<'_> {
+    /// Row `y` of the field into `out` (`width` values).
+    pub fn row(&self, y: usize, out: &mut [f32]) {
+        let w = self.width;
+        let (y0, y1, fy) = block_pos(y, self.thr_x.len(), self.block_px);
+        let fy = fy as f32;
+        let row = &self.px[y * w..(y + 1) * w];
+        // Zipped slices (no indexing) so the loop vectorises.
+        let thr = self.thr_x[y0].iter().zip(&self.thr_x[y1]);
+        let con = self.con_x[y0].iter().zip(&self.con_x[y1]);
+        for (((o, &v), (&t0, &t1)), (&c0, &c1)) in out.iter_mut().zip(row).zip(thr).zip(con) {
+            let t = t0 * (1.0 - fy) + t1 * fy;
+            let c = c0 * (1.0 - fy) + c1 * fy;
+            *o = (0.5 + self.sign * (v as f32 - t) / c).clamp(0.0, 1.0);
+        }
+    }
+
+    /// The field at pixel `(x, y)` (the same value [`Field::row`] gives).
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        let (y0, y1, fy) = block_pos(y, self.thr_x.len(), self.block_px);
+        let fy = fy as f32;
+        let t = self.thr_x[y0][x] * (1.0 - fy) + self.thr_x[y1][x] * fy;
+        let c = self.con_x[y0][x] * (1.0 - fy) + self.con_x[y1][x] * fy;
+        let v = self.px[y * self.width + x];
+        (0.5 + self.sign * (v as f32 - t) / c).clamp(0.0, 1.0)
+    }
 }
 
 /// Otsu threshold of a 256-bin histogram: (threshold bin, mean below, mean above,
@@ -115,10 +164,10 @@ fn histogram<'a>(rows: impl Iterator<Item = &'a [u8]>) -> [u32; 256] {
 
 /// Computes the lumen-ness field. The lumen is the minority class (bright or dark) of
 /// the image, as a vessel is in a phantom.
-pub(crate) fn lumen_field(
-    gray: &image::GrayImage,
+pub(crate) fn lumen_field<'a>(
+    gray: &'a image::GrayImage,
     settings: &SegmentationSettings,
-) -> Result<Field, SegmentFailure> {
+) -> Result<Field<'a>, SegmentFailure> {
     let (w, h) = (gray.width() as usize, gray.height() as usize);
     let px = gray.as_raw();
     // Block histograms first; the image's histogram is their sum.
@@ -163,20 +212,8 @@ pub(crate) fn lumen_field(
     }
     fill_missing(&mut thr, &mut con, bw, bh);
 
-    // Per-pixel interpolation between block centres.
-    let sign = if lumen_bright { 1.0 } else { -1.0 };
-    let mut f = Grid::new(w, h, 0f32);
-    let bpos = |p: usize, nb: usize| -> (usize, usize, f64) {
-        // Linear between block centres, extrapolated linearly beyond the outer ones.
-        if nb == 1 {
-            return (0, 0, 0.0);
-        }
-        let u = (p as f64 + 0.5) / bs as f64 - 0.5;
-        let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
-        (i0, i0 + 1, u - i0 as f64)
-    };
-    // Interpolate along x once per block row, then between block rows per image row.
-    let xs: Vec<_> = (0..w).map(|x| bpos(x, bw)).collect();
+    // Interpolate along x once per block row; rows interpolate between block rows.
+    let xs: Vec<_> = (0..w).map(|x| block_pos(x, bw, bs)).collect();
     let along_x = |a: &[f64]| -> Vec<Vec<f32>> {
         (0..bh)
             .map(|by| {
@@ -188,23 +225,16 @@ pub(crate) fn lumen_field(
             })
             .collect()
     };
-    let (tx, cx) = (along_x(&thr), along_x(&con));
-    let sign = sign as f32;
-    for y in 0..h {
-        let (y0, y1, fy) = bpos(y, bh);
-        let fy = fy as f32;
-        let out = &mut f.data[y * w..(y + 1) * w];
-        let row = &px[y * w..(y + 1) * w];
-        // Zipped slices (no indexing) so the loop vectorises.
-        let thr = tx[y0].iter().zip(&tx[y1]);
-        let con = cx[y0].iter().zip(&cx[y1]);
-        for (((o, &v), (&t0, &t1)), (&c0, &c1)) in out.iter_mut().zip(row).zip(thr).zip(con) {
-            let t = t0 * (1.0 - fy) + t1 * fy;
-            let c = c0 * (1.0 - fy) + c1 * fy;
-            *o = (0.5 + sign * (v as f32 - t) / c).clamp(0.0, 1.0);
-        }
-    }
-    Ok(Field { f, lumen_bright })
+    Ok(Field {
+        lumen_bright,
+        width: w,
+        height: h,
+        px,
+        sign: if lumen_bright { 1.0 } else { -1.0 },
+        block_px: bs,
+        thr_x: along_x(&thr),
+        con_x: along_x(&con),
+    })
 }
 
 /// Fills NaN blocks with the mean of their valid 8-neighbours, repeatedly.
@@ -458,9 +488,7 @@ mod tests {
         .unwrap();
         assert!(field.lumen_bright);
         for x in [10, 128, 250] {
-            assert!(
-                field.f.at(x, 60) > 0.97 && field.f.at(x, 40) < 0.03 && field.f.at(x, 80) < 0.03
-            );
+            assert!(field.at(x, 60) > 0.97 && field.at(x, 40) < 0.03 && field.at(x, 80) < 0.03);
         }
     }
 }
