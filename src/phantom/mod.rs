@@ -406,14 +406,15 @@ impl Phantom {
             settings.segmentation.smoothing_px,
         );
         let (pw, ph) = (field.width, field.height);
-        let raw = Grid {
-            width: pw,
-            height: ph,
-            data: field.data.iter().map(|&v| (v > 0.5) as u8).collect(),
-        };
-
-        // 2. The component holding the entry (or the largest one with a border opening).
-        let comps = segment::label(&raw, 1, false);
+        let comps = segment::label_rows(
+            pw,
+            ph,
+            |y, runs| {
+                let row = &field.data[y * pw..(y + 1) * pw];
+                runs.extend(segment::lumen_runs(row).map(|(a, b)| (a as u32, b as u32)));
+            },
+            false,
+        );
         let areas = &comps.areas;
         let in_image = |i: usize| {
             let (x, y) = (i % pw, i / pw);
@@ -427,7 +428,11 @@ impl Phantom {
                     "entry",
                     spec.entry_mm.as_ref().unwrap(),
                     &name,
-                    &raw,
+                    &Grid {
+                        width: pw,
+                        height: ph,
+                        data: field.data.iter().map(|&v| (v > 0.5) as u8).collect(),
+                    },
                     &frame,
                     e,
                 ));
@@ -461,14 +466,25 @@ impl Phantom {
         };
         let mut mask = comps.mask_of(lumen_label);
         let hole_px = (settings.segmentation.max_hole_mm2 / (mm_per_px * mm_per_px)) as usize;
-        segment::fill_small_holes(&mut mask, hole_px);
+        let filled = segment::fill_small_holes(&mut mask, hole_px);
+        // The field agrees with the mask: other components go to 0, filled holes to 1.
+        // Both are runs: the field exceeds 0.5 exactly on the labelled runs.
         let mut field = field;
-        for (g, &m) in field.data.iter_mut().zip(&mask.data) {
-            if m != 0 && *g <= 0.5 {
-                *g = 1.0;
-            } else if m == 0 && *g > 0.5 {
-                *g = 0.0;
+        for (y, x0, x1, l) in comps.runs() {
+            if l != lumen_label {
+                let (g, m) = (
+                    &mut field.data[y * pw + x0..y * pw + x1],
+                    &mask.data[y * pw + x0..y * pw + x1],
+                );
+                g.iter_mut()
+                    .zip(m)
+                    .filter(|(_, m)| **m == 0)
+                    .for_each(|(g, _)| *g = 0.0);
             }
+        }
+        for (y, x0, x1) in filled {
+            let g = &mut field.data[y * pw + x0..y * pw + x1];
+            g.iter_mut().filter(|g| **g <= 0.5).for_each(|g| *g = 1.0);
         }
         if let Some(t) = target_img {
             let (c, r) = to_pixel(t);

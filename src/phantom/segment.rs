@@ -314,13 +314,21 @@ impl Components {
         self.label_at(i % self.width, i / self.width)
     }
 
+    /// All runs as `(y, x0, x1, label)`.
+    pub fn runs(&self) -> impl Iterator<Item = (usize, usize, usize, u32)> + '_ {
+        (0..self.height).flat_map(move |y| {
+            (self.row_start[y]..self.row_start[y + 1]).map(move |k| {
+                let (x0, x1) = self.runs[k];
+                (y, x0 as usize, x1 as usize, self.run_label[k])
+            })
+        })
+    }
+
     /// Runs of component `l` as `(y, x0, x1)`.
     pub fn runs_of(&self, l: u32) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
-        (0..self.height).flat_map(move |y| {
-            (self.row_start[y]..self.row_start[y + 1])
-                .filter(move |&k| self.run_label[k] == l)
-                .map(move |k| (y, self.runs[k].0 as usize, self.runs[k].1 as usize))
-        })
+        self.runs()
+            .filter(move |r| r.3 == l)
+            .map(|(y, x0, x1, _)| (y, x0, x1))
     }
 
     /// A mask that is 1 on component `l`.
@@ -336,14 +344,43 @@ impl Components {
 /// Labels 4-connected (`eight == false`) or 8-connected regions of pixels equal to
 /// `value`. Run-based union-find: work is proportional to the number of runs, not pixels.
 pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> Components {
-    let (w, h) = (mask.width, mask.height);
+    let w = mask.width;
+    let rows = |y: usize, runs: &mut Vec<(u32, u32)>| {
+        let row = &mask.data[y * w..(y + 1) * w];
+        runs.extend(row_runs(row, value).map(|(a, b)| (a as u32, b as u32)));
+    };
+    label_rows(w, mask.height, rows, eight)
+}
+
+/// The runs `[x0, x1)` of a field row where it exceeds 0.5 (the lumen), in order.
+pub(crate) fn lumen_runs(row: &[f32]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut x = 0;
+    std::iter::from_fn(move || {
+        let x0 = x + row[x..].iter().position(|&v| v > 0.5)?;
+        let x1 = x0
+            + row[x0..]
+                .iter()
+                .position(|&v| v <= 0.5)
+                .unwrap_or(row.len() - x0);
+        x = x1;
+        Some((x0, x1))
+    })
+}
+
+/// [`label`] of a `w × h` raster given as row runs: `rows(y, runs)` appends the runs of
+/// row `y` in order.
+pub(crate) fn label_rows(
+    w: usize,
+    h: usize,
+    mut rows: impl FnMut(usize, &mut Vec<(u32, u32)>),
+    eight: bool,
+) -> Components {
     // Runs per row: (x0, x1) half-open, and the index of each row's first run.
     let mut runs: Vec<(u32, u32)> = Vec::new();
     let mut row_start = Vec::with_capacity(h + 1);
     for y in 0..h {
         row_start.push(runs.len());
-        let row = &mask.data[y * w..(y + 1) * w];
-        runs.extend(row_runs(row, value).map(|(a, b)| (a as u32, b as u32)));
+        rows(y, &mut runs);
     }
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
@@ -413,12 +450,16 @@ pub(crate) const NEIGHBOURS8: [(isize, isize); 8] = [
 ];
 
 /// Fills holes (background regions that do not reach the raster edge) smaller than
-/// `max_hole_px` pixels.
-pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
+/// `max_hole_px` pixels; returns the filled runs as `(y, x0, x1)`.
+pub(crate) fn fill_small_holes(
+    mask: &mut Grid<u8>,
+    max_hole_px: usize,
+) -> Vec<(usize, usize, usize)> {
     let holes = label(mask, 0, true);
     let (w, h) = (mask.width, mask.height);
+    let mut filled = Vec::new();
     if holes.areas.iter().skip(1).all(|&a| a > max_hole_px) {
-        return;
+        return filled;
     }
     let mut touches = vec![false; holes.areas.len()];
     for (y, row) in holes.row_start.windows(2).enumerate() {
@@ -433,11 +474,13 @@ pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
         for k in row[0]..row[1] {
             let l = holes.run_label[k] as usize;
             if !touches[l] && holes.areas[l] <= max_hole_px {
-                let (x0, x1) = holes.runs[k];
-                mask.data[y * w + x0 as usize..y * w + x1 as usize].fill(1);
+                let (x0, x1) = (holes.runs[k].0 as usize, holes.runs[k].1 as usize);
+                mask.data[y * w + x0..y * w + x1].fill(1);
+                filled.push((y, x0, x1));
             }
         }
     }
+    filled
 }
 
 #[cfg(test)]
