@@ -11,7 +11,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 
 use super::raster::Grid;
-use super::segment::NEIGHBOURS8;
+use super::segment::{NEIGHBOURS8, row_runs};
 
 /// Bit `k` of the neighbour code is neighbour `k` in [`NEIGHBOURS8`] order, in image
 /// rows-down coordinates: E, SE, S, SW, W, NW, N, NE.
@@ -76,14 +76,20 @@ pub(crate) fn thin(mask: &Grid<u8>) -> Grid<u8> {
         m[y * w + w - 1] = 0;
     }
     let tables = guo_hall_tables();
-    let mut queued = vec![false; w * h];
+    // A foreground pixel on the border list is marked QUEUED (value 1 | QUEUED) in `m`
+    // itself rather than in a second raster; neighbour codes only ask `!= 0`.
+    const QUEUED: u8 = 2;
     let mut border: Vec<usize> = Vec::new();
-    for i in w + 1..w * (h - 1) - 1 {
-        if m[i] != 0 && code(&m, w, i) != 0xFF {
-            border.push(i);
-            queued[i] = true;
+    for y in 1..h.saturating_sub(1) {
+        for (x0, x1) in row_runs(&m[y * w..(y + 1) * w], 1) {
+            for i in y * w + x0..y * w + x1 {
+                if code(&m, w, i) != 0xFF {
+                    border.push(i);
+                }
+            }
         }
     }
+    border.iter().for_each(|&i| m[i] |= QUEUED);
     let offs: Vec<isize> = NEIGHBOURS8
         .iter()
         .map(|&(dx, dy)| dy * w as isize + dx)
@@ -106,18 +112,12 @@ pub(crate) fn thin(mask: &Grid<u8>) -> Grid<u8> {
             for &i in &delete {
                 m[i] = 0;
             }
-            border.retain(|&i| {
-                let keep = m[i] != 0;
-                if !keep {
-                    queued[i] = false;
-                }
-                keep
-            });
+            border.retain(|&i| m[i] != 0);
             for &i in &delete {
                 for &o in &offs {
                     let j = (i as isize + o) as usize;
-                    if m[j] != 0 && !queued[j] {
-                        queued[j] = true;
+                    if m[j] == 1 {
+                        m[j] |= QUEUED;
                         border.push(j);
                     }
                 }
@@ -127,6 +127,8 @@ pub(crate) fn thin(mask: &Grid<u8>) -> Grid<u8> {
             break;
         }
     }
+    // Every pixel still marked is on the border list: clear the marks.
+    border.iter().for_each(|&i| m[i] &= 1);
     // Drop staircase corners: a pixel whose only two neighbours are 4-adjacent to each
     // other carries no connectivity and would make false junctions.
     for i in border {
