@@ -21,6 +21,38 @@ pub(crate) struct NearestWall {
     width: usize,
     height: usize,
     nearest: Vec<u32>,
+    /// The wall segments in the form the distance needs.
+    geom: Vec<Seg>,
+}
+
+/// A wall segment as start point, direction and inverse squared length, so that its
+/// distance costs no division (the field and the queries evaluate millions).
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    a: [f64; 2],
+    d: [f64; 2],
+    inv_l2: f64,
+}
+
+impl Seg {
+    fn new(s: &[f64; 4]) -> Seg {
+        let d = [s[2] - s[0], s[3] - s[1]];
+        let l2 = d[0] * d[0] + d[1] * d[1];
+        Seg {
+            a: [s[0], s[1]],
+            d,
+            inv_l2: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
+        }
+    }
+
+    /// Squared distance from `p` (as [`seg_dist2`], to rounding).
+    #[inline]
+    fn dist2(&self, p: [f64; 2]) -> f64 {
+        let (px, py) = (p[0] - self.a[0], p[1] - self.a[1]);
+        let t = ((px * self.d[0] + py * self.d[1]) * self.inv_l2).clamp(0.0, 1.0);
+        let (ex, ey) = (px - t * self.d[0], py - t * self.d[1]);
+        ex * ex + ey * ey
+    }
 }
 
 const NONE: u32 = u32::MAX;
@@ -55,8 +87,9 @@ impl NearestWall {
         // Seeds: band pixels at a corner of a cell that holds wall segments take the
         // nearest of those segments. Segments come in raster order of their cells, so
         // ties go to the first, as a scan over each pixel's four cells would give.
+        let geom: Vec<Seg> = walls.segs.iter().map(Seg::new).collect();
         let mut nearest = vec![NONE; w * h];
-        for (k, (seg, &c)) in walls.segs.iter().zip(&walls.cell).enumerate() {
+        for (k, (seg, &c)) in geom.iter().zip(&walls.cell).enumerate() {
             let (cx, cy) = (c as usize % w, c as usize / w);
             for (x, y) in [(cx, cy), (cx + 1, cy), (cx, cy + 1), (cx + 1, cy + 1)] {
                 if x >= w || y >= h || band.data[y * w + x] == 0 {
@@ -64,9 +97,7 @@ impl NearestWall {
                 }
                 let i = y * w + x;
                 let p = [x as f64, y as f64];
-                if nearest[i] == NONE
-                    || seg_dist2(p, seg) < seg_dist2(p, &walls.segs[nearest[i] as usize])
-                {
+                if nearest[i] == NONE || seg.dist2(p) < geom[nearest[i] as usize].dist2(p) {
                     nearest[i] = k as u32;
                 }
             }
@@ -75,11 +106,13 @@ impl NearestWall {
             width: w,
             height: h,
             nearest,
+            geom,
         };
-        // One forward/backward round carries the seeds' segments across the lumen (with
-        // the walk along the wall a second round changed nothing on the shipped phantoms).
+        // One forward/backward round carries the seeds' segments across the lumen. Every
+        // adopted segment is walked along the wall to its nearest, and queries walk again
+        // from what they find, so a second round or a final descent pass changed nothing
+        // measurable (fast - exact stays 0.1 µm on the serpentine) and are left out.
         field.propagate(walls, &runs);
-        field.descend(walls, &runs);
         field
     }
 
@@ -108,7 +141,7 @@ impl NearestWall {
                         let mut bd = if best == NONE {
                             f64::INFINITY
                         } else {
-                            seg_dist2(p, &walls.segs[best as usize])
+                            self.geom[best as usize].dist2(p)
                         };
                         let mut last = NONE;
                         for &(dx, dy) in &fwd {
@@ -123,35 +156,13 @@ impl NearestWall {
                             }
                             last = s;
                             // The neighbour's segment; if it wins, walk on along the wall.
-                            let dd = seg_dist2(p, &walls.segs[s as usize]);
+                            let dd = self.geom[s as usize].dist2(p);
                             if dd < bd {
-                                (best, bd) = walk_to_nearest(walls, p, s, dd);
+                                (best, bd) = walk_to_nearest(&self.geom, walls, p, s, dd);
                             }
                         }
                         self.nearest[i] = best;
                     }
-                }
-            }
-        }
-    }
-
-    /// Moves each pixel's segment along the wall while that brings it nearer: the
-    /// propagation can stop at a segment a few steps from the nearest one where much of
-    /// the wall is almost equally near (inside a bend or a round feature).
-    fn descend(&mut self, walls: &WallSegments, runs: &[Vec<(usize, usize)>]) {
-        let w = self.width;
-        for (y, row) in runs.iter().enumerate() {
-            for &(x0, x1) in row {
-                for x in x0..x1 {
-                    let i = y * w + x;
-                    let mut best = self.nearest[i];
-                    if best == NONE {
-                        continue;
-                    }
-                    let p = [x as f64, y as f64];
-                    let bd = seg_dist2(p, &walls.segs[best as usize]);
-                    best = walk_to_nearest(walls, p, best, bd).0;
-                    self.nearest[i] = best;
                 }
             }
         }
@@ -182,7 +193,7 @@ impl NearestWall {
             }
             last = s;
             for c in with_links(walls, s) {
-                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                let dd = self.geom[c as usize].dist2(p);
                 if dd < bd {
                     bd = dd;
                     best = c;
@@ -191,19 +202,25 @@ impl NearestWall {
         }
         // Walk on along the wall while it gets nearer (inside tight curves the nearest
         // segment of `p` can be a few steps from its neighbours' ones).
-        Some(walk_to_nearest(walls, p, best, bd).1.sqrt())
+        Some(walk_to_nearest(&self.geom, walls, p, best, bd).1.sqrt())
     }
 }
 
 /// From segment `best` (squared distance `bd` to `p`), steps along the wall while the
 /// next segment is nearer; returns the segment reached and its squared distance.
 #[inline]
-fn walk_to_nearest(walls: &WallSegments, p: [f64; 2], mut best: u32, mut bd: f64) -> (u32, f64) {
+fn walk_to_nearest(
+    geom: &[Seg],
+    walls: &WallSegments,
+    p: [f64; 2],
+    mut best: u32,
+    mut bd: f64,
+) -> (u32, f64) {
     for _ in 0..64 {
         let mut moved = false;
         for c in walls.links[best as usize] {
             if c != NONE {
-                let dd = seg_dist2(p, &walls.segs[c as usize]);
+                let dd = geom[c as usize].dist2(p);
                 if dd < bd {
                     bd = dd;
                     best = c;
