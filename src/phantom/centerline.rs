@@ -306,11 +306,13 @@ pub(crate) fn refine(
                 }
                 let nrm = [-ty / tl, tx / tl];
                 let at = |t: f64| [p[i][0] + t * nrm[0], p[i][1] + t * nrm[1]];
+                // 30 golden-section steps narrow the ±3 px bracket to 1e-5 px
+                // (0.618^30 · 6 px), far below the ridge's own sub-pixel accuracy.
                 let t = golden_max(
                     |t| ridge.signed(at(t)),
                     -settings.search_px,
                     settings.search_px,
-                    40,
+                    30,
                 );
                 at(t)
             })
