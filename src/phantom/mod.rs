@@ -557,9 +557,7 @@ impl Phantom {
             skel = skeleton::thin(&skel);
             skeleton::prune_spurs(&mut skel, radius, |i| !in_image(i), settings.spur_factor);
         }
-        let skel_px: Vec<usize> = (0..skel.data.len())
-            .filter(|&i| skel.data[i] != 0)
-            .collect();
+        let skel_px = skeleton::nonzero_indices(&skel.data);
         let snap = |p: [f64; 2], among: &dyn Fn(usize) -> bool| -> Option<usize> {
             skel_px
                 .iter()

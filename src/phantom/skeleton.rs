@@ -149,6 +149,25 @@ pub(crate) fn thin(mask: &Grid<u8>) -> Grid<u8> {
     }
 }
 
+/// Indices of the nonzero bytes of `data`, in order. Skips eight zero bytes at a time:
+/// a skeleton is a few thousand pixels of a raster of millions.
+pub(crate) fn nonzero_indices(data: &[u8]) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut words = data.chunks_exact(8);
+    for (k, word) in (&mut words).enumerate() {
+        if u64::from_ne_bytes(word.try_into().unwrap()) != 0 {
+            out.extend((0..8).filter(|&j| word[j] != 0).map(|j| 8 * k + j));
+        }
+    }
+    let base = data.len() - words.remainder().len();
+    out.extend(
+        (0..words.remainder().len())
+            .filter(|&j| words.remainder()[j] != 0)
+            .map(|j| base + j),
+    );
+    out
+}
+
 /// Neighbours of a skeleton pixel.
 fn neighbours(s: &Grid<u8>, i: usize) -> impl Iterator<Item = usize> + '_ {
     let w = s.width as isize;
@@ -179,9 +198,7 @@ pub(crate) fn prune_spurs(
 ) -> usize {
     let w = skel.width;
     let mut removed = 0;
-    let mut on: Vec<usize> = (0..skel.data.len())
-        .filter(|&i| skel.data[i] != 0)
-        .collect();
+    let mut on = nonzero_indices(&skel.data);
     for _round in 0..20 {
         on.retain(|&i| skel.data[i] != 0);
         let ends: Vec<usize> = on
@@ -376,6 +393,16 @@ mod tests {
                 }
             }
             assert_eq!(fast.data, slow.data);
+        }
+    }
+
+    #[test]
+    fn nonzero_indices_equal_a_plain_scan() {
+        let mut rng = crate::phantom::synthetic::SplitMix(11);
+        for n in [0usize, 5, 8, 61, 300] {
+            let d: Vec<u8> = (0..n).map(|_| (rng.uniform() < 0.1) as u8 * 3).collect();
+            let plain: Vec<usize> = (0..n).filter(|&i| d[i] != 0).collect();
+            assert_eq!(nonzero_indices(&d), plain);
         }
     }
 
