@@ -41,11 +41,60 @@ pub(crate) enum SegmentFailure {
     NoContrast { contrast: f64 },
 }
 
-/// The lumen-ness field `f` (0 background, 1 lumen, 0.5 at the wall) before choosing
-/// the component, on the unpadded image; and whether the lumen is the bright class.
-pub(crate) struct Field {
-    pub f: Grid<f32>,
+/// The lumen-ness field (0 background, 1 lumen, 0.5 at the wall) before choosing the
+/// component, on the unpadded image, and whether the lumen is the bright class. It is
+/// computed a row at a time where it is used ([`Field::row`]), not stored as a raster.
+pub(crate) struct Field<'a> {
     pub lumen_bright: bool,
+    pub width: usize,
+    pub height: usize,
+    px: &'a [u8],
+    /// +1 when the lumen is bright, -1 when dark.
+    sign: f32,
+    block_px: usize,
+    /// Threshold and contrast per block row, interpolated along x (one value per column).
+    thr_x: Vec<Vec<f32>>,
+    con_x: Vec<Vec<f32>>,
+}
+
+/// Interpolation between block centres for pixel `p` of `nb` blocks of `bs` pixels:
+/// the two blocks and the weight of the second; linear, extrapolated linearly beyond
+/// the outer centres.
+fn block_pos(p: usize, nb: usize, bs: usize) -> (usize, usize, f64) {
+    if nb == 1 {
+        return (0, 0, 0.0);
+    }
+    let u = (p as f64 + 0.5) / bs as f64 - 0.5;
+    let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
+    (i0, i0 + 1, u - i0 as f64)
+}
+
+impl Field<'_> {
+    /// Row `y` of the field into `out` (`width` values).
+    pub fn row(&self, y: usize, out: &mut [f32]) {
+        let w = self.width;
+        let (y0, y1, fy) = block_pos(y, self.thr_x.len(), self.block_px);
+        let fy = fy as f32;
+        let row = &self.px[y * w..(y + 1) * w];
+        // Zipped slices (no indexing) so the loop vectorises.
+        let thr = self.thr_x[y0].iter().zip(&self.thr_x[y1]);
+        let con = self.con_x[y0].iter().zip(&self.con_x[y1]);
+        for (((o, &v), (&t0, &t1)), (&c0, &c1)) in out.iter_mut().zip(row).zip(thr).zip(con) {
+            let t = t0 * (1.0 - fy) + t1 * fy;
+            let c = c0 * (1.0 - fy) + c1 * fy;
+            *o = (0.5 + self.sign * (v as f32 - t) / c).clamp(0.0, 1.0);
+        }
+    }
+
+    /// The field at pixel `(x, y)` (the same value [`Field::row`] gives).
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        let (y0, y1, fy) = block_pos(y, self.thr_x.len(), self.block_px);
+        let fy = fy as f32;
+        let t = self.thr_x[y0][x] * (1.0 - fy) + self.thr_x[y1][x] * fy;
+        let c = self.con_x[y0][x] * (1.0 - fy) + self.con_x[y1][x] * fy;
+        let v = self.px[y * self.width + x];
+        (0.5 + self.sign * (v as f32 - t) / c).clamp(0.0, 1.0)
+    }
 }
 
 /// Otsu threshold of a 256-bin histogram: (threshold bin, mean below, mean above,
@@ -90,16 +139,52 @@ fn otsu(hist: &[u32; 256]) -> (usize, f64, f64, f64, f64) {
     (t, m0, m1, w0, w1)
 }
 
+/// 256-bin histogram of the pixels of `rows`. Counted into four interleaved
+/// sub-histograms: a clean mask's long runs of one grey level would otherwise make every
+/// increment wait for the previous one on the same counter.
+fn histogram<'a>(rows: impl Iterator<Item = &'a [u8]>) -> [u32; 256] {
+    let mut sub = [[0u32; 256]; 4];
+    for row in rows {
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            for (s, &v) in sub.iter_mut().zip(q) {
+                s[v as usize] += 1;
+            }
+        }
+        for &v in quads.remainder() {
+            sub[0][v as usize] += 1;
+        }
+    }
+    let mut hist = [0u32; 256];
+    for s in &sub {
+        hist.iter_mut().zip(s).for_each(|(a, b)| *a += b);
+    }
+    hist
+}
+
 /// Computes the lumen-ness field. The lumen is the minority class (bright or dark) of
 /// the image, as a vessel is in a phantom.
-pub(crate) fn lumen_field(
-    gray: &image::GrayImage,
+pub(crate) fn lumen_field<'a>(
+    gray: &'a image::GrayImage,
     settings: &SegmentationSettings,
-) -> Result<Field, SegmentFailure> {
+) -> Result<Field<'a>, SegmentFailure> {
     let (w, h) = (gray.width() as usize, gray.height() as usize);
     let px = gray.as_raw();
+    // Block histograms first; the image's histogram is their sum.
+    let bs = settings.block_px.max(8);
+    let (bw, bh) = (w.div_ceil(bs), h.div_ceil(bs));
+    let mut blocks = vec![[0u32; 256]; bw * bh];
+    for by in 0..bh {
+        for bx in 0..bw {
+            let rows = (by * bs..((by + 1) * bs).min(h))
+                .map(|y| &px[y * w + bx * bs..y * w + ((bx + 1) * bs).min(w)]);
+            blocks[by * bw + bx] = histogram(rows);
+        }
+    }
     let mut hist = [0u32; 256];
-    px.iter().for_each(|&v| hist[v as usize] += 1);
+    for hb in &blocks {
+        hist.iter_mut().zip(hb).for_each(|(a, b)| *a += b);
+    }
     let (_, m0, m1, n0, n1) = otsu(&hist);
     let contrast = (m1 - m0) / 255.0;
     if contrast < settings.min_contrast {
@@ -109,19 +194,11 @@ pub(crate) fn lumen_field(
 
     // Local threshold and contrast per block; blocks without both classes borrow from
     // their neighbours.
-    let bs = settings.block_px.max(8);
-    let (bw, bh) = (w.div_ceil(bs), h.div_ceil(bs));
     let mut thr = vec![f64::NAN; bw * bh];
     let mut con = vec![f64::NAN; bw * bh];
     for by in 0..bh {
         for bx in 0..bw {
-            let mut hb = [0u32; 256];
-            for y in by * bs..((by + 1) * bs).min(h) {
-                for &v in &px[y * w + bx * bs..y * w + ((bx + 1) * bs).min(w)] {
-                    hb[v as usize] += 1;
-                }
-            }
-            let (_, b0, b1, c0, c1) = otsu(&hb);
+            let (_, b0, b1, c0, c1) = otsu(&blocks[by * bw + bx]);
             let n = c0 + c1;
             if b1 - b0 >= 0.5 * (m1 - m0) && c0 >= 0.01 * n && c1 >= 0.01 * n {
                 thr[by * bw + bx] = 0.5 * (b0 + b1);
@@ -135,20 +212,8 @@ pub(crate) fn lumen_field(
     }
     fill_missing(&mut thr, &mut con, bw, bh);
 
-    // Per-pixel interpolation between block centres.
-    let sign = if lumen_bright { 1.0 } else { -1.0 };
-    let mut f = Grid::new(w, h, 0f32);
-    let bpos = |p: usize, nb: usize| -> (usize, usize, f64) {
-        // Linear between block centres, extrapolated linearly beyond the outer ones.
-        if nb == 1 {
-            return (0, 0, 0.0);
-        }
-        let u = (p as f64 + 0.5) / bs as f64 - 0.5;
-        let i0 = (u.floor().max(0.0) as usize).min(nb - 2);
-        (i0, i0 + 1, u - i0 as f64)
-    };
-    // Interpolate along x once per block row, then between block rows per image row.
-    let xs: Vec<_> = (0..w).map(|x| bpos(x, bw)).collect();
+    // Interpolate along x once per block row; rows interpolate between block rows.
+    let xs: Vec<_> = (0..w).map(|x| block_pos(x, bw, bs)).collect();
     let along_x = |a: &[f64]| -> Vec<Vec<f32>> {
         (0..bh)
             .map(|by| {
@@ -160,20 +225,16 @@ pub(crate) fn lumen_field(
             })
             .collect()
     };
-    let (tx, cx) = (along_x(&thr), along_x(&con));
-    let sign = sign as f32;
-    for y in 0..h {
-        let (y0, y1, fy) = bpos(y, bh);
-        let fy = fy as f32;
-        let out = &mut f.data[y * w..(y + 1) * w];
-        let row = &px[y * w..(y + 1) * w];
-        for x in 0..w {
-            let t = tx[y0][x] * (1.0 - fy) + tx[y1][x] * fy;
-            let c = cx[y0][x] * (1.0 - fy) + cx[y1][x] * fy;
-            out[x] = (0.5 + sign * (row[x] as f32 - t) / c).clamp(0.0, 1.0);
-        }
-    }
-    Ok(Field { f, lumen_bright })
+    Ok(Field {
+        lumen_bright,
+        width: w,
+        height: h,
+        px,
+        sign: if lumen_bright { 1.0 } else { -1.0 },
+        block_px: bs,
+        thr_x: along_x(&thr),
+        con_x: along_x(&con),
+    })
 }
 
 /// Fills NaN blocks with the mean of their valid 8-neighbours, repeatedly.
@@ -205,29 +266,121 @@ fn fill_missing(thr: &mut [f64], con: &mut [f64], bw: usize, bh: usize) {
     }
 }
 
+/// The runs `[x0, x1)` of bytes equal to `value` in a raster row, in order. Scans with
+/// `position`, which the compiler turns into a fast byte search, so mostly-background
+/// rows cost little.
+pub(crate) fn row_runs(row: &[u8], value: u8) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut x = 0;
+    std::iter::from_fn(move || {
+        let x0 = x + row[x..].iter().position(|&v| v == value)?;
+        let x1 = x0
+            + row[x0..]
+                .iter()
+                .position(|&v| v != value)
+                .unwrap_or(row.len() - x0);
+        x = x1;
+        Some((x0, x1))
+    })
+}
+
+/// Connected components of a binary raster as labelled row runs (no per-pixel label
+/// image: the lumen is a small part of the raster, so runs are far fewer than pixels).
+pub(crate) struct Components {
+    width: usize,
+    height: usize,
+    /// Runs `(x0, x1)` half-open, row by row.
+    runs: Vec<(u32, u32)>,
+    /// `row_start[y]..row_start[y + 1]` are the runs of row `y`.
+    row_start: Vec<usize>,
+    /// Label of each run (1..).
+    run_label: Vec<u32>,
+    /// Area of each component by label (index 0 unused, 0).
+    pub areas: Vec<usize>,
+}
+
+impl Components {
+    /// Label of pixel `(x, y)` (0 when it is not of the labelled value).
+    pub fn label_at(&self, x: usize, y: usize) -> u32 {
+        let r = &self.runs[self.row_start[y]..self.row_start[y + 1]];
+        let k = r.partition_point(|&(_, x1)| x1 as usize <= x);
+        match r.get(k) {
+            Some(&(x0, _)) if x0 as usize <= x => self.run_label[self.row_start[y] + k],
+            _ => 0,
+        }
+    }
+
+    /// Label of the pixel with raster index `i`.
+    pub fn label_of(&self, i: usize) -> u32 {
+        self.label_at(i % self.width, i / self.width)
+    }
+
+    /// All runs as `(y, x0, x1, label)`.
+    pub fn runs(&self) -> impl Iterator<Item = (usize, usize, usize, u32)> + '_ {
+        (0..self.height).flat_map(move |y| {
+            (self.row_start[y]..self.row_start[y + 1]).map(move |k| {
+                let (x0, x1) = self.runs[k];
+                (y, x0 as usize, x1 as usize, self.run_label[k])
+            })
+        })
+    }
+
+    /// Runs of component `l` as `(y, x0, x1)`.
+    pub fn runs_of(&self, l: u32) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        self.runs()
+            .filter(move |r| r.3 == l)
+            .map(|(y, x0, x1, _)| (y, x0, x1))
+    }
+
+    /// A mask that is 1 on component `l`.
+    pub fn mask_of(&self, l: u32) -> Grid<u8> {
+        let mut m = Grid::new(self.width, self.height, 0u8);
+        for (y, x0, x1) in self.runs_of(l) {
+            m.data[y * self.width + x0..y * self.width + x1].fill(1);
+        }
+        m
+    }
+}
+
 /// Labels 4-connected (`eight == false`) or 8-connected regions of pixels equal to
-/// `value`: labels (0 = other pixels, 1.. = component) and each component's area.
-/// Run-based union-find: work is proportional to the number of runs, not pixels.
-pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<usize>) {
-    let (w, h) = (mask.width, mask.height);
+/// `value`. Run-based union-find: work is proportional to the number of runs, not pixels.
+pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> Components {
+    let w = mask.width;
+    let rows = |y: usize, runs: &mut Vec<(u32, u32)>| {
+        let row = &mask.data[y * w..(y + 1) * w];
+        runs.extend(row_runs(row, value).map(|(a, b)| (a as u32, b as u32)));
+    };
+    label_rows(w, mask.height, rows, eight)
+}
+
+/// The runs `[x0, x1)` of a field row where it exceeds 0.5 (the lumen), in order.
+pub(crate) fn lumen_runs(row: &[f32]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut x = 0;
+    std::iter::from_fn(move || {
+        let x0 = x + row[x..].iter().position(|&v| v > 0.5)?;
+        let x1 = x0
+            + row[x0..]
+                .iter()
+                .position(|&v| v <= 0.5)
+                .unwrap_or(row.len() - x0);
+        x = x1;
+        Some((x0, x1))
+    })
+}
+
+/// [`label`] of a `w × h` raster given as row runs: `rows(y, runs)` appends the runs of
+/// row `y` in order.
+pub(crate) fn label_rows(
+    w: usize,
+    h: usize,
+    mut rows: impl FnMut(usize, &mut Vec<(u32, u32)>),
+    eight: bool,
+) -> Components {
     // Runs per row: (x0, x1) half-open, and the index of each row's first run.
     let mut runs: Vec<(u32, u32)> = Vec::new();
     let mut row_start = Vec::with_capacity(h + 1);
     for y in 0..h {
         row_start.push(runs.len());
-        let row = &mask.data[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            if row[x] == value {
-                let x0 = x;
-                while x < w && row[x] == value {
-                    x += 1;
-                }
-                runs.push((x0 as u32, x as u32));
-            } else {
-                x += 1;
-            }
-        }
+        rows(y, &mut runs);
     }
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
@@ -260,22 +413,28 @@ pub(crate) fn label(mask: &Grid<u8>, value: u8, eight: bool) -> (Vec<u32>, Vec<u
             }
         }
     }
+    // Labels numbered in raster order of the components' first runs.
     let mut id = vec![0u32; runs.len()];
     let mut areas = vec![0usize];
-    let mut labels = vec![0u32; w * h];
-    for y in 0..h {
-        for (k, &(x0, x1)) in runs[row_start[y]..row_start[y + 1]].iter().enumerate() {
-            let root = find(&mut parent, (row_start[y] + k) as u32) as usize;
-            if id[root] == 0 {
-                id[root] = areas.len() as u32;
-                areas.push(0);
-            }
-            let l = id[root];
-            areas[l as usize] += (x1 - x0) as usize;
-            labels[y * w + x0 as usize..y * w + x1 as usize].fill(l);
+    let mut run_label = Vec::with_capacity(runs.len());
+    for (k, &(x0, x1)) in runs.iter().enumerate() {
+        let root = find(&mut parent, k as u32) as usize;
+        if id[root] == 0 {
+            id[root] = areas.len() as u32;
+            areas.push(0);
         }
+        let l = id[root];
+        areas[l as usize] += (x1 - x0) as usize;
+        run_label.push(l);
     }
-    (labels, areas)
+    Components {
+        width: w,
+        height: h,
+        runs,
+        row_start,
+        run_label,
+        areas,
+    }
 }
 
 /// The eight neighbour offsets.
@@ -291,28 +450,37 @@ pub(crate) const NEIGHBOURS8: [(isize, isize); 8] = [
 ];
 
 /// Fills holes (background regions that do not reach the raster edge) smaller than
-/// `max_hole_px` pixels.
-pub(crate) fn fill_small_holes(mask: &mut Grid<u8>, max_hole_px: usize) {
-    let (labels, areas) = label(mask, 0, true);
+/// `max_hole_px` pixels; returns the filled runs as `(y, x0, x1)`.
+pub(crate) fn fill_small_holes(
+    mask: &mut Grid<u8>,
+    max_hole_px: usize,
+) -> Vec<(usize, usize, usize)> {
+    let holes = label(mask, 0, true);
     let (w, h) = (mask.width, mask.height);
-    if areas.iter().skip(1).all(|&a| a > max_hole_px) {
-        return;
+    let mut filled = Vec::new();
+    if holes.areas.iter().skip(1).all(|&a| a > max_hole_px) {
+        return filled;
     }
-    let mut touches = vec![false; areas.len()];
-    for x in 0..w {
-        touches[labels[x] as usize] = true;
-        touches[labels[(h - 1) * w + x] as usize] = true;
-    }
-    for y in 0..h {
-        touches[labels[y * w] as usize] = true;
-        touches[labels[y * w + w - 1] as usize] = true;
-    }
-    for (i, l) in labels.iter().enumerate() {
-        let l = *l as usize;
-        if l != 0 && !touches[l] && areas[l] <= max_hole_px {
-            mask.data[i] = 1;
+    let mut touches = vec![false; holes.areas.len()];
+    for (y, row) in holes.row_start.windows(2).enumerate() {
+        for k in row[0]..row[1] {
+            let (x0, x1) = holes.runs[k];
+            if y == 0 || y == h - 1 || x0 == 0 || x1 as usize == w {
+                touches[holes.run_label[k] as usize] = true;
+            }
         }
     }
+    for (y, row) in holes.row_start.windows(2).enumerate() {
+        for k in row[0]..row[1] {
+            let l = holes.run_label[k] as usize;
+            if !touches[l] && holes.areas[l] <= max_hole_px {
+                let (x0, x1) = (holes.runs[k].0 as usize, holes.runs[k].1 as usize);
+                mask.data[y * w + x0..y * w + x1].fill(1);
+                filled.push((y, x0, x1));
+            }
+        }
+    }
+    filled
 }
 
 #[cfg(test)]
@@ -363,9 +531,7 @@ mod tests {
         .unwrap();
         assert!(field.lumen_bright);
         for x in [10, 128, 250] {
-            assert!(
-                field.f.at(x, 60) > 0.97 && field.f.at(x, 40) < 0.03 && field.f.at(x, 80) < 0.03
-            );
+            assert!(field.at(x, 60) > 0.97 && field.at(x, 40) < 0.03 && field.at(x, 80) < 0.03);
         }
     }
 }
