@@ -10,69 +10,13 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use criterion::measurement::{Measurement, ValueFormatter};
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "support/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::ThreadCpuTime;
 use magplan::phantom::{Phantom, PhantomOverrides, PhantomSettings, PhantomSpec};
 use nalgebra::{Point2, Vector2};
-
-/// CPU time of the calling thread, ns.
-struct ThreadCpu;
-
-fn thread_cpu_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-struct NsFormatter;
-
-impl ValueFormatter for NsFormatter {
-    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
-        let (f, unit) = if typical < 1e3 {
-            (1.0, "ns")
-        } else if typical < 1e6 {
-            (1e-3, "µs")
-        } else {
-            (1e-6, "ms")
-        };
-        values.iter_mut().for_each(|v| *v *= f);
-        unit
-    }
-    fn scale_throughputs(&self, _t: f64, _th: &Throughput, values: &mut [f64]) -> &'static str {
-        values.iter_mut().for_each(|v| *v = 1e9 / *v);
-        "iter/s"
-    }
-    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
-        "ns"
-    }
-}
-
-impl Measurement for ThreadCpu {
-    type Intermediate = u64;
-    type Value = u64;
-    fn start(&self) -> u64 {
-        thread_cpu_ns()
-    }
-    fn end(&self, i: u64) -> u64 {
-        thread_cpu_ns() - i
-    }
-    fn add(&self, a: &u64, b: &u64) -> u64 {
-        a + b
-    }
-    fn zero(&self) -> u64 {
-        0
-    }
-    fn to_f64(&self, v: &u64) -> f64 {
-        *v as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &NsFormatter
-    }
-}
 
 fn image(name: &str) -> image::GrayImage {
     image::open(
@@ -84,7 +28,7 @@ fn image(name: &str) -> image::GrayImage {
     .into_luma8()
 }
 
-fn extraction(c: &mut Criterion<ThreadCpu>) {
+fn extraction(c: &mut Criterion<ThreadCpuTime>) {
     let mut g = c.benchmark_group("phantom_to_centerline");
     g.sample_size(20);
     for (name, scale) in [("serpentine.png", 0.1), ("photo.jpg", 0.125)] {
@@ -105,7 +49,7 @@ fn extraction(c: &mut Criterion<ThreadCpu>) {
     g.finish();
 }
 
-fn wall_distance(c: &mut Criterion<ThreadCpu>) {
+fn wall_distance(c: &mut Criterion<ThreadCpuTime>) {
     let ph = Phantom::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/serpentine.png"),
         &PhantomOverrides::default(),
@@ -141,7 +85,7 @@ fn wall_distance(c: &mut Criterion<ThreadCpu>) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().with_measurement(ThreadCpu);
+    config = Criterion::default().with_measurement(ThreadCpuTime);
     targets = extraction, wall_distance
 }
 criterion_main!(benches);

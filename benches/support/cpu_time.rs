@@ -28,8 +28,35 @@ pub fn thread_cpu_ns() -> u64 {
     clock_ns(libc::CLOCK_THREAD_CPUTIME_ID)
 }
 
-/// Criterion measurement by process CPU time.
+/// Criterion measurement by CPU time: of the whole process ([`CpuTime`]) or of the
+/// benchmarking thread alone ([`ThreadCpuTime`], for single-core figures).
 pub struct CpuTime;
+
+/// Criterion measurement by the calling thread's CPU time.
+pub struct ThreadCpuTime;
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns() - start
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &CpuNanos
+    }
+}
 
 impl Measurement for CpuTime {
     type Intermediate = u64;
