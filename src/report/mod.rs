@@ -1,6 +1,7 @@
 //! Outputs: atomic file writing, full-precision numbers, plan files and pictures.
 
 mod atomic;
+pub mod bench;
 mod number;
 pub mod pictures;
 pub mod plan_csv;

@@ -2,6 +2,7 @@
 //! file and runs in three stages: parse (clap), validate (into library types, exit 2 on
 //! bad input), work (library calls, exit 1 on internal failure).
 
+mod bench;
 mod calibrate;
 mod centerline;
 mod db;
@@ -37,6 +38,8 @@ enum Command {
     Calibrate(calibrate::Args),
     /// Measure the robot in a camera frame: centerline, TDA, class, wall distance.
     Measure(measure::Args),
+    /// Plan every phantom of a directory with every strategy and compare them.
+    Bench(bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -49,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Command::Db(a) => db::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Measure(a) => measure::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

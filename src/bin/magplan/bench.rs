@@ -1,0 +1,152 @@
+//! `magplan bench`: every phantom of a directory planned with every strategy, in
+//! parallel; writes bench.json, bench.md and bench.png and prints the table.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressStyle};
+use magplan::plan::{PlanSettings, Strategy};
+use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+
+use crate::exit::{Failure, bad_input, internal};
+
+/// Arguments of `magplan bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Directory of phantom images (PNG or JPEG, each with an optional sidecar .json);
+    /// default: the shipped phantoms/.
+    dir: Option<PathBuf>,
+    /// Strategies to compare, comma-separated, in table order.
+    #[arg(long, value_name = "LIST", default_value = "em,pm1,pm2,hybrid", value_parser = parse_strategies)]
+    strategies: Strategies,
+    /// Output directory (default: out/bench/).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Robot description (robot.json); default: the built-in robot.
+    #[arg(long, value_name = "FILE")]
+    robot: Option<PathBuf>,
+    /// Rig description (rig.json); default: the seed's rig.
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
+    /// Largest number of steps of each plan.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    max_steps: usize,
+}
+
+/// A parsed `--strategies` list (clap needs one type per argument).
+#[derive(Debug, Clone)]
+struct Strategies(Vec<Strategy>);
+
+fn parse_strategies(s: &str) -> Result<Strategies, String> {
+    let mut out = Vec::new();
+    for name in s.split(',').map(str::trim) {
+        if name.is_empty() {
+            return Err(format!(
+                "`{s}` has an empty strategy name; write a comma-separated list such as em,pm1,pm2,hybrid"
+            ));
+        }
+        let strategy: Strategy = name.parse()?;
+        if !out.contains(&strategy) {
+            out.push(strategy);
+        }
+    }
+    Ok(Strategies(out))
+}
+
+/// The shipped phantoms, looked up in the working directory, then in the source tree.
+fn default_dir() -> PathBuf {
+    let local = PathBuf::from("phantoms");
+    if local.is_dir() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms")
+}
+
+/// The bar: jobs done of the total, and the jobs running with their planner stage.
+struct Bar {
+    bar: ProgressBar,
+    running: Mutex<BTreeMap<String, String>>,
+}
+
+impl Bar {
+    fn show(&self, running: &BTreeMap<String, String>) {
+        let jobs: Vec<String> = running.iter().map(|(j, s)| format!("{j} ({s})")).collect();
+        self.bar.set_message(jobs.join(", "));
+    }
+}
+
+impl BenchProgress for Bar {
+    fn stage(&self, job: &BenchJob, stage: &str) {
+        let mut running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        running.insert(job.to_string(), stage.to_string());
+        self.show(&running);
+    }
+    fn finished(&self, job: &BenchJob) {
+        let mut running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        running.remove(&job.to_string());
+        self.bar.inc(1);
+        self.show(&running);
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    if args.max_steps == 0 {
+        return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
+    }
+    let dir = args.dir.clone().unwrap_or_else(default_dir);
+    let images = find_phantoms(&dir).map_err(bad_input)?;
+    let robot = match &args.robot {
+        None => Robot::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
+            Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", p.display())))?
+        }
+    };
+    let rig = match &args.rig {
+        None => Rig::default(),
+        Some(p) => Rig::from_file(p).map_err(bad_input)?,
+    };
+    let settings = BenchSettings {
+        strategies: args.strategies.0.clone(),
+        plan: PlanSettings {
+            max_steps: args.max_steps,
+            ..PlanSettings::default()
+        },
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/bench"));
+
+    let total = (images.len() * settings.strategies.len()) as u64;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("[{bar:30}] {pos}/{len} jobs {elapsed} {wide_msg}")
+            .map_err(|e| internal(anyhow!("progress bar template: {e}")))?
+            .progress_chars("=> "),
+    );
+    let progress = Bar {
+        bar,
+        running: Mutex::new(BTreeMap::new()),
+    };
+    let report = run_bench(&images, &robot, &rig, &settings, &progress);
+    progress.bar.finish_and_clear();
+    report.write(&out).map_err(internal)?;
+
+    print!("{}", report.to_markdown());
+    println!(
+        "{} phantoms x {} strategies in {:.1} s ({} failed); wrote {}",
+        images.len(),
+        settings.strategies.len(),
+        report.wall_time_s,
+        report.failures(),
+        out.display()
+    );
+    Ok(())
+}
