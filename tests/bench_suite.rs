@@ -62,7 +62,10 @@ fn without_timings(path: &Path) -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     v.as_object_mut().unwrap().remove("wall_time_s").unwrap();
     for r in v["results"].as_array_mut().unwrap() {
-        r.as_object_mut().unwrap().remove("planning_time_s").unwrap();
+        r.as_object_mut()
+            .unwrap()
+            .remove("planning_time_s")
+            .unwrap();
     }
     v
 }

@@ -591,8 +591,10 @@ fn draw_panel(img: &mut RgbImage, y0: i32, name: &str, rows: &[&BenchRow], strat
             }
         }
     }
-    for r in rows {
+    // Earlier strategies drawn wider, so a strategy that matches another stays visible.
+    for (k, r) in rows.iter().enumerate() {
         let colour = strategy_colour(strategies, &r.strategy);
+        let width = 3.0 + 2.0 * (rows.len() - 1 - k) as f32;
         let mut last: Option<(f32, f32)> = None;
         for s in &r.per_step {
             let y = yp(s.min_wall_distance_mm);
@@ -600,7 +602,7 @@ fn draw_panel(img: &mut RgbImage, y0: i32, name: &str, rows: &[&BenchRow], strat
             if let Some(p) = last {
                 draw_thick_segment(img, p, (a, y), colour, 2.0);
             }
-            draw_thick_segment(img, (a, y), (b, y), colour, 3.0);
+            draw_thick_segment(img, (a, y), (b, y), colour, width);
             last = Some((b, y));
         }
     }
@@ -618,7 +620,7 @@ fn draw_panel(img: &mut RgbImage, y0: i32, name: &str, rows: &[&BenchRow], strat
         );
         let text = match (&r.error, r.mean_min_wall_distance_mm) {
             (Some(_), _) => format!("{} failed", r.strategy),
-            (None, Some(m)) => format!("{} {m:.2}", r.strategy),
+            (None, Some(m)) => format!("{} mean {m:.2}", r.strategy),
             (None, None) => r.strategy.clone(),
         };
         draw_label(img, lx + 32, ly, 15.0, BLACK, &text);
@@ -718,7 +720,7 @@ mod tests {
         );
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.
-        let cells = |l: &str| l.matches(" | ").count() - l.matches("\\| ").count();
+        let cells = |l: &str| l.matches('|').count() - l.matches("\\|").count();
         assert!(lines.iter().skip(2).all(|l| cells(l) == cells(lines[0])));
     }
 
