@@ -303,7 +303,8 @@ impl BenchReport {
             |v: Option<f64>, digits: usize| v.map_or("–".into(), |x| format!("{x:.digits$}"));
         for r in &self.results {
             let failures = match (r.solver_failures, r.samples, r.transition_failures) {
-                (Some(f), Some(n), Some(t)) if t > 0 => format!("{f}/{n} (+{t} transitions)"),
+                (Some(f), Some(n), Some(1)) => format!("{f}/{n} (+1 transition)"),
+                (Some(f), Some(n), Some(t)) if t > 1 => format!("{f}/{n} (+{t} transitions)"),
                 (Some(f), Some(n), _) => format!("{f}/{n}"),
                 _ => "–".into(),
             };
