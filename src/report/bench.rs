@@ -325,7 +325,7 @@ impl BenchReport {
                 r.share_of_ideal
                     .map_or("–".into(), |x| format!("{:.1}%", 100.0 * x)),
                 failures,
-                num(r.planning_time_s, 1),
+                num(r.planning_time_s, 2),
                 error
             ));
         }
@@ -717,7 +717,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(
-            lines[2].starts_with("| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 0.5 |")
+            lines[2].starts_with("| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 0.50 |")
         );
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.
