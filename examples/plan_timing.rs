@@ -40,8 +40,10 @@ fn main() {
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
-    println!("| strategy | steps | mean min wall mm | worst mm | ideal mm | time s |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| strategy | steps | mean min wall mm | worst mm | ideal mm | bound mean mm | bound worst mm | time s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     for strategy in strategies {
         let settings = PlanSettings {
             strategy,
@@ -57,22 +59,25 @@ fn main() {
         .expect("plan");
         for s in &p.steps {
             eprintln!(
-                "  step {:?} coarse {:.2} refined {:.2} final {:.2} mm, {} magnets, em {:.1} mT",
+                "  step {:?} coarse {:.2} refined {:.2} final {:.2} bound {:.2} mm, {} magnets, em {:.1} mT",
                 s.range,
                 s.coarse_score * 1e3,
                 s.refined_score * 1e3,
                 s.min_clearance * 1e3,
+                s.bound_min_clearance().unwrap_or(f64::NAN) * 1e3,
                 s.condition.magnets.len(),
                 s.condition.em.norm() * 1e3
             );
         }
         eprintln!("  stages: {:?}", p.stage_times_s);
         println!(
-            "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.1} |",
+            "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} |",
             p.steps.len(),
             p.mean_min_clearance() * 1e3,
             p.worst_min_clearance() * 1e3,
             p.ideal_mean_min_clearance() * 1e3,
+            p.bound_mean_min_clearance().unwrap_or(f64::NAN) * 1e3,
+            p.bound_worst_min_clearance().unwrap_or(f64::NAN) * 1e3,
             p.planning_time_s
         );
     }

@@ -116,6 +116,12 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
             .map(|s| s.min_wall_distance_mm)
             .fold(f64::INFINITY, f64::min);
         assert_eq!(worst, step.min_wall_distance_mm);
+        // The per-depth bound is there for every sample and never below what the plan
+        // itself reaches there.
+        for s in &step.samples {
+            let b = s.best_possible_min_wall_distance_mm.expect("a bound per sample");
+            assert!(!(s.converged && s.stable) || b >= s.min_wall_distance_mm);
+        }
         for s in step.samples.iter().step_by(3) {
             let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
             let base = BasePose::new(

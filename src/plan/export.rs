@@ -75,7 +75,8 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             let samples = step
                 .samples
                 .iter()
-                .map(|s| {
+                .enumerate()
+                .map(|(j, s)| {
                     let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
                         Ok(d) => (
                             d.tip_angle_rad.to_degrees(),
@@ -96,6 +97,12 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                         min_wall_distance_mm: m_to_mm(s.clearance),
                         converged: s.eq.converged,
                         stable: s.eq.stable,
+                        best_possible_min_wall_distance_mm: step
+                            .bound
+                            .get(j)
+                            .copied()
+                            .flatten()
+                            .map(m_to_mm),
                     }
                 })
                 .collect();
@@ -138,6 +145,8 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             mean_min_wall_distance_mm: m_to_mm(plan.mean_min_clearance()),
             worst_min_wall_distance_mm: m_to_mm(plan.worst_min_clearance()),
             ideal_mean_min_wall_distance_mm: m_to_mm(plan.ideal_mean_min_clearance()),
+            bound_mean_min_wall_distance_mm: plan.bound_mean_min_clearance().map(m_to_mm),
+            bound_worst_min_wall_distance_mm: plan.bound_worst_min_clearance().map(m_to_mm),
             planning_time_s: plan.planning_time_s,
         },
     }

@@ -1,5 +1,6 @@
 //! The planner: insertion model, step segmentation and the clearance optimiser.
 
+pub mod bound;
 pub mod condition;
 pub mod convex;
 pub mod evaluate;

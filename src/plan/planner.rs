@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::bound::{BoundSettings, depth_bounds, with_witness};
 use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
@@ -60,6 +61,8 @@ pub struct PlanSettings {
     pub anchor_refine_half_window: usize,
     /// Transitions.
     pub transition: TransitionSettings,
+    /// The per-depth bound ([`super::bound`]).
+    pub bound: BoundSettings,
     /// Gap kept beyond the rig's minimum during search and refinement, m.
     pub search_extra_gap: f64,
     /// Margin inside the electromagnet sphere required of the centred free part before
@@ -111,6 +114,7 @@ impl Default for PlanSettings {
             },
             anchor_refine_half_window: 3,
             transition: TransitionSettings::default(),
+            bound: BoundSettings::default(),
             em_margin: 1e-3,
             search_extra_gap: 6e-3,
         }
@@ -138,6 +142,17 @@ pub struct PlannedStep {
     pub em_allowed: bool,
     /// The move to the next step (none after the last).
     pub transition: Option<TransitionResult>,
+    /// Per sample: the best clearance any condition found reaches at that depth alone
+    /// ([`super::bound`]), m.
+    pub bound: Vec<Option<f64>>,
+}
+
+impl PlannedStep {
+    /// The smallest per-depth bound over the step's samples, m: what the step could at best
+    /// have had, had every depth its own condition.
+    pub fn bound_min_clearance(&self) -> Option<f64> {
+        self.bound.iter().flatten().copied().reduce(f64::min)
+    }
 }
 
 /// A plan.
@@ -167,6 +182,21 @@ impl Plan {
             .iter()
             .map(|s| s.min_clearance)
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Mean over steps of [`PlannedStep::bound_min_clearance`], m.
+    pub fn bound_mean_min_clearance(&self) -> Option<f64> {
+        let v: Option<Vec<f64>> = self.steps.iter().map(|s| s.bound_min_clearance()).collect();
+        v.filter(|v| !v.is_empty())
+            .map(|v| v.iter().sum::<f64>() / v.len() as f64)
+    }
+
+    /// Worst [`PlannedStep::bound_min_clearance`], m.
+    pub fn bound_worst_min_clearance(&self) -> Option<f64> {
+        self.steps
+            .iter()
+            .filter_map(|s| s.bound_min_clearance())
+            .reduce(f64::min)
     }
 
     /// The mean if the robot lay on the centerline, m.
@@ -581,10 +611,36 @@ pub fn plan(
             refined_score,
             em_allowed: allowed,
             transition: None,
+            bound: Vec::new(),
         });
         progress.tick();
     }
     mark("final pass");
+    // 6. The per-depth bound, with the plan's own sample as a witness.
+    progress.stage("depth bound", n as u64);
+    // The rig's own gap, not the search's extra: the bound is what the rig allows.
+    let bound_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
+    let bound = depth_bounds(
+        &bound_ev,
+        &scores.pool,
+        &rows,
+        &poses,
+        &em_ok,
+        &settings.bound,
+        &|| progress.tick(),
+    );
+    for step in &mut steps {
+        step.bound = step
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(j, s)| {
+                let reached = s.is_sound().then_some(s.clearance);
+                with_witness(bound[step.range.0 + j], reached)
+            })
+            .collect();
+    }
+    mark("depth bound");
     Ok(Plan {
         strategy: settings.strategy,
         steps,

@@ -430,13 +430,15 @@ pub fn step_picture(
 }
 
 /// The clearance plot: a bar per step of its minimum wall distance (seed Fig. 11), the
-/// transitions' minimum as black ticks, the ideal per step as a grey line, and the mean.
-/// `ideal_mm[k]` is step k's minimum if the robot lay on the centerline.
+/// transitions' minimum as black ticks, the ideal per step as a grey line, the per-depth
+/// bound (the step's smallest `best_possible_min_wall_distance_mm`) as a blue line, and the
+/// mean. `ideal_mm[k]` is step k's minimum if the robot lay on the centerline.
 pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
     let (w, h) = (900u32, 520u32);
     let (left, right, top, bottom) = (80i32, 20i32, 50i32, 60i32);
     let mut img = RgbImage::from_pixel(w, h, WHITE);
     let n = plan.steps.len().max(1);
+    let bound: Vec<Option<f64>> = plan.steps.iter().map(step_bound_mm).collect();
     let ymax = ideal_mm
         .iter()
         .copied()
@@ -448,9 +450,11 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
     let ymin = plan
         .steps
         .iter()
-        .flat_map(|s| {
+        .zip(&bound)
+        .flat_map(|(s, b)| {
             std::iter::once(s.min_wall_distance_mm)
                 .chain(s.transition.map(|t| t.min_wall_distance_mm))
+                .chain(*b)
         })
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::min)
@@ -504,6 +508,15 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
                 3.0,
             );
         }
+        if let Some(b) = bound[k] {
+            draw_thick_segment(
+                &mut img,
+                (xp(k as f64) as f32, yp(b) as f32),
+                (xp(k as f64 + 1.0) as f32, yp(b) as f32),
+                BOUND_BLUE,
+                3.0,
+            );
+        }
         let label = s.index.to_string();
         let (lw, _) = label_size(16.0, &label);
         draw_label(
@@ -539,7 +552,13 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         "minimum wall distance per step [mm]: mean {:.2} (red), worst {:.2}; grey: on-centerline ideal; black: transitions",
         plan.summary.mean_min_wall_distance_mm, plan.summary.worst_min_wall_distance_mm
     );
-    draw_label(&mut img, 10, 12, 15.0, BLACK, &title);
+    draw_label(&mut img, 10, 6, 15.0, BLACK, &title);
+    if let Some(bm) = plan.summary.bound_mean_min_wall_distance_mm {
+        let sub = format!(
+            "blue: best any condition reaches at each depth alone (global search), mean {bm:.2}"
+        );
+        draw_label(&mut img, 10, 26, 15.0, BOUND_BLUE, &sub);
+    }
     draw_label(
         &mut img,
         w as i32 / 2 - 20,
@@ -549,6 +568,17 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         "step",
     );
     img
+}
+
+/// The per-depth bound's colour on the clearance plot.
+const BOUND_BLUE: Rgb<u8> = Rgb([31, 80, 200]);
+
+/// A step's smallest per-depth bound, mm (none if no sample has one).
+fn step_bound_mm(step: &PlanStep) -> Option<f64> {
+    step.samples
+        .iter()
+        .filter_map(|s| s.best_possible_min_wall_distance_mm)
+        .reduce(f64::min)
 }
 
 /// Encodes a picture as PNG bytes.
@@ -618,6 +648,9 @@ mod tests {
         let low = clearance_picture(&bad, &[3.0, 3.0]);
         let below = (380..470).any(|r| low.get_pixel(600, r) == &PALETTE[1]);
         assert!(below, "the negative bar is drawn below the zero line");
+        // The bound (2.9 mm in the example) is drawn as a blue line.
+        let blue = clear.pixels().filter(|p| **p == BOUND_BLUE).count();
+        assert!(blue > 500, "{blue}");
         // The first bar is step 1's colour.
         let coloured = clear.pixels().filter(|p| **p == PALETTE[0]).count();
         assert!(coloured > 1000, "{coloured}");

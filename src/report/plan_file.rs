@@ -92,6 +92,11 @@ pub struct PlanSample {
     pub converged: bool,
     /// Whether the equilibrium is stable.
     pub stable: bool,
+    /// The best minimum wall distance a global search over conditions found at this
+    /// insertion depth alone (no step around it): a plan cannot beat it; absent when not
+    /// computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_possible_min_wall_distance_mm: Option<f64>,
 }
 
 /// What happens while the magnets move to the next step's condition.
@@ -137,6 +142,13 @@ pub struct PlanSummary {
     pub worst_min_wall_distance_mm: f64,
     /// The same mean if the robot lay exactly on the centerline.
     pub ideal_mean_min_wall_distance_mm: f64,
+    /// The same mean with each step's minimum over its samples'
+    /// `best_possible_min_wall_distance_mm` (what the per-depth search says is reachable).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound_mean_min_wall_distance_mm: Option<f64>,
+    /// The worst of those step minima.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound_worst_min_wall_distance_mm: Option<f64>,
     /// Wall-clock planning time.
     pub planning_time_s: f64,
 }
@@ -227,6 +239,7 @@ pub(crate) mod tests {
             min_wall_distance_mm: 2.71,
             converged: true,
             stable: true,
+            best_possible_min_wall_distance_mm: Some(2.9),
         };
         PlanFile {
             format: PLAN_FORMAT.into(),
@@ -275,6 +288,8 @@ pub(crate) mod tests {
                 mean_min_wall_distance_mm: 2.67,
                 worst_min_wall_distance_mm: 2.64,
                 ideal_mean_min_wall_distance_mm: 3.0,
+                bound_mean_min_wall_distance_mm: Some(2.8),
+                bound_worst_min_wall_distance_mm: Some(2.7),
                 planning_time_s: 1.9,
             },
         }
@@ -334,6 +349,7 @@ pub(crate) mod tests {
             [
                 "base_heading_deg",
                 "base_mm",
+                "best_possible_min_wall_distance_mm",
                 "centerline_mm",
                 "converged",
                 "free_length_mm",
@@ -352,6 +368,8 @@ pub(crate) mod tests {
         assert_eq!(
             keys(&v["summary"]),
             [
+                "bound_mean_min_wall_distance_mm",
+                "bound_worst_min_wall_distance_mm",
                 "ideal_mean_min_wall_distance_mm",
                 "mean_min_wall_distance_mm",
                 "planning_time_s",
