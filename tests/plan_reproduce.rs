@@ -119,7 +119,9 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
         // The per-depth bound is there for every sample and never below what the plan
         // itself reaches there.
         for s in &step.samples {
-            let b = s.best_possible_min_wall_distance_mm.expect("a bound per sample");
+            let b = s
+                .best_possible_min_wall_distance_mm
+                .expect("a bound per sample");
             assert!(!(s.converged && s.stable) || b >= s.min_wall_distance_mm);
         }
         for s in step.samples.iter().step_by(3) {

@@ -7,12 +7,19 @@
 //! hold over it. The segmentation maximises, in this order:
 //!
 //! 1. the worst step score (the bottleneck);
-//! 2. among segmentations reaching that bottleneck, the mean step score minus
+//! 2. among segmentations reaching that bottleneck, the length-weighted mean step score
+//!    (each step weighted by the share of the insertion it covers) minus
 //!    [`SegmentSettings::step_penalty`] per step and [`SegmentSettings::travel_penalty`] per
 //!    unit of magnet travel between consecutive steps — small weights that make fewer steps
 //!    and shorter moves win near-ties;
 //!
 //! with at most [`SegmentSettings::max_steps`] steps.
+//!
+//! Why length-weighted: with a plain mean over steps, cutting an easy stretch (a straight
+//! lead-in where the robot stays centred) into many short steps adds many top scores and
+//! raises the mean for nothing, so the step budget went there instead of into the bends.
+//! Weighted by length, splitting a stretch only pays where it raises the score over part of
+//! it, which is where the bends are.
 
 /// A candidate step: samples `start..=end` (indices into the insertion samples).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -64,7 +71,7 @@ pub struct Segmentation {
     pub steps: Vec<Interval>,
     /// The worst step score.
     pub worst: f64,
-    /// The mean step score.
+    /// The length-weighted mean step score.
     pub mean: f64,
     /// The secondary objective that was maximised (mean minus tie-break penalties).
     pub objective: f64,
@@ -96,14 +103,18 @@ pub fn objective<S: StepScores + ?Sized>(
 ) -> Option<(f64, f64, f64)> {
     let mut worst = f64::INFINITY;
     let mut sum = 0.0;
+    let span = match (steps.first(), steps.last()) {
+        (Some(a), Some(b)) if b.end > a.start => (b.end - a.start) as f64,
+        _ => return None,
+    };
     for s in steps {
         let v = scores.score(*s)?;
         worst = worst.min(v);
-        sum += v;
+        sum += v * (s.end - s.start) as f64 / span;
     }
     let travel: f64 = steps.windows(2).map(|w| scores.travel(w[0], w[1])).sum();
     let k = steps.len() as f64;
-    let mean = sum / k;
+    let mean = sum; // the shares sum to one
     let obj = mean - settings.step_penalty * k - settings.travel_penalty * travel;
     Some((worst, mean, obj))
 }
@@ -153,6 +164,9 @@ pub fn segment<S: StepScores + ?Sized>(
         }
     }
     let sc = |i: usize, j: usize| table[i * b + j];
+    // A step's share of the insertion (its weight in the mean).
+    let span = (breakpoints[b - 1] - breakpoints[0]) as f64;
+    let share = |i: usize, j: usize| (breakpoints[j] - breakpoints[i]) as f64 / span;
 
     // 1. Bottleneck: best[k][j] = best worst score of k steps covering breakpoints 0..=j.
     let mut best = vec![vec![f64::NEG_INFINITY; b]; kmax + 1];
@@ -178,7 +192,7 @@ pub fn segment<S: StepScores + ?Sized>(
     }
     let allowed = |i: usize, j: usize| sc(i, j).filter(|&v| v >= worst);
 
-    // 2. For each step count k, maximise Σ score − k·travel_penalty·Σ travel over chains of
+    // 2. For each step count k, maximise Σ share·score − travel_penalty·Σ travel over chains of
     // allowed steps; the state is the last step (i, j), because travel couples neighbours.
     let mut chosen: Option<(f64, Vec<Interval>)> = None;
     for k in 1..=kmax {
@@ -188,7 +202,7 @@ pub fn segment<S: StepScores + ?Sized>(
         let mut parent: Vec<Vec<usize>> = vec![vec![usize::MAX; b * b]; k + 1];
         for j in 1..b {
             if let Some(s) = allowed(0, j) {
-                value[j] = s;
+                value[j] = s * share(0, j);
             }
         }
         for m in 2..=k {
@@ -202,7 +216,7 @@ pub fn segment<S: StepScores + ?Sized>(
                             continue;
                         }
                         let t = scores.travel(iv(h, i), iv(i, j));
-                        let v = prev + s - kf * settings.travel_penalty * t;
+                        let v = prev + s * share(i, j) - settings.travel_penalty * t;
                         if v > next[i * b + j] {
                             next[i * b + j] = v;
                             parent[m][i * b + j] = h;
@@ -220,7 +234,7 @@ pub fn segment<S: StepScores + ?Sized>(
             }
         }
         let Some((total, mut i)) = end else { continue };
-        let obj = total / kf - settings.step_penalty * kf;
+        let obj = total - settings.step_penalty * kf;
         if chosen.as_ref().is_some_and(|(o, _)| obj <= *o) {
             continue;
         }
@@ -377,6 +391,32 @@ mod tests {
         };
         let s = segment(&t, &t.bp, &SegmentSettings::default()).unwrap();
         assert_eq!(s.steps, vec![Interval { start: 0, end: 10 }]);
+    }
+
+    #[test]
+    fn an_easy_stretch_is_not_cut_up_to_raise_the_mean() {
+        // 0..4 is easy (3.0 whole or halved), 4..10 is the bend (1.0). A plain mean over
+        // steps would halve the easy stretch (3 steps, mean 2.33); weighted by length both
+        // layouts score 1.8, and fewer steps win.
+        let t = Table {
+            bp: vec![0, 2, 4, 10],
+            scores: vec![
+                vec![None, Some(3.0), Some(3.0), Some(1.0)],
+                vec![None, None, Some(3.0), Some(1.0)],
+                vec![None, None, None, Some(1.0)],
+                vec![None; 4],
+            ],
+            travel: vec![0.0; 4],
+        };
+        let s = segment(&t, &t.bp, &SegmentSettings::default()).unwrap();
+        assert_eq!(
+            s.steps,
+            vec![
+                Interval { start: 0, end: 4 },
+                Interval { start: 4, end: 10 }
+            ]
+        );
+        assert!((s.mean - 1.8).abs() < 1e-12);
     }
 
     #[test]
