@@ -1,12 +1,18 @@
 //! Plans a phantom with each strategy and prints the figures and stage times.
 //!
 //! `cargo run --release --example plan_timing [IMAGE] [STRATEGY...]`
+//!
+//! With `MAGPLAN_DB_GRID_MM=X` set, a shape database is built first (that strategy-wide
+//! sweep on an X mm grid) and the plans are seeded from it as well as from the grid.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
+use magplan::database::{BuildSettings, ShapeIndex, build};
 use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::plan::{PlanSettings, Progress, Strategy, plan};
+use magplan::plan::database_seed::DatabaseSeeder;
+use magplan::plan::search::GridSeeder;
+use magplan::plan::{PlanSettings, Progress, Strategy, plan_with_seeder};
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 
@@ -40,6 +46,19 @@ fn main() {
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
+    let db = std::env::var("MAGPLAN_DB_GRID_MM").ok().map(|g| {
+        let t = Instant::now();
+        let mut s = BuildSettings::default();
+        s.sweep.grid_mm = g.parse().expect("MAGPLAN_DB_GRID_MM is a number");
+        let db = build(&robot, &rig, &s, None).expect("database");
+        let index = ShapeIndex::new(&db.entries);
+        eprintln!(
+            "database: {} entries in {:.1} s",
+            db.entries.len(),
+            t.elapsed().as_secs_f64()
+        );
+        (db, index)
+    });
     println!(
         "| strategy | steps | mean min wall mm | worst mm | ideal mm | bound mean mm | bound worst mm | time s |"
     );
@@ -49,11 +68,25 @@ fn main() {
             strategy,
             ..PlanSettings::default()
         };
-        let p = plan(
+        let grid = GridSeeder {
+            settings: settings.seeds.clone(),
+        };
+        let with_db = db.as_ref().map(|(db, index)| DatabaseSeeder {
+            entries: &db.entries,
+            index,
+            neighbours: 8,
+            grid: grid.clone(),
+        });
+        let seeder: &dyn magplan::plan::search::Seeder = match &with_db {
+            Some(s) => s,
+            None => &grid,
+        };
+        let p = plan_with_seeder(
             &phantom,
             &robot,
             &rig,
             &settings,
+            seeder,
             &Print(Instant::now(), AtomicU64::new(0)),
         )
         .expect("plan");

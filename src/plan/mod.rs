@@ -3,6 +3,7 @@
 pub mod bound;
 pub mod condition;
 pub mod convex;
+pub mod database_seed;
 pub mod evaluate;
 pub mod export;
 pub mod insertion;
@@ -13,4 +14,6 @@ pub mod segment;
 pub mod transition;
 
 pub use condition::{Condition, PlacedMagnet, Strategy};
-pub use planner::{NoProgress, Plan, PlanError, PlanSettings, PlannedStep, Progress, plan};
+pub use planner::{
+    NoProgress, Plan, PlanError, PlanSettings, PlannedStep, Progress, plan, plan_with_seeder,
+};

@@ -371,12 +371,28 @@ impl StepScores for PoolScores {
     }
 }
 
-/// Plans the insertion through `lumen`.
+/// Plans the insertion through `lumen`, seeding with the coarse grid search.
 pub fn plan(
     lumen: &dyn Lumen,
     robot: &Robot,
     rig: &Rig,
     settings: &PlanSettings,
+    progress: &dyn Progress,
+) -> Result<Plan, PlanError> {
+    let seeder = GridSeeder {
+        settings: settings.seeds.clone(),
+    };
+    plan_with_seeder(lumen, robot, rig, settings, &seeder, progress)
+}
+
+/// [`plan`] with another source of seed conditions (for example
+/// [`super::database_seed::DatabaseSeeder`]).
+pub fn plan_with_seeder(
+    lumen: &dyn Lumen,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+    seeder: &dyn Seeder,
     progress: &dyn Progress,
 ) -> Result<Plan, PlanError> {
     let t0 = Instant::now();
@@ -434,9 +450,6 @@ pub fn plan(
         lap = Instant::now();
     };
     progress.stage("global search", anchors.len() as u64);
-    let seeder = GridSeeder {
-        settings: settings.seeds.clone(),
-    };
     let search_refine_ev = evaluator(
         settings.refine_solver,
         settings.refine_model,

@@ -116,7 +116,8 @@ impl GridSeeder {
         out
     }
 
-    fn score(ev: &Evaluator, cond: &Condition, anchor: &SamplePose, em_allowed: bool) -> f64 {
+    /// The clearance of `cond` at `anchor` (−∞ when infeasible).
+    pub fn score(ev: &Evaluator, cond: &Condition, anchor: &SamplePose, em_allowed: bool) -> f64 {
         let sources = cond.sources(ev.rig, ev.model);
         let s: SampleState = ev.sample(cond, &sources, anchor, None);
         if feasible(&s, cond, em_allowed) {
