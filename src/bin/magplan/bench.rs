@@ -9,10 +9,9 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::plan::{PlanSettings, Strategy};
 use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
-use magplan::rig::Rig;
-use magplan::rod::Robot;
 
 use crate::exit::{Failure, bad_input, internal};
+use crate::inputs::{read_rig, read_robot};
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -100,18 +99,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     let dir = args.dir.clone().unwrap_or_else(default_dir);
     let images = find_phantoms(&dir).map_err(bad_input)?;
-    let robot = match &args.robot {
-        None => Robot::default(),
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
-            Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", p.display())))?
-        }
-    };
-    let rig = match &args.rig {
-        None => Rig::default(),
-        Some(p) => Rig::from_file(p).map_err(bad_input)?,
-    };
+    let robot = read_robot(args.robot.as_deref())?;
+    let rig = read_rig(args.rig.as_deref())?;
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
         plan: PlanSettings {

@@ -55,20 +55,12 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// Reads and validates the robot.
     pub fn robot(&self) -> Result<Robot, Failure> {
-        let Some(path) = &self.robot else {
-            return Ok(Robot::default());
-        };
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", path.display())))?;
-        Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))
+        crate::inputs::read_robot(self.robot.as_deref())
     }
 
     /// Reads and validates the rig.
     pub fn rig(&self) -> Result<Rig, Failure> {
-        match &self.rig {
-            None => Ok(Rig::default()),
-            Some(path) => Rig::from_file(path).map_err(bad_input),
-        }
+        crate::inputs::read_rig(self.rig.as_deref())
     }
 
     /// Build settings with this model (sweep settings default).

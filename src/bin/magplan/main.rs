@@ -8,6 +8,7 @@ mod centerline;
 mod db;
 mod exit;
 mod field;
+mod inputs;
 mod measure;
 mod plan;
 mod shape;

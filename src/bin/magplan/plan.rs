@@ -13,9 +13,9 @@ use magplan::report::pictures::{
 };
 use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
 use magplan::rig::Rig;
-use magplan::rod::Robot;
 
 use crate::exit::{Failure, bad_input, internal};
+use crate::inputs::{read_rig, read_robot};
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
@@ -106,18 +106,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
     }
     let image = args.image.clone().unwrap_or_else(default_image);
-    let robot = match &args.robot {
-        None => Robot::default(),
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", p.display())))?;
-            Robot::from_json_str(&text).map_err(|e| bad_input(anyhow!("{}: {e}", p.display())))?
-        }
-    };
-    let rig = match &args.rig {
-        None => Rig::default(),
-        Some(p) => Rig::from_file(p).map_err(bad_input)?,
-    };
+    let robot = read_robot(args.robot.as_deref())?;
+    let rig = read_rig(args.rig.as_deref())?;
     let overrides = PhantomOverrides {
         mm_per_px: args.mm_per_px,
         entry_mm: args.entry,

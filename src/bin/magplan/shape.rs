@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use magplan::field::{FieldModel, Sources, SourcesSpec, SourcesSpecError};
 use magplan::rod::seed::{SeedModel, seed_shape};
-use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{BasePose, RodProblem, SolverSettings, Start, solve};
 use magplan::shape::describe;
 use magplan::units::{m_to_mm, mm_to_m};
 use nalgebra::{Point2, Point3};
 use serde_json::json;
 
 use crate::exit::{Failure, bad_input, internal};
+use crate::inputs::read_robot;
 
 /// Which model predicts the shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -175,16 +176,6 @@ fn parse_free_length(text: &str) -> Result<f64, Failure> {
              at most the robot's length (125 mm for the default robot)"
         ))),
     }
-}
-
-fn read_robot(path: Option<&Path>) -> Result<Robot, Failure> {
-    let Some(path) = path else {
-        return Ok(Robot::default());
-    };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad_input(anyhow!("cannot read robot file {}: {e}", path.display())))?;
-    Robot::from_json_str(&text)
-        .map_err(|e| bad_input(anyhow!("robot file {}: {e}", path.display())))
 }
 
 fn read_sources(path: &Path) -> Result<Sources, Failure> {
