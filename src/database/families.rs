@@ -14,22 +14,10 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::rig::Strategy;
+
 use super::entry::{Actuation, Family, MagnetPose};
 use super::grid::{axis, serpentine};
-
-/// Which families a build sweeps (the planner's strategies: `em`, `pm1`, `pm2`, `hybrid`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Strategy {
-    /// The electromagnet alone.
-    Em,
-    /// One permanent magnet.
-    Pm1,
-    /// One or two permanent magnets.
-    Pm2,
-    /// Everything: magnets, electromagnet and both together (default).
-    Hybrid,
-}
 
 impl Strategy {
     /// The families the strategy sweeps.
@@ -40,31 +28,6 @@ impl Strategy {
             Strategy::Pm1 => vec![OneMagnetPull, OneMagnetPush],
             Strategy::Pm2 => vec![OneMagnetPull, OneMagnetPush, PushPull, PullPull, PushPush],
             Strategy::Hybrid => Family::ALL.to_vec(),
-        }
-    }
-
-    /// The command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Strategy::Em => "em",
-            Strategy::Pm1 => "pm1",
-            Strategy::Pm2 => "pm2",
-            Strategy::Hybrid => "hybrid",
-        }
-    }
-}
-
-impl std::str::FromStr for Strategy {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.trim() {
-            "em" => Ok(Strategy::Em),
-            "pm1" => Ok(Strategy::Pm1),
-            "pm2" => Ok(Strategy::Pm2),
-            "hybrid" | "all" => Ok(Strategy::Hybrid),
-            other => Err(format!(
-                "unknown strategy `{other}`; use one of em, pm1, pm2, hybrid"
-            )),
         }
     }
 }

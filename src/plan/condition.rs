@@ -4,65 +4,8 @@
 use nalgebra::{Point3, Unit, Vector2, Vector3};
 
 use crate::field::{CylinderMagnet, FieldModel, Sources, UniformField};
+pub use crate::rig::Strategy;
 use crate::rig::{Arm, Cylinder, Orientations, Rig};
-
-/// Which sources a plan may use (`--strategy`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Strategy {
-    /// The electromagnet alone.
-    Em,
-    /// One permanent magnet (the rig's first arm... or whichever arm serves best).
-    Pm1,
-    /// Two permanent magnets.
-    Pm2,
-    /// Two permanent magnets and the electromagnet.
-    Hybrid,
-}
-
-impl Strategy {
-    /// All four, in the order of `--strategy`'s help.
-    pub const ALL: [Strategy; 4] = [Strategy::Hybrid, Strategy::Pm2, Strategy::Pm1, Strategy::Em];
-
-    /// How many permanent magnets it places.
-    pub fn magnets(self) -> usize {
-        match self {
-            Strategy::Em => 0,
-            Strategy::Pm1 => 1,
-            Strategy::Pm2 | Strategy::Hybrid => 2,
-        }
-    }
-
-    /// Whether it may use the electromagnet.
-    pub fn uses_em(self) -> bool {
-        matches!(self, Strategy::Em | Strategy::Hybrid)
-    }
-
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Strategy::Em => "em",
-            Strategy::Pm1 => "pm1",
-            Strategy::Pm2 => "pm2",
-            Strategy::Hybrid => "hybrid",
-        }
-    }
-}
-
-impl std::str::FromStr for Strategy {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Strategy::ALL
-            .into_iter()
-            .find(|x| x.name() == s)
-            .ok_or_else(|| format!("unknown strategy `{s}`; use hybrid, pm2, pm1 or em"))
-    }
-}
-
-impl std::fmt::Display for Strategy {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
 
 /// A magnet held by an arm: centre (m, phantom frame) and in-plane direction (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -28,11 +28,13 @@ mod arm;
 mod cylinder;
 mod electromagnet;
 mod orientations;
+mod strategy;
 
 pub use arm::{Arm, Magnet};
 pub use cylinder::{Approach, Cylinder};
 pub use electromagnet::Electromagnet;
 pub use orientations::{ORIENTATION_TOLERANCE_RAD, Orientations};
+pub use strategy::Strategy;
 
 use std::collections::HashMap;
 use std::path::Path;
