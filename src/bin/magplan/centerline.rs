@@ -9,6 +9,7 @@ use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::report::{push_f64_mm_from_m, write_atomic_bytes, write_png};
 
 use crate::exit::{Failure, bad_input, internal};
+use crate::inputs::parse_point_mm;
 
 /// Arguments of `magplan centerline`.
 #[derive(Debug, clap::Args)]
@@ -30,21 +31,6 @@ pub struct Args {
     /// Also write a PNG of the image with lumen, skeleton, path and walls drawn over it.
     #[arg(long, value_name = "PNG")]
     pub picture: Option<PathBuf>,
-}
-
-/// Parses `X,Y` (mm).
-pub fn parse_point_mm(s: &str) -> Result<[f64; 2], String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let bad = || format!("expected two numbers in mm as X,Y (e.g. -59.9,0), got {s:?}");
-    if parts.len() != 2 {
-        return Err(bad());
-    }
-    let x: f64 = parts[0].parse().map_err(|_| bad())?;
-    let y: f64 = parts[1].parse().map_err(|_| bad())?;
-    if !(x.is_finite() && y.is_finite()) {
-        return Err(bad());
-    }
-    Ok([x, y])
 }
 
 /// Runs the command.

@@ -26,3 +26,18 @@ pub fn read_rig(path: Option<&Path>) -> Result<Rig, Failure> {
         Some(path) => Rig::from_file(path).map_err(bad_input),
     }
 }
+
+/// Parses `X,Y` (mm).
+pub fn parse_point_mm(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || format!("expected two numbers in mm as X,Y (e.g. -59.9,0), got {s:?}");
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    let x: f64 = parts[0].parse().map_err(|_| bad())?;
+    let y: f64 = parts[1].parse().map_err(|_| bad())?;
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad());
+    }
+    Ok([x, y])
+}

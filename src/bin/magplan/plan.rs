@@ -15,7 +15,7 @@ use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
 use magplan::rig::Rig;
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{read_rig, read_robot};
+use crate::inputs::{parse_point_mm, read_rig, read_robot};
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     rig: Option<PathBuf>,
     /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
-    #[arg(long, default_value = "hybrid", value_parser = parse_strategy)]
+    #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
     /// Largest number of steps.
     #[arg(long, value_name = "N", default_value_t = 20)]
@@ -41,32 +41,11 @@ pub struct Args {
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
     /// Entry point X,Y in mm (overrides the sidecar).
-    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     entry: Option<[f64; 2]>,
     /// Target point X,Y in mm (overrides the sidecar).
-    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     target: Option<[f64; 2]>,
-}
-
-fn parse_strategy(s: &str) -> Result<Strategy, String> {
-    s.parse()
-}
-
-fn parse_xy(s: &str) -> Result<[f64; 2], String> {
-    let v: Vec<&str> = s.split(',').collect();
-    let num = |t: &str| {
-        t.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("`{t}` is not a number; write X,Y in mm, e.g. -59.9,0"))
-    };
-    match v.as_slice() {
-        [x, y] => Ok([num(x)?, num(y)?]),
-        _ => Err(format!(
-            "`{s}` is not X,Y; write two numbers in mm separated by a comma, e.g. -59.9,0"
-        )),
-    }
 }
 
 /// The shipped default phantom, looked up in the working directory, then in the source tree.
