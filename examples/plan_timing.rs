@@ -11,7 +11,7 @@ use std::time::Instant;
 use magplan::database::{BuildSettings, ShapeIndex, build};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::database_seed::DatabaseSeeder;
-use magplan::plan::search::GridSeeder;
+use magplan::plan::search::SampledSeeder;
 use magplan::plan::{PlanSettings, Progress, Strategy, plan_with_seeder};
 use magplan::rig::Rig;
 use magplan::rod::Robot;
@@ -68,7 +68,7 @@ fn main() {
             strategy,
             ..PlanSettings::default()
         };
-        let grid = GridSeeder {
+        let grid = SampledSeeder {
             settings: settings.seeds.clone(),
         };
         let with_db = db.as_ref().map(|(db, index)| DatabaseSeeder {
@@ -103,6 +103,28 @@ fn main() {
             );
         }
         eprintln!("  stages: {:?}", p.stage_times_s);
+        let trs: Vec<_> = p
+            .steps
+            .iter()
+            .filter_map(|s| s.transition.as_ref())
+            .collect();
+        eprintln!(
+            "  transitions: {} of {} clean (no jump, >= 0.3 mm), worst {:.2} mm, mean {:.2} mm, {} through a waypoint",
+            trs.iter()
+                .filter(|t| t.max_jump <= 1e-3 && t.min_clearance >= 0.3e-3)
+                .count(),
+            trs.len(),
+            trs.iter()
+                .map(|t| t.min_clearance)
+                .fold(f64::INFINITY, f64::min)
+                * 1e3,
+            trs.iter().map(|t| t.min_clearance).sum::<f64>() * 1e3 / trs.len().max(1) as f64,
+            trs.iter().filter(|t| t.legs.len() > 1).count()
+        );
+        eprintln!(
+            "  increments of the kept moves: {}",
+            trs.iter().map(|t| t.increments).sum::<usize>()
+        );
         println!(
             "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} |",
             p.steps.len(),

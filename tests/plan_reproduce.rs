@@ -9,9 +9,9 @@ use magplan::field::{FieldModel, SourcesSpec};
 use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::search::GridSeedSettings;
+use magplan::plan::search::SampledSeedSettings;
 use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
-use magplan::report::PlanFile;
+use magplan::report::{PlanFile, PlanSample};
 use magplan::rig::Rig;
 use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::Point2;
@@ -57,15 +57,12 @@ fn quick(strategy: Strategy) -> PlanSettings {
         anchor_every: 8,
         window: 8,
         breakpoint_every: 4,
-        seeds: GridSeedSettings {
-            radii: vec![0.02, 0.03],
-            bearings: 6,
-            directions: 4,
-            em_fields: vec![0.003],
-            em_directions: 4,
+        seeds: SampledSeedSettings {
+            samples: 120,
             keep: 2,
-            extend: 1,
+            ..SampledSeedSettings::default()
         },
+        anchor_refine_count: 1,
         refine: magplan::plan::refine::RefineSettings {
             max_iterations: 2,
             ..Default::default()
@@ -102,6 +99,7 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     .unwrap();
     assert!(!file.steps.is_empty() && file.steps.len() <= 4);
     let mut checked = 0;
+    let mut witnesses = 0;
     for step in &file.steps {
         let sources_json =
             serde_json::json!({ "magnets": step.magnets, "em_field_mT": step.em_field_mt });
@@ -116,76 +114,56 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
             .map(|s| s.min_wall_distance_mm)
             .fold(f64::INFINITY, f64::min);
         assert_eq!(worst, step.min_wall_distance_mm);
-        // The per-depth bound is there for every sample and never below what the plan
-        // itself reaches there.
+        // The per-depth bound is there for every sample, never below what the plan itself
+        // reaches there, and its witness (when another condition) re-solves to it.
         for s in &step.samples {
             let b = s
                 .best_possible_min_wall_distance_mm
                 .expect("a bound per sample");
             assert!(!(s.converged && s.stable) || b >= s.min_wall_distance_mm);
+            let Some(w) = &s.best_possible_witness else {
+                // The plan's own sample at this depth (a step's last sample is the next
+                // one's first) is the witness.
+                assert!(
+                    file.steps
+                        .iter()
+                        .flat_map(|t| &t.samples)
+                        .any(|o| o.insertion_mm == s.insertion_mm && o.min_wall_distance_mm == b),
+                    "no sample at {} mm reaches its bound {b}",
+                    s.insertion_mm
+                );
+                continue;
+            };
+            let spec = serde_json::json!({ "magnets": w.magnets, "em_field_mT": w.em_field_mt });
+            let field = SourcesSpec::from_json(&spec.to_string())
+                .unwrap()
+                .to_sources(FieldModel::Exact)
+                .unwrap()
+                .with_electromagnet_region(rig_center(&file), rig_radius(&file));
+            let wall = resolve_and_compare(&robot, s, &w.centerline_mm, &field, &phantom);
+            assert!((wall - b).abs() <= 0.05, "bound {b} re-solves to {wall}");
+            witnesses += 1;
         }
         for s in step.samples.iter().step_by(3) {
-            let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
-            let base = BasePose::new(
-                Point2::new(s.base_mm[0] * 1e-3, s.base_mm[1] * 1e-3),
-                s.base_heading_deg.to_radians(),
-            );
-            // Start from the reported shape's angles: the solver must stay there.
-            let pts: Vec<Point2<f64>> = s
-                .centerline_mm
-                .iter()
-                .map(|p| Point2::new(p[0] * 1e-3, p[1] * 1e-3))
-                .collect();
-            let angles: Vec<f64> = pts
-                .windows(2)
-                .map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x))
-                .collect();
-            let unwrapped = unwrap(&angles, base.heading_rad);
-            let eq = solve(
-                &RodProblem {
-                    robot: &free,
-                    base,
-                    field: &sources,
-                },
-                &SolverSettings::default(),
-                Start::Angles(&unwrapped),
-            );
-            assert!(
-                eq.converged,
-                "step {} sample {} did not converge",
-                step.index, s.insertion_mm
-            );
-            assert_eq!(eq.centerline.len(), pts.len());
-            let dev = eq
-                .centerline
-                .iter()
-                .zip(&pts)
-                .map(|(a, b)| (a - b).norm())
-                .fold(0.0, f64::max);
-            assert!(
-                dev * 1e3 <= 0.05,
-                "step {} at {} mm: shape differs by {} mm",
-                step.index,
-                s.insertion_mm,
-                dev * 1e3
-            );
-            let wall = eq
-                .centerline
-                .iter()
-                .map(|p| phantom.wall_distance(p))
-                .fold(f64::INFINITY, f64::min)
-                * 1e3;
+            let wall = resolve_and_compare(&robot, s, &s.centerline_mm, &sources, &phantom);
             assert!(
                 (wall - s.min_wall_distance_mm).abs() <= 0.05,
-                "wall distance {wall} vs {}",
+                "step {} at {} mm: wall distance {wall} vs {}",
+                step.index,
+                s.insertion_mm,
                 s.min_wall_distance_mm
             );
+            let pts = &s.centerline_mm;
             // And the spacing promise of SPEC §6.
-            assert!(pts.windows(2).all(|w| (w[1] - w[0]).norm() <= 1e-3 + 1e-12));
+            assert!(pts.windows(2).all(|w| {
+                let d = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
+                d[0].hypot(d[1]) <= 1.0 + 1e-9
+            }));
             checked += 1;
         }
     }
     assert!(checked >= 5, "{checked}");
+    assert!(witnesses >= 1, "no bound witness was checked");
     // The summary is the steps' own numbers.
     let mean = file
         .steps
@@ -194,6 +172,65 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
         .sum::<f64>()
         / file.steps.len() as f64;
     assert!((mean - file.summary.mean_min_wall_distance_mm).abs() < 1e-9);
+}
+
+/// Re-solves the sample's free part under `field`, starting from the angles of the
+/// reported `centerline_mm`; checks the solve converges to that shape (≤ 0.05 mm) and
+/// returns its minimum wall distance, mm.
+fn resolve_and_compare(
+    robot: &Robot,
+    s: &PlanSample,
+    centerline_mm: &[[f64; 2]],
+    field: &magplan::field::Sources,
+    phantom: &Phantom,
+) -> f64 {
+    let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
+    let base = BasePose::new(
+        Point2::new(s.base_mm[0] * 1e-3, s.base_mm[1] * 1e-3),
+        s.base_heading_deg.to_radians(),
+    );
+    // Start from the reported shape's angles: the solver must stay there.
+    let pts: Vec<Point2<f64>> = centerline_mm
+        .iter()
+        .map(|p| Point2::new(p[0] * 1e-3, p[1] * 1e-3))
+        .collect();
+    let angles: Vec<f64> = pts
+        .windows(2)
+        .map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x))
+        .collect();
+    let unwrapped = unwrap(&angles, base.heading_rad);
+    let eq = solve(
+        &RodProblem {
+            robot: &free,
+            base,
+            field,
+        },
+        &SolverSettings::default(),
+        Start::Angles(&unwrapped),
+    );
+    assert!(
+        eq.converged,
+        "the sample at {} mm did not converge",
+        s.insertion_mm
+    );
+    assert_eq!(eq.centerline.len(), pts.len());
+    let dev = eq
+        .centerline
+        .iter()
+        .zip(&pts)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        dev * 1e3 <= 0.05,
+        "at {} mm: shape differs by {} mm",
+        s.insertion_mm,
+        dev * 1e3
+    );
+    eq.centerline
+        .iter()
+        .map(|p| phantom.wall_distance(p))
+        .fold(f64::INFINITY, f64::min)
+        * 1e3
 }
 
 fn rig_center(file: &PlanFile) -> nalgebra::Point3<f64> {

@@ -131,8 +131,37 @@ impl Centerline {
 
     /// Arc length of the point of the centerline closest to `p`, and the distance (m).
     pub fn project(&self, p: &Point2<f64>) -> (f64, f64) {
-        let mut best = (0.0, f64::INFINITY);
-        for i in 0..self.points.len() - 1 {
+        self.project_onto(p, 0, self.points.len() - 2)
+    }
+
+    /// [`Centerline::project`] onto the stretch between arc lengths `s_lo` and `s_hi` (m)
+    /// only: where the path passes close to itself, the stretch a point belongs to.
+    pub fn project_within(&self, p: &Point2<f64>, s_lo: f64, s_hi: f64) -> (f64, f64) {
+        let (lo, _) = self.locate(s_lo);
+        let (hi, _) = self.locate(s_hi);
+        let hi = hi.max(lo);
+        // The nearest of every STRIDE-th point, then the segments around it: the stretch
+        // is short enough (tens of mm) not to come back within a stride of itself.
+        const STRIDE: usize = 8;
+        let near = (lo..=hi)
+            .step_by(STRIDE)
+            .min_by(|&a, &b| {
+                (self.points[a] - p)
+                    .norm_squared()
+                    .total_cmp(&(self.points[b] - p).norm_squared())
+            })
+            .unwrap_or(lo);
+        self.project_onto(
+            p,
+            near.saturating_sub(STRIDE).max(lo),
+            (near + STRIDE).min(hi),
+        )
+    }
+
+    /// The closest point to `p` on segments `lo..=hi`: its arc length and distance, m.
+    fn project_onto(&self, p: &Point2<f64>, lo: usize, hi: usize) -> (f64, f64) {
+        let mut best = (self.s[lo], f64::INFINITY);
+        for i in lo..=hi {
             let (a, b) = (self.points[i], self.points[i + 1]);
             let ab = b - a;
             let t = if ab.norm_squared() > 0.0 {
@@ -348,6 +377,46 @@ pub(crate) fn project_px(p: &[[f64; 2]], q: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn projecting_onto_a_stretch_matches_the_exhaustive_projection_there() {
+        // An S of two 15 mm arcs sampled every 0.1 mm; points within 6 mm of it.
+        let n = 940;
+        let pts: Vec<Point2<f64>> = (0..n)
+            .map(|i| {
+                let s = i as f64 * 1e-4;
+                let r = 0.015;
+                if s < 0.047 {
+                    let a = s / r;
+                    Point2::new(r * a.sin(), r * (1.0 - a.cos()))
+                } else {
+                    let a = 0.047 / r - (s - 0.047) / r;
+                    let c = Point2::new(
+                        2.0 * r * (0.047f64 / r).sin(),
+                        2.0 * r * (1.0 - (0.047f64 / r).cos()),
+                    );
+                    Point2::new(c.x - r * a.sin(), c.y - r * (1.0 - a.cos()) + 0.0)
+                }
+            })
+            .collect();
+        let c = Centerline::from_points(pts.clone(), vec![3e-3; n]);
+        let mut k = 0u64;
+        for i in (0..n).step_by(37) {
+            for j in 0..7 {
+                k += 1;
+                let off = ((k * 7919) % 1000) as f64 / 1000.0 * 12e-3 - 6e-3;
+                let t = c.tangent_at(c.s()[i]);
+                let p = pts[i] + nalgebra::Vector2::new(-t.y, t.x) * off + t * (j as f64 * 1e-4);
+                let (lo, hi) = (c.s()[i] - 0.01, c.s()[i] + 0.02);
+                // The slow reference: every segment of the stretch.
+                let (a, _) = c.locate(lo);
+                let (b, _) = c.locate(hi);
+                let want = c.project_onto(&p, a, b);
+                let got = c.project_within(&p, lo, hi);
+                assert!((got.1 - want.1).abs() < 1e-12, "{got:?} {want:?}");
+            }
+        }
+    }
 
     #[test]
     fn golden_section_finds_the_kink_of_a_tent() {

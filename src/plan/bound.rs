@@ -1,4 +1,4 @@
-//! The per-depth bound: the best minimum wall distance any condition found reaches at one
+//! The per-depth bound: the best minimum wall distance a condition found reaches at one
 //! insertion depth on its own, with no step around it.
 //!
 //! A step must hold one condition over a range of depths and the robot must get there by
@@ -6,117 +6,132 @@
 //! is small or negative, the bend is too sharp for the free part under the rig's limits, and
 //! the plan says so with numbers instead of hiding it.
 //!
-//! The search at one depth: every condition of the planner's pool (the coarse grid searches
-//! at nearby anchors) is scored there at the coarse fidelity, and the best
-//! [`BoundSettings::candidates`] are refined for that depth alone at the refinement's
-//! fidelity ([`super::refine`], same rig limits and search gap as the plan).
+//! The search at one depth ([`track`]): the best refined condition of the global search at
+//! an anchor is followed along the insertion to the next anchor, refined for each depth
+//! alone starting from the previous depth's optimum (the optimum moves little per
+//! millimetre, so a few iterations follow it). Each depth's optimum is then re-solved from
+//! the centred shape with the plan's own solver and exact field ([`depth_bounds`]): that
+//! equilibrium is the witness stored in plan.json, so the bound is as reproducible as any
+//! sample.
 
 use rayon::prelude::*;
 
 use super::condition::Condition;
-use super::evaluate::Evaluator;
+use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
 use super::refine::{RefineSettings, refine};
+use super::search::feasible;
 
-/// Settings of [`depth_bounds`].
+/// Settings of [`track`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoundSettings {
-    /// A bound is computed every this many samples (and at the last).
-    pub every: usize,
-    /// Best pool conditions (by coarse score at the depth) refined there.
-    pub candidates: usize,
-    /// The one-depth refinement.
+    /// The one-depth refinement at each depth, from the previous depth's optimum.
     pub refine: RefineSettings,
 }
 
 impl Default for BoundSettings {
     fn default() -> Self {
         Self {
-            every: 1,
-            candidates: 2,
             refine: RefineSettings {
-                max_iterations: 5,
+                max_iterations: 3,
                 ..RefineSettings::default()
             },
         }
     }
 }
 
-/// The best clearance found at each sample, m (`None` where no bound was computed or no
-/// condition is feasible there).
-///
-/// `coarse[c][k]` is condition `pool[c]`'s coarse clearance at sample `k` (−∞ where it is
-/// infeasible or was not evaluated); `em_ok[k]` whether the electromagnet may be on there.
-pub fn depth_bounds(
+/// The bound at one depth and what reaches it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthBound {
+    /// Minimum wall distance reached, m.
+    pub clearance: f64,
+    /// The condition and its equilibrium (solved from the centred shape), or `None` when
+    /// the plan's own sample at this depth is the best witness.
+    pub witness: Option<(Condition, SampleState)>,
+}
+
+/// Each depth's optimum, followed from the anchors: `starts[j] = (k, c)` starts at sample `k`
+/// with condition `c` and runs up to the next start's sample. `ev` is the refinement's
+/// evaluator; `em_ok[k]` says whether the electromagnet may be on at sample `k`.
+pub fn track(
     ev: &Evaluator,
-    pool: &[Condition],
-    coarse: &[Vec<f64>],
+    starts: &[(usize, Condition)],
     poses: &[SamplePose],
     em_ok: &[bool],
     settings: &BoundSettings,
-    tick: &(dyn Fn() + Sync),
-) -> Vec<Option<f64>> {
+) -> Vec<Option<Condition>> {
     let n = poses.len();
-    let every = settings.every.max(1);
-    (0..n)
-        .into_par_iter()
-        .map(|k| {
-            if k % every != 0 && k + 1 != n {
-                return None;
+    let runs: Vec<Vec<(usize, Condition)>> = starts
+        .par_iter()
+        .enumerate()
+        .map(|(j, (k0, c0))| {
+            let end = starts.get(j + 1).map_or(n, |s| s.0);
+            let mut cond = c0.clone();
+            let mut out = Vec::new();
+            for k in *k0..end {
+                let r = refine(ev, &cond, &poses[k..=k], em_ok[k], &settings.refine);
+                if r.min_clearance > f64::NEG_INFINITY {
+                    cond = r.condition;
+                    out.push((k, cond.clone()));
+                }
             }
-            let mut order: Vec<usize> = (0..pool.len())
-                .filter(|&c| coarse[c][k] > f64::NEG_INFINITY)
-                .collect();
-            order.sort_by(|&a, &b| coarse[b][k].total_cmp(&coarse[a][k]));
-            order.truncate(settings.candidates);
-            let best = order
-                .iter()
-                .map(|&c| {
-                    refine(ev, &pool[c], &poses[k..=k], em_ok[k], &settings.refine).min_clearance
-                })
-                .filter(|v| v.is_finite())
-                .reduce(f64::max);
-            tick();
-            best
+            out
         })
-        .collect()
+        .collect();
+    let mut tracked = vec![None; n];
+    for (k, c) in runs.into_iter().flatten() {
+        tracked[k] = Some(c);
+    }
+    tracked
 }
 
-/// The larger of a bound and a clearance the plan reached (either may be missing): the plan
-/// is itself a witness of what one condition can do at that depth.
-pub fn with_witness(bound: Option<f64>, reached: Option<f64>) -> Option<f64> {
-    match (bound, reached) {
-        (Some(a), Some(b)) => Some(a.max(b)),
-        (a, b) => a.or(b),
-    }
+/// The bound at each sample: the tracked optimum re-solved from the centred shape by `ev`
+/// (the plan's final solver), or the plan's own sample (`reached[k]`, its clearance) where
+/// that is better or the optimum is not usable there.
+pub fn depth_bounds(
+    ev: &Evaluator,
+    tracked: &[Option<Condition>],
+    reached: &[Option<f64>],
+    poses: &[SamplePose],
+    em_ok: &[bool],
+    tick: &(dyn Fn() + Sync),
+) -> Vec<Option<DepthBound>> {
+    (0..poses.len())
+        .into_par_iter()
+        .map(|k| {
+            let witness = tracked[k].as_ref().and_then(|c| {
+                let s = ev.sample(c, &c.sources(ev.rig, ev.model), &poses[k], None);
+                feasible(&s, c, em_ok[k]).then(|| (c.clone(), s))
+            });
+            tick();
+            let own = reached[k].map(|clearance| DepthBound {
+                clearance,
+                witness: None,
+            });
+            match (witness, own) {
+                (Some((c, s)), own) if own.as_ref().is_none_or(|o| s.clearance > o.clearance) => {
+                    Some(DepthBound {
+                        clearance: s.clearance,
+                        witness: Some((c, s)),
+                    })
+                }
+                (_, own) => own,
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::phantom::Centerline;
     use crate::plan::insertion::{InsertionModel, Lumen};
+    use crate::plan::test_lumen::Channel;
     use crate::rig::Rig;
     use crate::rod::Robot;
-    use nalgebra::Point2;
-
-    /// A straight 6 mm channel along x.
-    struct Channel(Centerline);
-    impl Lumen for Channel {
-        fn centerline(&self) -> &Centerline {
-            &self.0
-        }
-        fn wall_distance(&self, p: &Point2<f64>) -> f64 {
-            3e-3 - p.y.abs()
-        }
-    }
 
     #[test]
-    fn the_bound_is_at_least_the_pools_best_and_at_most_centred() {
-        let pts: Vec<Point2<f64>> = (0..=80)
-            .map(|i| Point2::new(i as f64 * 1e-3, 0.0))
-            .collect();
-        let lumen = Channel(Centerline::from_points(pts, vec![3e-3; 81]));
+    fn tracking_improves_on_its_start_and_the_bound_takes_the_better_witness() {
+        let lumen = Channel::new(0.0);
         let robot = Robot::default();
         let mut rig = Rig::default();
         rig.electromagnet.center_mm = [40.0, 0.0, 0.0];
@@ -128,39 +143,46 @@ mod tests {
             lumen: &lumen,
             insertion,
             solver: Default::default(),
-            model: crate::field::FieldModel::Dipole,
+            model: crate::field::FieldModel::Exact,
             extra_gap: 0.0,
         };
-        let poses: Vec<SamplePose> = [0.03, 0.05].iter().map(|&d| ev.pose(d)).collect();
-        // Two conditions: none (the robot stays centred, 3 mm), and an electromagnet field
-        // across the channel that bends the tip towards the wall.
+        let poses: Vec<SamplePose> = [0.03, 0.031, 0.032].iter().map(|&d| ev.pose(d)).collect();
+        // A field across the straight channel bends the tip towards the wall; the optimum
+        // is no field (3 mm, centred), which tracking must approach from there.
         let bent = Condition {
             magnets: vec![],
-            em: nalgebra::Vector2::new(0.0, 5e-3),
+            em: nalgebra::Vector2::new(0.0, 1e-3),
         };
-        let pool = vec![bent.clone(), Condition::none()];
-        let coarse = vec![vec![2.0e-3, 2.0e-3], vec![f64::NEG_INFINITY, 3e-3]];
-        let only_bent = BoundSettings {
-            candidates: 1,
-            ..Default::default()
-        };
+        let start = ev.run(&bent, &poses[..1], None)[0].clearance;
+        let tracked = track(
+            &ev,
+            &[(0, bent.clone())],
+            &poses,
+            &[true; 3],
+            &Default::default(),
+        );
+        assert!(tracked.iter().all(Option::is_some));
         let b = depth_bounds(
             &ev,
-            &pool,
-            &coarse,
+            &tracked,
+            &[None, Some(2.9e-3), Some(3.5e-3)],
             &poses,
-            &[true, true],
-            &only_bent,
+            &[true; 3],
             &|| {},
         );
-        // Sample 0: only the bent condition is tried; sample 1: none is the coarse best.
-        let b0 = b[0].unwrap();
-        let b1 = b[1].unwrap();
-        assert!((b1 - 3e-3).abs() < 1e-9, "{b1}");
-        let raw = ev.run(&bent, &poses[..1], None)[0].clearance;
-        assert!(b0 >= raw - 1e-12 && b0 <= 3e-3 + 1e-9, "{raw} {b0}");
-        assert_eq!(with_witness(Some(1.0), Some(2.0)), Some(2.0));
-        assert_eq!(with_witness(None, Some(2.0)), Some(2.0));
-        assert_eq!(with_witness(None, None), None);
+        let b0 = b[0].as_ref().unwrap();
+        assert!(
+            b0.clearance > start + 0.3e-3 && b0.clearance <= 3e-3 + 1e-9,
+            "{start} {}",
+            b0.clearance
+        );
+        // The witness is what the plan's solver gives from the centred shape.
+        let (c, s) = b0.witness.as_ref().unwrap();
+        let again = ev.sample(c, &c.sources(&rig, ev.model), &poses[0], None);
+        assert_eq!(again.clearance, s.clearance);
+        assert_eq!(s.clearance, b0.clearance);
+        // Sample 2: the plan's own sample is better (an impossible 3.5 mm stands in for it).
+        let b2 = b[2].as_ref().unwrap();
+        assert_eq!((b2.clearance, b2.witness.is_none()), (3.5e-3, true));
     }
 }

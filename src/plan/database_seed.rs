@@ -14,7 +14,7 @@ use nalgebra::{Point2, Rotation2, Vector2};
 use super::condition::{Condition, PlacedMagnet, Strategy};
 use super::evaluate::Evaluator;
 use super::insertion::{SamplePose, centred_free_part};
-use super::search::{Candidate, GridSeeder, Seeder};
+use super::search::{Candidate, SampledSeeder, Seeder};
 use crate::database::{Actuation, Entry, ShapeIndex};
 use crate::rig::Rig;
 use crate::units::{mm_to_m, mt_to_t};
@@ -27,8 +27,8 @@ pub struct DatabaseSeeder<'a> {
     pub index: &'a ShapeIndex,
     /// Nearest entries looked up per anchor.
     pub neighbours: usize,
-    /// The coarse grid search it adds to.
-    pub grid: GridSeeder,
+    /// The sampled global search it adds to.
+    pub grid: SampledSeeder,
 }
 
 /// An entry's actuation at clamp `pose` on `rig`, or `None` if the strategy or the rig
@@ -93,7 +93,7 @@ impl Seeder for DatabaseSeeder<'_> {
             if let Some(condition) =
                 to_condition(&e.actuation, anchor, ev.rig, strategy, em_allowed)
             {
-                let score = GridSeeder::score(ev, &condition, anchor, em_allowed);
+                let score = SampledSeeder::score(ev, &condition, anchor, em_allowed);
                 if score > f64::NEG_INFINITY {
                     pool.push(Candidate { condition, score });
                 }

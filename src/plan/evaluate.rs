@@ -11,6 +11,10 @@ use crate::rod::{
     BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve_discrete,
 };
 
+/// How far beyond the route's half-width a node inside the lumen may lie before it counts
+/// as being in another branch, m (the half-width estimate's error with margin).
+pub const ROUTE_TOLERANCE: f64 = 0.5e-3;
+
 /// One predicted equilibrium and what it means for the plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleState {
@@ -27,6 +31,9 @@ pub struct SampleState {
     pub gap_margin: f64,
     /// Whether every node lies inside the electromagnet's uniform sphere.
     pub inside_em: bool,
+    /// Whether a node inside the lumen lies off the planned route: in a branch that does
+    /// not lead to the target ([`Evaluator::off_route`]).
+    pub off_route: bool,
 }
 
 impl SampleState {
@@ -131,6 +138,7 @@ impl<'a> Evaluator<'a> {
         let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
+        let off_route = self.off_route(pose, &eq.centerline, &node_clearance);
         SampleState {
             pose: *pose,
             eq,
@@ -138,7 +146,24 @@ impl<'a> Evaluator<'a> {
             clearance,
             gap_margin,
             inside_em,
+            off_route,
         }
+    }
+
+    /// Whether a node inside the lumen (`clearance > 0`) lies farther from the route than
+    /// the route's half-width plus [`ROUTE_TOLERANCE`]: it is in another branch. The route
+    /// is the centerline from entry to target, near the free part (from 2 mm behind its
+    /// clamp to 5 mm past its tip), so a path that passes close to itself is not mistaken
+    /// for a branch. Nodes outside the lumen are the wall distance's business.
+    pub fn off_route(&self, pose: &SamplePose, nodes: &[Point2<f64>], clearance: &[f64]) -> bool {
+        let c = self.lumen.centerline();
+        let (lo, hi) = (pose.base_s - 2e-3, pose.base_s + pose.free_length + 5e-3);
+        nodes.iter().zip(clearance).any(|(p, &w)| {
+            w > 0.0 && {
+                let (s, d) = c.project_within(p, lo, hi);
+                d > c.half_width_at(s) + ROUTE_TOLERANCE
+            }
+        })
     }
 
     /// The robot's radius at its tip, m.

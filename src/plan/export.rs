@@ -2,10 +2,12 @@
 
 use nalgebra::Point2;
 
+use super::condition::Condition;
 use super::planner::Plan;
+use super::transition::Mover;
 use crate::report::{
-    PLAN_FORMAT, PlanFile, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
-    PlanTransition,
+    PLAN_FORMAT, PlanFile, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
+    PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
 use crate::rod::Robot;
@@ -44,6 +46,34 @@ fn mm2(p: &Point2<f64>) -> [f64; 2] {
     [m_to_mm(p.x), m_to_mm(p.y)]
 }
 
+/// A condition's magnets as the file writes them.
+fn plan_magnets(c: &Condition, rig: &Rig) -> Vec<PlanMagnet> {
+    c.magnets
+        .iter()
+        .map(|m| {
+            let arm = &rig.arms[m.arm];
+            let d = m.direction();
+            PlanMagnet {
+                arm: arm.name.clone(),
+                center_mm: [
+                    m_to_mm(m.center.x),
+                    m_to_mm(m.center.y),
+                    m_to_mm(m.center.z),
+                ],
+                direction: [d.x, d.y, d.z],
+                diameter_mm: arm.magnet.diameter_mm,
+                length_mm: arm.magnet.length_mm,
+                remanence_t: arm.magnet.remanence_t,
+            }
+        })
+        .collect()
+}
+
+/// A condition's electromagnet field, mT.
+fn em_mt(c: &Condition) -> [f64; 3] {
+    [t_to_mt(c.em.x), t_to_mt(c.em.y), 0.0]
+}
+
 /// The plan as `plan.json`'s model.
 pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig) -> PlanFile {
     let steps = plan
@@ -51,32 +81,13 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
         .iter()
         .enumerate()
         .map(|(k, step)| {
-            let magnets = step
-                .condition
-                .magnets
-                .iter()
-                .map(|m| {
-                    let arm = &rig.arms[m.arm];
-                    let d = m.direction();
-                    PlanMagnet {
-                        arm: arm.name.clone(),
-                        center_mm: [
-                            m_to_mm(m.center.x),
-                            m_to_mm(m.center.y),
-                            m_to_mm(m.center.z),
-                        ],
-                        direction: [d.x, d.y, d.z],
-                        diameter_mm: arm.magnet.diameter_mm,
-                        length_mm: arm.magnet.length_mm,
-                        remanence_t: arm.magnet.remanence_t,
-                    }
-                })
-                .collect();
+            let magnets = plan_magnets(&step.condition, rig);
             let samples = step
                 .samples
                 .iter()
                 .enumerate()
                 .map(|(j, s)| {
+                    let bound = step.bound.get(j).and_then(Option::as_ref);
                     let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
                         Ok(d) => (
                             d.tip_angle_rad.to_degrees(),
@@ -97,12 +108,14 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                         min_wall_distance_mm: m_to_mm(s.clearance),
                         converged: s.eq.converged,
                         stable: s.eq.stable,
-                        best_possible_min_wall_distance_mm: step
-                            .bound
-                            .get(j)
-                            .copied()
-                            .flatten()
-                            .map(m_to_mm),
+                        best_possible_min_wall_distance_mm: bound.map(|b| m_to_mm(b.clearance)),
+                        best_possible_witness: bound.and_then(|b| b.witness.as_ref()).map(
+                            |(c, w)| PlanWitness {
+                                magnets: plan_magnets(c, rig),
+                                em_field_mt: em_mt(c),
+                                centerline_mm: w.eq.centerline.iter().map(mm2).collect(),
+                            },
+                        ),
                     }
                 })
                 .collect();
@@ -113,16 +126,28 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                     m_to_mm(plan.depths[step.range.1]),
                 ],
                 magnets,
-                em_field_mt: [
-                    t_to_mt(step.condition.em.x),
-                    t_to_mt(step.condition.em.y),
-                    0.0,
-                ],
+                em_field_mt: em_mt(&step.condition),
                 samples,
                 min_wall_distance_mm: m_to_mm(step.min_clearance),
                 transition: step.transition.as_ref().map(|t| PlanTransition {
                     min_wall_distance_mm: m_to_mm(t.min_clearance),
                     max_jump_mm: m_to_mm(t.max_jump),
+                    legs: t
+                        .legs
+                        .iter()
+                        .map(|l| PlanLeg {
+                            magnets: plan_magnets(&l.to, rig),
+                            em_field_mt: em_mt(&l.to),
+                            order: l.order.as_ref().map(|o| {
+                                o.iter()
+                                    .map(|m| match m {
+                                        Mover::Arm(a) => rig.arms[*a].name.clone(),
+                                        Mover::Electromagnet => "electromagnet".into(),
+                                    })
+                                    .collect()
+                            }),
+                        })
+                        .collect(),
                 }),
             }
         })

@@ -11,6 +11,8 @@ pub mod planner;
 pub mod refine;
 pub mod search;
 pub mod segment;
+#[cfg(test)]
+mod test_lumen;
 pub mod transition;
 
 pub use condition::{Condition, PlacedMagnet, Strategy};

@@ -12,14 +12,14 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bound::{BoundSettings, depth_bounds, with_witness};
+use super::bound::{BoundSettings, DepthBound, depth_bounds, track};
 use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
-use super::refine::{RefineSettings, refine};
-use super::search::{GridSeedSettings, GridSeeder, Seeder, feasible};
+use super::refine::{RefineSettings, refine, step_score};
+use super::search::{SampledSeedSettings, SampledSeeder, Seeder, feasible};
 use super::segment::{Interval, SegmentError, SegmentSettings, StepScores, segment};
-use super::transition::{TransitionResult, TransitionSettings, simulate};
+use super::transition::{TransitionResult, TransitionSettings, plan_move, simulate};
 use crate::field::FieldModel;
 use crate::rig::Rig;
 use crate::rod::{Discretisation, Robot, SolverSettings};
@@ -41,29 +41,44 @@ pub struct PlanSettings {
     pub anchor_every: usize,
     /// Each seed is tried this many samples either side of its anchor.
     pub window: usize,
-    /// The global search grid.
-    pub seeds: GridSeedSettings,
-    /// Rod solver for the search and segmentation.
+    /// The global search at each anchor.
+    pub seeds: SampledSeedSettings,
+    /// Rod solver for the global search and the segmentation.
     pub coarse_solver: SolverSettings,
-    /// Field model for the search and segmentation.
-    pub coarse_model: FieldModel,
+    /// Field model for the global search's sampling (the segmentation uses the exact one).
+    pub search_model: FieldModel,
     /// Rod solver for refinement.
     pub refine_solver: SolverSettings,
     /// Field model for refinement.
     pub refine_model: FieldModel,
     /// Rod solver of the final pass (what plan.json reports).
     pub final_solver: SolverSettings,
+    /// Pool conditions refined per step (at the segmentation's fidelity) before the
+    /// best is refined finely.
+    pub step_seeds: usize,
+    /// That multi-start refinement.
+    pub step_search: RefineSettings,
+    /// How many of its best results are refined finely and offered to the final pass.
+    pub fine_candidates: usize,
     /// Refinement.
     pub refine: RefineSettings,
-    /// The short refinement of each anchor's best seed.
+    /// The short refinement of each anchor's best seeds.
     pub anchor_refine: RefineSettings,
+    /// How many of each anchor's best seeds get that refinement.
+    pub anchor_refine_count: usize,
     /// Samples either side of an anchor in that refinement.
     pub anchor_refine_half_window: usize,
     /// Transitions.
     pub transition: TransitionSettings,
+    /// Waypoints a transition may pass through when the direct move is not clean.
+    pub transition_waypoints: usize,
+    /// A step's candidate this close to the best step clearance may be taken for a
+    /// cleaner move into it, m.
+    pub transition_tolerance: f64,
     /// The per-depth bound ([`super::bound`]).
     pub bound: BoundSettings,
-    /// Gap kept beyond the rig's minimum during search and refinement, m.
+    /// Gap kept beyond the rig's minimum while sampling with the search's field model, m
+    /// (where the dipole is a poor model of the cylinder, close to the magnet).
     pub search_extra_gap: f64,
     /// Margin inside the electromagnet sphere required of the centred free part before
     /// the electromagnet is considered for a step, m.
@@ -88,13 +103,13 @@ impl Default for PlanSettings {
             breakpoint_every: 2,
             anchor_every: 4,
             window: 12,
-            seeds: GridSeedSettings::default(),
+            seeds: SampledSeedSettings::default(),
             coarse_solver: SolverSettings {
                 continuation: false,
                 max_iterations: 40,
                 ..solver(2e-3, 1e-7)
             },
-            coarse_model: FieldModel::Dipole,
+            search_model: FieldModel::Dipole,
             refine_solver: SolverSettings {
                 max_iterations: 60,
                 ..solver(1e-3, 1e-8)
@@ -107,16 +122,25 @@ impl Default for PlanSettings {
                 max_iterations: 40,
                 ..SolverSettings::default()
             },
-            refine: RefineSettings::default(),
-            anchor_refine: RefineSettings {
-                max_iterations: 3,
+            step_seeds: 4,
+            fine_candidates: 2,
+            step_search: RefineSettings {
+                max_iterations: 4,
                 ..RefineSettings::default()
             },
-            anchor_refine_half_window: 3,
+            refine: RefineSettings::default(),
+            anchor_refine: RefineSettings {
+                max_iterations: 4,
+                ..RefineSettings::default()
+            },
+            anchor_refine_count: 4,
+            anchor_refine_half_window: 1,
             transition: TransitionSettings::default(),
+            transition_waypoints: 3,
+            transition_tolerance: 0.15e-3,
             bound: BoundSettings::default(),
             em_margin: 1e-3,
-            search_extra_gap: 6e-3,
+            search_extra_gap: 1e-3,
         }
     }
 }
@@ -143,15 +167,19 @@ pub struct PlannedStep {
     /// The move to the next step (none after the last).
     pub transition: Option<TransitionResult>,
     /// Per sample: the best clearance any condition found reaches at that depth alone
-    /// ([`super::bound`]), m.
-    pub bound: Vec<Option<f64>>,
+    /// ([`super::bound`]).
+    pub bound: Vec<Option<DepthBound>>,
 }
 
 impl PlannedStep {
     /// The smallest per-depth bound over the step's samples, m: what the step could at best
     /// have had, had every depth its own condition.
     pub fn bound_min_clearance(&self) -> Option<f64> {
-        self.bound.iter().flatten().copied().reduce(f64::min)
+        self.bound
+            .iter()
+            .flatten()
+            .map(|b| b.clearance)
+            .reduce(f64::min)
     }
 }
 
@@ -325,7 +353,7 @@ pub fn check_input(
         return Err(PlanError::NoElectromagnet);
     }
     if needed > 0 {
-        let r = settings.seeds.radii.iter().copied().fold(0.0, f64::max);
+        let r = settings.seeds.outer_radius;
         let reach = |arm: &crate::rig::Arm| {
             c.points().iter().step_by(8).any(|p| {
                 let d = (nalgebra::Point2::new(arm.base().x, arm.base().y) - p).norm();
@@ -338,6 +366,50 @@ pub fn check_input(
         }
     }
     Ok(())
+}
+
+/// One step's refined candidate conditions, best first, with their refined scores (m).
+struct StepCandidates {
+    list: Vec<(Condition, f64)>,
+    coarse_score: f64,
+    allowed: bool,
+}
+
+/// One candidate condition for a step in the final pass, after the move into it.
+struct Tried {
+    /// The step's minimum clearance (−∞ where a rig limit is broken), m.
+    step: f64,
+    /// Whether the move into it is clean (no jump, no wall contact; true for the first).
+    clean: bool,
+    /// The move's minimum clearance (+∞ for the first step), m.
+    move_min: f64,
+    condition: Condition,
+    refined_score: f64,
+    samples: Vec<SampleState>,
+    transition: Option<TransitionResult>,
+}
+
+/// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
+/// of it with a clean move, or failing that a better move, is preferred; the first (best
+/// refined) among equals.
+fn choose(tried: &[Tried], tolerance: f64) -> usize {
+    let top = tried
+        .iter()
+        .map(|t| t.step)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let rank = |t: &Tried| {
+        let near = t.step > f64::NEG_INFINITY && t.step >= top - tolerance;
+        (
+            near,
+            near && t.clean,
+            if near { t.move_min } else { t.step },
+        )
+    };
+    let better = |a: &Tried, b: &Tried| {
+        let (ra, rb) = (rank(a), rank(b));
+        (ra.0, ra.1) > (rb.0, rb.1) || ((ra.0, ra.1) == (rb.0, rb.1) && ra.2 > rb.2)
+    };
+    (1..tried.len()).fold(0, |b, i| if better(&tried[i], &tried[b]) { i } else { b })
 }
 
 /// Coarse scores of every candidate step, with the condition that achieves each.
@@ -379,7 +451,7 @@ pub fn plan(
     settings: &PlanSettings,
     progress: &dyn Progress,
 ) -> Result<Plan, PlanError> {
-    let seeder = GridSeeder {
+    let seeder = SampledSeeder {
         settings: settings.seeds.clone(),
     };
     plan_with_seeder(lumen, robot, rig, settings, &seeder, progress)
@@ -408,11 +480,12 @@ pub fn plan_with_seeder(
         model,
         extra_gap,
     };
-    let coarse = evaluator(
+    let sampler = evaluator(
         settings.coarse_solver,
-        settings.coarse_model,
+        settings.search_model,
         settings.search_extra_gap,
     );
+    let coarse = evaluator(settings.coarse_solver, FieldModel::Exact, 0.0);
     let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
     let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
     let n = poses.len();
@@ -450,39 +523,63 @@ pub fn plan_with_seeder(
         lap = Instant::now();
     };
     progress.stage("global search", anchors.len() as u64);
-    let search_refine_ev = evaluator(
-        settings.refine_solver,
-        settings.refine_model,
-        settings.search_extra_gap,
-    );
-    let seeds: Vec<Vec<Condition>> = anchors
-        .par_iter()
-        .map(|&a| {
-            let s = seeder.seeds(&coarse, settings.strategy, &poses[a], em_ok[a]);
-            let mut out: Vec<Condition> = s.into_iter().map(|c| c.condition).collect();
-            // A short refinement of the best seed around its anchor, so the segmentation
-            // sees what a step there can reach, not only the grid's best.
-            if let Some(best) = out.first() {
-                let lo = a.saturating_sub(settings.anchor_refine_half_window);
-                let hi = (a + settings.anchor_refine_half_window).min(n - 1);
-                let allowed = em_ok[lo..=hi].iter().all(|&x| x);
-                let r = refine(
-                    &search_refine_ev,
-                    best,
+    let fine_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
+    // A short refinement of an anchor's best seeds around it in the exact field (the
+    // sampling's cheap model ranks conditions, it does not place them): the seeds and the
+    // refined ones that improved, and the best refined with its clearance.
+    let refine_at = |a: usize, found: Vec<Condition>| {
+        let lo = a.saturating_sub(settings.anchor_refine_half_window);
+        let hi = (a + settings.anchor_refine_half_window).min(n - 1);
+        let allowed = em_ok[lo..=hi].iter().all(|&x| x);
+        let refined: Vec<_> = found
+            .iter()
+            .take(settings.anchor_refine_count)
+            .map(|seed| {
+                refine(
+                    &fine_ev,
+                    seed,
                     &poses[lo..=hi],
                     allowed,
                     &settings.anchor_refine,
-                );
-                if r.min_clearance > r.seed_min_clearance {
-                    out.push(r.condition);
-                }
-            }
+                )
+            })
+            .collect();
+        let best = refined
+            .iter()
+            .filter(|r| r.min_clearance > f64::NEG_INFINITY)
+            .max_by(|a, b| a.min_clearance.total_cmp(&b.min_clearance))
+            .map(|r| (r.condition.clone(), r.min_clearance));
+        let mut out = found;
+        out.extend(
+            refined
+                .into_iter()
+                .filter(|r| r.min_clearance > r.seed_min_clearance)
+                .map(|r| r.condition),
+        );
+        (out, best)
+    };
+    let seeds: Vec<_> = anchors
+        .par_iter()
+        .map(|&a| {
+            let found = seeder.seeds(&sampler, settings.strategy, &poses[a], em_ok[a]);
+            let found = found.into_iter().map(|c| c.condition).collect();
+            let (out, best) = refine_at(a, found);
             progress.tick();
-            out
+            (out, best.map(|(c, _)| (a, c)))
         })
         .collect();
+    let (seeds, starts): (Vec<Vec<Condition>>, Vec<_>) = seeds.into_iter().unzip();
+    mark("global search");
 
-    // 2. Each seed over a window of samples (continuation along the insertion).
+    // 2. Each depth's own optimum, followed from the anchors' best (the per-depth bound's
+    // witnesses and extra starts for the steps' refinement).
+    progress.stage("tracking", 1);
+    let starts: Vec<(usize, Condition)> = starts.into_iter().flatten().collect();
+    let tracked = track(&fine_ev, &starts, &poses, &em_ok, &settings.bound);
+    progress.tick();
+    mark("tracking");
+
+    // 3. Each seed over a window of samples (continuation along the insertion).
     let mut jobs: Vec<(usize, Condition)> = anchors
         .iter()
         .zip(seeds)
@@ -490,7 +587,6 @@ pub fn plan_with_seeder(
         .collect();
     // No sources at all, over the whole insertion: every stretch has a fallback.
     jobs.push((usize::MAX, Condition::none()));
-    mark("global search");
     progress.stage("segmentation", jobs.len() as u64);
     let w = settings.window;
     let rows: Vec<Vec<f64>> = jobs
@@ -514,7 +610,7 @@ pub fn plan_with_seeder(
         .collect();
     let pool: Vec<Condition> = jobs.into_iter().map(|(_, c)| c).collect();
 
-    // 3. Segmentation over breakpoints.
+    // 4. Segmentation over breakpoints.
     let mut breakpoints: Vec<usize> = (0..n).step_by(settings.breakpoint_every.max(1)).collect();
     if *breakpoints.last().unwrap() != n - 1 {
         breakpoints.push(n - 1);
@@ -555,58 +651,167 @@ pub fn plan_with_seeder(
     )?;
 
     mark("segmentation");
-    // 4. Refine each step.
+    // 5. Refine each step: a few candidates, the best of them refined finely.
     progress.stage("refinement", seg.steps.len() as u64);
-    let fine_ev = evaluator(
-        settings.refine_solver,
-        settings.refine_model,
-        settings.search_extra_gap,
-    );
-    let refined: Vec<(Condition, f64, f64, bool)> = seg
+    let refined: Vec<StepCandidates> = seg
         .steps
         .par_iter()
         .map(|iv| {
-            let (score, ci) = scores.get(*iv).expect("chosen steps have scores");
-            let seed = &scores.pool[ci];
+            let (coarse_score, _) = scores.get(*iv).expect("chosen steps have scores");
             let allowed = em_ok[iv.start..=iv.end].iter().all(|&x| x);
-            let r = refine(
-                &fine_ev,
-                seed,
-                &poses[iv.start..=iv.end],
-                allowed,
-                &settings.refine,
-            );
+            let range = &poses[iv.start..=iv.end];
+            // Multi-start: the pool's best conditions over this step, each refined at the
+            // segmentation's fidelity; the best few refined again at the fine one.
+            let mut order: Vec<(f64, usize)> = rows
+                .iter()
+                .enumerate()
+                .map(|(ci, row)| {
+                    let m = row[iv.start..=iv.end]
+                        .iter()
+                        .copied()
+                        .fold(f64::INFINITY, f64::min);
+                    (m, ci)
+                })
+                .filter(|(m, _)| *m > f64::NEG_INFINITY)
+                .collect();
+            order.sort_by(|a, b| b.0.total_cmp(&a.0));
+            // And the depths' own optima at the step's start, middle and end.
+            let mut seeds: Vec<&Condition> = order
+                .iter()
+                .take(settings.step_seeds.max(1))
+                .map(|&(_, ci)| &scores.pool[ci])
+                .collect();
+            for k in [iv.start, (iv.start + iv.end) / 2, iv.end] {
+                if let Some(c) = &tracked[k]
+                    && !seeds.contains(&c)
+                {
+                    seeds.push(c);
+                }
+            }
+            let mut starts: Vec<(Condition, f64)> = seeds
+                .into_iter()
+                .map(|seed| {
+                    let r = refine(&coarse, seed, range, allowed, &settings.step_search);
+                    (r.condition, r.min_clearance)
+                })
+                .collect();
+            starts.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let mut list: Vec<(Condition, f64)> = starts
+                .iter()
+                .take(settings.fine_candidates.max(1))
+                .map(|(c, _)| {
+                    let r = refine(&fine_ev, c, range, allowed, &settings.refine);
+                    (r.condition, r.min_clearance)
+                })
+                .collect();
+            list.sort_by(|a, b| b.1.total_cmp(&a.1));
+            list.extend(starts.into_iter().skip(settings.fine_candidates.max(1)));
             progress.tick();
-            (r.condition, score, r.min_clearance, allowed)
+            StepCandidates {
+                list,
+                coarse_score,
+                allowed,
+            }
         })
         .collect();
 
     mark("refinement");
-    // 5. The final pass: the robot's real branch through every step and transition.
+    // 6. The final pass: the robot's real branch through every step and transition. Each
+    // step takes the candidate whose move from the step before and whose samples, followed
+    // on from wherever that move leaves the robot, keep it furthest from the walls; holding
+    // the previous condition is a candidate too.
     progress.stage("final pass", seg.steps.len() as u64);
     let fin = evaluator(settings.final_solver, FieldModel::Exact, 0.0);
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
-    for (iv, (cond, coarse_score, refined_score, allowed)) in seg.steps.iter().zip(refined) {
+    for (iv, cands) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
-        let samples = match steps.last_mut() {
-            None => fin.run_in_lumen(&cond, range, None),
-            Some(prev) => {
-                // The magnets move at the previous step's last depth (simulated at the
-                // search's fidelity, for speed); this step goes on from wherever the robot ends up.
-                let start = prev.samples.last().expect("a step has samples");
-                let tr = simulate(
-                    &coarse,
-                    &prev.condition,
-                    &cond,
-                    &range[0],
-                    start,
-                    &settings.transition,
-                );
-                let v = fin.run_in_lumen(&cond, range, Some(&tr.end.eq));
-                prev.transition = Some(tr);
-                v
-            }
-        };
+        let mut options: Vec<(Condition, f64)> = cands.list.clone();
+        if let Some(prev) = steps.last()
+            && !options.iter().any(|(c, _)| *c == prev.condition)
+        {
+            options.push((prev.condition.clone(), f64::NAN));
+        }
+        let prev = steps.last();
+        let tried: Vec<Tried> = options
+            .into_par_iter()
+            .map(|(condition, refined_score)| {
+                let (samples, transition) = match prev {
+                    None => (fin.run_in_lumen(&condition, range, None), None),
+                    Some(prev) => {
+                        // The magnets move at the previous step's last depth (simulated
+                        // at the search's fidelity, for speed; previewed here, in full for
+                        // the one kept).
+                        let start = prev.samples.last().expect("a step has samples");
+                        let tr = simulate(
+                            &coarse,
+                            &prev.condition,
+                            &condition,
+                            &range[0],
+                            start,
+                            &settings.transition.preview(),
+                        );
+                        let v = fin.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                        (v, Some(tr))
+                    }
+                };
+                Tried {
+                    step: step_score(&samples, &condition, cands.allowed),
+                    clean: transition
+                        .as_ref()
+                        .is_none_or(|t| t.is_clean(&settings.transition)),
+                    move_min: transition
+                        .as_ref()
+                        .map_or(f64::INFINITY, |t| t.min_clearance),
+                    condition,
+                    refined_score,
+                    samples,
+                    transition,
+                }
+            })
+            .collect();
+        let best = choose(&tried, settings.transition_tolerance);
+        let Tried {
+            condition: cond,
+            refined_score,
+            mut samples,
+            transition: mut tr,
+            ..
+        } = tried.into_iter().nth(best).expect("a step has candidates");
+        // The kept move in full: bisected and reordered where it jumps, and split through a
+        // waypoint (one of the pool's conditions that hold the robot best at this depth)
+        // where it still does.
+        if let (Some(prev), Some(t)) = (steps.last(), tr.as_ref())
+            && (t.max_jump > settings.transition.max_jump || !t.sound)
+        {
+            let k = iv.start;
+            let mut via: Vec<(f64, usize)> = rows
+                .iter()
+                .enumerate()
+                .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                .map(|(ci, row)| (row[k], ci))
+                .collect();
+            via.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let via: Vec<Condition> = via
+                .iter()
+                .take(settings.transition_waypoints)
+                .map(|&(_, ci)| scores.pool[ci].clone())
+                .collect();
+            let start = prev.samples.last().expect("a step has samples");
+            let full = plan_move(
+                &coarse,
+                &prev.condition,
+                &cond,
+                &via,
+                &range[0],
+                start,
+                &settings.transition,
+            );
+            samples = fin.run_in_lumen(&cond, range, Some(&full.end.eq));
+            tr = Some(full);
+        }
+        if let Some(prev) = steps.last_mut() {
+            prev.transition = tr;
+        }
         let min_clearance = samples
             .iter()
             .map(|s| s.clearance)
@@ -620,37 +825,33 @@ pub fn plan_with_seeder(
                 .iter()
                 .copied()
                 .fold(f64::INFINITY, f64::min),
-            coarse_score,
+            coarse_score: cands.coarse_score,
             refined_score,
-            em_allowed: allowed,
+            em_allowed: cands.allowed,
             transition: None,
             bound: Vec::new(),
         });
         progress.tick();
     }
     mark("final pass");
-    // 6. The per-depth bound, with the plan's own sample as a witness.
+    // 7. The per-depth bound: each depth's tracked optimum re-solved as the plan's samples
+    // are, or the plan's own sample where that is better.
     progress.stage("depth bound", n as u64);
-    // The rig's own gap, not the search's extra: the bound is what the rig allows.
-    let bound_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
-    let bound = depth_bounds(
-        &bound_ev,
-        &scores.pool,
-        &rows,
-        &poses,
-        &em_ok,
-        &settings.bound,
-        &|| progress.tick(),
-    );
+    let mut reached: Vec<Option<f64>> = vec![None; n];
+    for step in &steps {
+        for (j, s) in step.samples.iter().enumerate() {
+            let r = &mut reached[step.range.0 + j];
+            if s.is_sound() && r.is_none_or(|v| s.clearance > v) {
+                *r = Some(s.clearance);
+            }
+        }
+    }
+    let bound = depth_bounds(&fin, &tracked, &reached, &poses, &em_ok, &|| {
+        progress.tick()
+    });
     for step in &mut steps {
-        step.bound = step
-            .samples
-            .iter()
-            .enumerate()
-            .map(|(j, s)| {
-                let reached = s.is_sound().then_some(s.clearance);
-                with_witness(bound[step.range.0 + j], reached)
-            })
+        step.bound = (step.range.0..=step.range.1)
+            .map(|k| bound[k].clone())
             .collect();
     }
     mark("depth bound");
@@ -661,4 +862,47 @@ pub fn plan_with_seeder(
         planning_time_s: t0.elapsed().as_secs_f64(),
         stage_times_s,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tried(step: f64, clean: bool, move_min: f64) -> Tried {
+        Tried {
+            step,
+            clean,
+            move_min,
+            condition: Condition::none(),
+            refined_score: step,
+            samples: Vec::new(),
+            transition: None,
+        }
+    }
+
+    #[test]
+    fn a_clean_move_wins_only_within_the_tolerance() {
+        let tol = 0.15e-3;
+        // The best step has a dirty move; one 0.1 mm worse has a clean one: that one.
+        let a = [tried(2.0e-3, false, -5e-3), tried(1.9e-3, true, 0.5e-3)];
+        assert_eq!(choose(&a, tol), 1);
+        // 0.5 mm worse is too much to give for the move.
+        let b = [tried(2.0e-3, false, -5e-3), tried(1.5e-3, true, 0.5e-3)];
+        assert_eq!(choose(&b, tol), 0);
+        // Both dirty and near: the better move; neither near the top: the better step.
+        let c = [
+            tried(2.0e-3, false, -5e-3),
+            tried(1.95e-3, false, -1e-3),
+            tried(1.0e-3, true, 1e-3),
+        ];
+        assert_eq!(choose(&c, tol), 1);
+        // Equal: the first; nothing usable: the first.
+        let d = [tried(1e-3, true, 1e-3), tried(1e-3, true, 1e-3)];
+        assert_eq!(choose(&d, tol), 0);
+        let e = [
+            tried(f64::NEG_INFINITY, true, 1e-3),
+            tried(f64::NEG_INFINITY, true, 2e-3),
+        ];
+        assert_eq!(choose(&e, tol), 0);
+    }
 }

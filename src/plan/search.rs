@@ -1,16 +1,17 @@
-//! Seeding: candidate conditions for a stretch of the insertion, from a coarse global
-//! search over magnet positions, orientations and electromagnet fields laid out in the base
-//! frame of a sample (the seed's shape/TDA database sweeps, done on the spot).
+//! Seeding: candidate conditions for a stretch of the insertion, from a global search over
+//! magnet positions, orientations and electromagnet fields laid out around a sample (the
+//! seed's shape/TDA database sweeps, done on the spot).
 //!
 //! [`Seeder`] is the seam: a database query that turns the wanted class and TDA into
-//! conditions can replace [`GridSeeder`] without touching the planner.
+//! conditions ([`super::database_seed`]) adds to [`SampledSeeder`] without touching the
+//! planner.
 
 use nalgebra::{Point2, Vector2};
 
 use super::condition::{Condition, PlacedMagnet, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
-use crate::rig::{Orientations, Rig};
+use crate::rig::Orientations;
 
 /// Where a candidate came from, scored at the anchor sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,86 +35,122 @@ pub trait Seeder: Sync {
     ) -> Vec<Candidate>;
 }
 
-/// Settings of [`GridSeeder`] (lengths in m, fields in T).
+/// Settings of [`SampledSeeder`] (lengths in m).
 #[derive(Debug, Clone, PartialEq)]
-pub struct GridSeedSettings {
-    /// Distances of candidate magnet centres from the middle of the centred free part.
-    pub radii: Vec<f64>,
-    /// Bearings around it (evenly spaced, relative to the base heading).
-    pub bearings: usize,
-    /// Directions tried for an arm with continuous orientation (evenly spaced).
-    pub directions: usize,
-    /// Electromagnet magnitudes tried (besides zero).
-    pub em_fields: Vec<f64>,
-    /// Electromagnet directions tried (evenly spaced).
-    pub em_directions: usize,
+pub struct SampledSeedSettings {
+    /// Conditions sampled per anchor.
+    pub samples: usize,
+    /// Magnet centres are spread uniformly over the annulus between these distances from
+    /// the middle of the centred free part, m.
+    pub inner_radius: f64,
+    /// Outer radius of that annulus, m.
+    pub outer_radius: f64,
+    /// Fraction of samples with a single magnet in the two-magnet strategies.
+    pub single_fraction: f64,
     /// Candidates kept.
     pub keep: usize,
-    /// Single-magnet candidates extended by a second magnet (two-magnet strategies).
-    pub extend: usize,
 }
 
-impl Default for GridSeedSettings {
+impl Default for SampledSeedSettings {
     fn default() -> Self {
         Self {
-            radii: vec![0.018, 0.026, 0.036],
-            bearings: 8,
-            directions: 8,
-            em_fields: vec![0.002, 0.005, 0.01],
-            em_directions: 8,
-            keep: 3,
-            extend: 2,
+            samples: 1500,
+            inner_radius: 0.006,
+            outer_radius: 0.05,
+            single_fraction: 1.0 / 3.0,
+            keep: 6,
         }
     }
 }
 
-/// The coarse global search: a polar grid of magnet positions around the free part, the
-/// rig's orientations, then a second magnet and electromagnet fields on top of the best.
+/// The global search at one anchor: a low-discrepancy (Halton) sample of the whole
+/// condition space the strategy allows (magnet centres over an annulus around the free
+/// part, the arms' orientations, electromagnet fields over the rig's disc), each solved
+/// from the centred shape and scored by its clearance; the best are kept.
+///
+/// A grid of the same size leaves gaps along every axis it does not refine; the Halton
+/// points fill all of them at once and give the same conditions every run.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct GridSeeder {
-    /// Grid settings.
-    pub settings: GridSeedSettings,
+pub struct SampledSeeder {
+    /// Sampling settings.
+    pub settings: SampledSeedSettings,
 }
 
-impl GridSeeder {
-    /// Every single-magnet placement for `arm` on the grid around `anchor`.
-    fn placements(
+/// The radical inverse of `i` in base `b`: the `i`-th Halton coordinate, in [0, 1).
+///
+/// Written out because it is four lines; a crate would add a dependency for nothing.
+fn halton(mut i: u64, b: u64) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+/// The first primes, one Halton base per sampled coordinate.
+const BASES: [u64; 9] = [2, 3, 5, 7, 11, 13, 17, 19, 23];
+
+impl SampledSeeder {
+    /// The `i`-th sampled condition around `anchor`, or `None` where a magnet falls out
+    /// of its arm's reach or inside the lumen.
+    fn condition(
         &self,
-        rig: &Rig,
-        arm: usize,
+        i: usize,
         ev: &Evaluator,
+        strategy: Strategy,
         anchor: &SamplePose,
-    ) -> Vec<PlacedMagnet> {
-        let c = ev.lumen.centerline();
-        let mid = c.point_at(anchor.base_s + anchor.free_length / 2.0);
-        let a = &rig.arms[arm];
-        let dirs: Vec<f64> = match &a.orientations_deg {
-            Orientations::Discrete(v) => v.iter().map(|d| d.to_radians()).collect(),
-            Orientations::Continuous => {
-                let n = self.settings.directions;
-                (0..n)
-                    .map(|k| std::f64::consts::TAU * k as f64 / n as f64)
-                    .collect()
-            }
+        em_allowed: bool,
+    ) -> Option<Condition> {
+        let rig = ev.rig;
+        let set = &self.settings;
+        let u: Vec<f64> = BASES.iter().map(|&b| halton(i as u64 + 1, b)).collect();
+        let arms = rig.arms.len().min(strategy.magnets());
+        // Which arms hold a magnet: singles alternate between the arms.
+        let holders: Vec<usize> = match arms {
+            0 => vec![],
+            1 => vec![i % rig.arms.len().min(2)],
+            _ if u[8] < set.single_fraction => vec![i % 2],
+            _ => vec![0, 1],
         };
-        let mut out = Vec::new();
-        for &r in &self.settings.radii {
-            for b in 0..self.settings.bearings {
-                let phi = anchor.heading
-                    + std::f64::consts::TAU * b as f64 / self.settings.bearings as f64;
-                let center =
-                    rig.magnet_center(Point2::new(mid.x + r * phi.cos(), mid.y + r * phi.sin()));
-                if !a.reaches(&center)
-                    || ev.lumen.wall_distance(&center.xy()) > -0.5 * a.magnet.length()
-                {
-                    continue;
-                }
-                for &angle in &dirs {
-                    out.push(PlacedMagnet { arm, center, angle });
-                }
+        let mid = ev
+            .lumen
+            .centerline()
+            .point_at(anchor.base_s + anchor.free_length / 2.0);
+        let (r0, r1) = (set.inner_radius, set.outer_radius);
+        let mut magnets = Vec::with_capacity(holders.len());
+        for (k, &arm) in holders.iter().enumerate() {
+            let (ur, ub, ua) = (u[3 * k], u[3 * k + 1], u[3 * k + 2]);
+            // Uniform over the annulus's area.
+            let r = (r0 * r0 + ur * (r1 * r1 - r0 * r0)).sqrt();
+            let phi = anchor.heading + std::f64::consts::TAU * ub;
+            let center =
+                rig.magnet_center(Point2::new(mid.x + r * phi.cos(), mid.y + r * phi.sin()));
+            let a = &rig.arms[arm];
+            if !a.reaches(&center)
+                || ev.lumen.wall_distance(&center.xy()) > -0.5 * a.magnet.length()
+            {
+                return None;
             }
+            let angle = match &a.orientations_deg {
+                Orientations::Discrete(v) => {
+                    let j = ((ua * v.len() as f64) as usize).min(v.len() - 1);
+                    v[j].to_radians()
+                }
+                Orientations::Continuous => anchor.heading + std::f64::consts::TAU * ua,
+            };
+            magnets.push(PlacedMagnet { arm, center, angle });
         }
-        out
+        let mut em = Vector2::zeros();
+        // The electromagnet on in half the samples (all for the electromagnet alone),
+        // uniform over its disc.
+        if strategy.uses_em() && em_allowed && (arms == 0 || i % 2 == 1) {
+            let b = rig.electromagnet.max_field_mt * 1e-3 * u[6].sqrt();
+            let a = std::f64::consts::TAU * u[7];
+            em = Vector2::new(b * a.cos(), b * a.sin());
+        }
+        Some(Condition { magnets, em })
     }
 
     /// The clearance of `cond` at `anchor` (−∞ when infeasible).
@@ -126,38 +163,19 @@ impl GridSeeder {
             f64::NEG_INFINITY
         }
     }
-
-    fn best(
-        &self,
-        ev: &Evaluator,
-        conds: Vec<Condition>,
-        anchor: &SamplePose,
-        em_allowed: bool,
-        keep: usize,
-    ) -> Vec<Candidate> {
-        let mut scored: Vec<Candidate> = conds
-            .into_iter()
-            .map(|condition| {
-                let score = Self::score(ev, &condition, anchor, em_allowed);
-                Candidate { condition, score }
-            })
-            .filter(|c| c.score > f64::NEG_INFINITY)
-            .collect();
-        scored.sort_by(|a, b| b.score.total_cmp(&a.score));
-        scored.truncate(keep);
-        scored
-    }
 }
 
-/// Whether an evaluated sample meets the rig limits: a sound equilibrium, the magnet gap,
-/// and the electromagnet only where the whole free part is inside its sphere.
+/// Whether an evaluated sample meets the rig limits and keeps to the route: a sound
+/// equilibrium, the magnet gap, the electromagnet only where the whole free part is inside
+/// its sphere, and no node in a branch that does not lead to the target.
 pub fn feasible(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
     s.is_sound()
+        && !s.off_route
         && s.gap_margin >= 0.0
         && (cond.em == Vector2::zeros() || (em_allowed && s.inside_em))
 }
 
-impl Seeder for GridSeeder {
+impl Seeder for SampledSeeder {
     fn seeds(
         &self,
         ev: &Evaluator,
@@ -165,62 +183,112 @@ impl Seeder for GridSeeder {
         anchor: &SamplePose,
         em_allowed: bool,
     ) -> Vec<Candidate> {
-        let rig = ev.rig;
-        let set = &self.settings;
-        let mut pool: Vec<Candidate> = vec![Candidate {
-            condition: Condition::none(),
-            score: Self::score(ev, &Condition::none(), anchor, em_allowed),
-        }];
-        let arms = rig.arms.len().min(strategy.magnets());
-        if arms >= 1 {
-            let mut singles = Vec::new();
-            for arm in 0..rig.arms.len().min(2) {
-                for m in self.placements(rig, arm, ev, anchor) {
-                    singles.push(Condition {
-                        magnets: vec![m],
-                        em: Vector2::zeros(),
-                    });
-                }
-            }
-            let best1 = self.best(ev, singles, anchor, em_allowed, set.extend.max(set.keep));
-            if arms >= 2 && rig.arms.len() >= 2 {
-                let mut pairs = Vec::new();
-                for c in best1.iter().take(set.extend) {
-                    let other = 1 - c.condition.magnets[0].arm;
-                    for m in self.placements(rig, other, ev, anchor) {
-                        let mut cc = c.condition.clone();
-                        cc.magnets.push(m);
-                        cc.magnets.sort_by_key(|m| m.arm);
-                        pairs.push(cc);
-                    }
-                }
-                pool.extend(self.best(ev, pairs, anchor, em_allowed, set.keep.max(set.extend)));
-            }
-            // A strategy with more sources can always leave one out.
-            pool.extend(best1);
-        }
-        if strategy.uses_em() && em_allowed {
-            let bases: Vec<Condition> = pool
-                .iter()
-                .take(set.extend)
-                .map(|c| c.condition.clone())
-                .collect();
-            let mut with_em = Vec::new();
-            for base in bases {
-                for &b in &set.em_fields {
-                    for k in 0..set.em_directions {
-                        let a = std::f64::consts::TAU * k as f64 / set.em_directions as f64;
-                        let mut c = base.clone();
-                        c.em = Vector2::new(b * a.cos(), b * a.sin());
-                        with_em.push(c);
-                    }
-                }
-            }
-            pool.extend(self.best(ev, with_em, anchor, em_allowed, set.keep));
-        }
-        pool.retain(|c| c.score > f64::NEG_INFINITY);
+        // With no source that may act here, "nothing" is the only condition.
+        let any =
+            strategy.magnets().min(ev.rig.arms.len()) > 0 || (strategy.uses_em() && em_allowed);
+        let samples = if any { self.settings.samples } else { 0 };
+        let mut pool: Vec<Candidate> = std::iter::once(Condition::none())
+            .chain((0..samples).filter_map(|i| self.condition(i, ev, strategy, anchor, em_allowed)))
+            .map(|condition| Candidate {
+                score: Self::score(ev, &condition, anchor, em_allowed),
+                condition,
+            })
+            .filter(|c| c.score > f64::NEG_INFINITY)
+            .collect();
         pool.sort_by(|a, b| b.score.total_cmp(&a.score));
-        pool.truncate(set.keep);
+        pool.truncate(self.settings.keep);
         pool
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::insertion::{InsertionModel, Lumen};
+    use crate::plan::test_lumen::Channel;
+    use crate::rig::Rig;
+    use crate::rod::Robot;
+
+    #[test]
+    fn halton_is_the_radical_inverse() {
+        // Base 2: 1/2, 1/4, 3/4, 1/8, 5/8; base 3: 1/3, 2/3, 1/9.
+        let b2: Vec<f64> = (1..=5).map(|i| halton(i, 2)).collect();
+        assert_eq!(b2, [0.5, 0.25, 0.75, 0.125, 0.625]);
+        for (i, want) in [(1, 1.0 / 3.0), (2, 2.0 / 3.0), (3, 1.0 / 9.0)] {
+            assert!((halton(i, 3) - want).abs() < 1e-15);
+        }
+        // A slow reference: the digits of i in base b, mirrored about the point.
+        for b in BASES {
+            for i in 0..500u64 {
+                let mut digits = Vec::new();
+                let mut k = i;
+                while k > 0 {
+                    digits.push(k % b);
+                    k /= b;
+                }
+                let r: f64 = digits
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &d)| d as f64 / (b as f64).powi(j as i32 + 1))
+                    .sum();
+                assert!((halton(i, b) - r).abs() < 1e-14, "{i} in base {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn samples_keep_to_the_annulus_the_reach_and_the_orientations() {
+        let lumen = Channel::new(-0.04);
+        let robot = Robot::default();
+        let rig = Rig::default();
+        let ev = Evaluator {
+            robot: &robot,
+            rig: &rig,
+            lumen: &lumen,
+            insertion: InsertionModel::new(&robot, lumen.centerline()),
+            solver: Default::default(),
+            model: crate::field::FieldModel::Dipole,
+            extra_gap: 0.0,
+        };
+        let pose = ev.pose(0.05);
+        let mid = lumen
+            .centerline()
+            .point_at(pose.base_s + pose.free_length / 2.0);
+        let seeder = SampledSeeder::default();
+        let set = &seeder.settings;
+        let (mut singles, mut pairs, mut em_on) = (0, 0, 0);
+        for i in 0..400 {
+            let Some(c) = seeder.condition(i, &ev, Strategy::Hybrid, &pose, true) else {
+                continue;
+            };
+            match c.magnets.len() {
+                1 => singles += 1,
+                2 => pairs += 1,
+                n => panic!("{n} magnets"),
+            }
+            em_on += usize::from(c.em != Vector2::zeros());
+            assert!(c.em.norm() <= rig.electromagnet.max_field_mt * 1e-3 + 1e-15);
+            for m in &c.magnets {
+                let r = (m.center.xy() - mid).norm();
+                assert!(r >= set.inner_radius - 1e-12 && r <= set.outer_radius + 1e-12);
+                let arm = &rig.arms[m.arm];
+                assert!(arm.reaches(&m.center) && arm.allows_orientation(m.angle));
+                assert!(lumen.wall_distance(&m.center.xy()) <= -0.5 * arm.magnet.length());
+            }
+        }
+        // About a third single, half with the electromagnet.
+        let n = (singles + pairs) as f64;
+        assert!(
+            (singles as f64 / n - set.single_fraction).abs() < 0.1,
+            "{singles} {pairs}"
+        );
+        assert!((em_on as f64 / n - 0.5).abs() < 0.1, "{em_on} of {n}");
+        // One magnet for pm1, none and no field when the electromagnet may not be on.
+        let c = seeder.condition(7, &ev, Strategy::Pm1, &pose, true);
+        assert!(c.is_none_or(|c| c.magnets.len() == 1 && c.em == Vector2::zeros()));
+        let e = seeder
+            .condition(7, &ev, Strategy::Em, &pose, false)
+            .unwrap();
+        assert_eq!(e, Condition::none());
     }
 }

@@ -3,7 +3,9 @@
 //! last (continuation), so a snap-through shows as a jump of the robot between increments.
 //! Jumps over the limit are bisected; if one stays, the sources are moved one at a time
 //! (magnets in arm order, then the electromagnet; and the reverse) and the order with the
-//! smallest jump is kept.
+//! smallest jump is kept. A move that still jumps or touches a wall is split
+//! ([`plan_move`]): it goes through a waypoint, a condition known to hold the robot well at
+//! this depth, when that is better.
 
 use nalgebra::Point3;
 
@@ -27,6 +29,23 @@ pub struct TransitionSettings {
     /// Height above its place a magnet is lifted to when its arm has none in one of the
     /// two conditions, m.
     pub park_height: f64,
+    /// A move whose robot stays this far from the walls (and does not jump) is not split,
+    /// m: the robot's radius, so its skin does not touch.
+    pub contact_clearance: f64,
+    /// Whether a jumping move is tried again one source at a time.
+    pub reorder: bool,
+}
+
+impl TransitionSettings {
+    /// The same increments without bisection or reordering: a quick preview for ranking
+    /// candidate moves.
+    pub fn preview(&self) -> Self {
+        Self {
+            bisections: 0,
+            reorder: false,
+            ..*self
+        }
+    }
 }
 
 impl Default for TransitionSettings {
@@ -38,6 +57,8 @@ impl Default for TransitionSettings {
             max_jump: 1e-3,
             bisections: 2,
             park_height: 0.06,
+            contact_clearance: 0.3e-3,
+            reorder: true,
         }
     }
 }
@@ -51,13 +72,46 @@ pub struct TransitionResult {
     pub max_jump: f64,
     /// Increments simulated.
     pub increments: usize,
-    /// The order sources were moved in (`None`: all together); indices into
-    /// [`Transition::movers`].
-    pub order: Option<Vec<usize>>,
+    /// The legs of the move, in order: one, or two through a waypoint.
+    pub legs: Vec<Leg>,
     /// The equilibrium at the end (under the new condition).
     pub end: SampleState,
-    /// Whether every increment's equilibrium converged and was stable.
+    /// Whether every increment's equilibrium converged, was stable and kept to the route.
     pub sound: bool,
+}
+
+/// A source that moves during a transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mover {
+    /// The magnet of the arm with this index in the rig.
+    Arm(usize),
+    /// The electromagnet.
+    Electromagnet,
+}
+
+/// One leg of a move: the condition it ends at and the order its sources move in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    /// The condition at the end of the leg.
+    pub to: Condition,
+    /// One source at a time in this order; `None`: all together.
+    pub order: Option<Vec<Mover>>,
+}
+
+impl TransitionResult {
+    /// The move's ranking: without jumps and sound first, then the larger minimum wall
+    /// distance.
+    fn key(&self, s: &TransitionSettings) -> (bool, f64) {
+        (
+            self.sound && self.max_jump <= s.max_jump,
+            self.min_clearance,
+        )
+    }
+
+    /// Whether the move needs no splitting: sound, no jump, no wall contact.
+    pub fn is_clean(&self, s: &TransitionSettings) -> bool {
+        self.key(s).0 && self.min_clearance >= s.contact_clearance
+    }
 }
 
 /// The sources that move between two conditions, and the condition at any mix.
@@ -107,6 +161,13 @@ impl Transition {
     /// Number of independently moving sources: the magnets, then the electromagnet.
     pub fn movers(&self) -> usize {
         self.magnets.len() + 1
+    }
+
+    /// Mover `k` (of [`Transition::movers`]).
+    pub fn mover(&self, k: usize) -> Mover {
+        self.magnets
+            .get(k)
+            .map_or(Mover::Electromagnet, |(arm, _, _)| Mover::Arm(*arm))
     }
 
     /// The condition with mover k at fraction `t[k]` of its move. A magnet that ends
@@ -199,7 +260,7 @@ fn follow(
                     count += 1;
                     worst = worst.max(max_jump(&p, &q));
                     lo = lo.min(q.clearance);
-                    sound &= q.is_sound();
+                    sound &= q.is_sound() && !q.off_route;
                     p = q;
                 }
                 next = p;
@@ -210,7 +271,7 @@ fn follow(
                 }
             }
         }
-        sound &= next.is_sound();
+        sound &= next.is_sound() && !next.off_route;
         jump = jump.max(j);
         min_clearance = min_clearance.min(next.clearance);
         prev = next;
@@ -219,7 +280,10 @@ fn follow(
         min_clearance,
         max_jump: jump,
         increments: count,
-        order: None,
+        legs: vec![Leg {
+            to: tr.to.clone(),
+            order: None,
+        }],
         end: prev,
         sound,
     }
@@ -249,7 +313,7 @@ pub fn simulate(
         .map(|i| vec![i as f64 / together as f64; m])
         .collect();
     let mut best = follow(ev, &tr, pose, start, &schedule, s);
-    if best.max_jump <= s.max_jump {
+    if best.max_jump <= s.max_jump || !s.reorder {
         return best;
     }
     // Reorder: one source at a time, in the given order and reversed.
@@ -266,7 +330,7 @@ pub fn simulate(
             }
         }
         let mut r = follow(ev, &tr, pose, start, &schedule, s);
-        r.order = Some(order);
+        r.legs[0].order = Some(order.iter().map(|&k| tr.mover(k)).collect());
         if r.max_jump < best.max_jump {
             best = r;
             if best.max_jump <= s.max_jump {
@@ -275,6 +339,59 @@ pub fn simulate(
         }
     }
     best
+}
+
+/// The move from `from` to `to` at `pose`: direct ([`simulate`]) when that is clean (no
+/// jump, no wall contact); otherwise the best of the direct move and the two-leg moves
+/// through each of `via` (conditions that hold the robot well at this depth), ranked by
+/// having no jump, then by the minimum wall distance.
+pub fn plan_move(
+    ev: &Evaluator,
+    from: &Condition,
+    to: &Condition,
+    via: &[Condition],
+    pose: &SamplePose,
+    start: &SampleState,
+    s: &TransitionSettings,
+) -> TransitionResult {
+    use rayon::prelude::*;
+    let direct = simulate(ev, from, to, pose, start, s);
+    if direct.is_clean(s) {
+        return direct;
+    }
+    let two_legs = |w: &Condition, s: &TransitionSettings| {
+        let a = simulate(ev, from, w, pose, start, s);
+        let b = simulate(ev, w, to, pose, &a.end, s);
+        TransitionResult {
+            min_clearance: a.min_clearance.min(b.min_clearance),
+            max_jump: a.max_jump.max(b.max_jump),
+            increments: a.increments + b.increments,
+            legs: a.legs.into_iter().chain(b.legs).collect(),
+            end: b.end,
+            sound: a.sound && b.sound,
+        }
+    };
+    let better = |a: &TransitionResult, b: &TransitionResult| {
+        let (ka, kb) = (a.key(s), b.key(s));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+    };
+    // Waypoints are ranked on a preview of their legs; only the best is simulated in full.
+    let preview = s.preview();
+    let Some(w) = via
+        .par_iter()
+        .filter(|w| *w != from && *w != to)
+        .map(|w| (w, two_legs(w, &preview)))
+        .max_by(|a, b| better(&a.1, &b.1))
+        .map(|(w, _)| w)
+    else {
+        return direct;
+    };
+    let split = two_legs(w, s);
+    if better(&split, &direct).is_gt() {
+        split
+    } else {
+        direct
+    }
 }
 
 #[cfg(test)]

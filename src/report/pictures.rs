@@ -453,7 +453,7 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         .zip(&bound)
         .flat_map(|(s, b)| {
             std::iter::once(s.min_wall_distance_mm)
-                .chain(s.transition.map(|t| t.min_wall_distance_mm))
+                .chain(s.transition.as_ref().map(|t| t.min_wall_distance_mm))
                 .chain(*b)
         })
         .filter(|v| v.is_finite())

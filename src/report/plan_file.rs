@@ -97,16 +97,53 @@ pub struct PlanSample {
     /// computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_possible_min_wall_distance_mm: Option<f64>,
+    /// The condition that reaches `best_possible_min_wall_distance_mm` and its equilibrium
+    /// (solved from the free part lying on the lumen's centerline, with the solver of the
+    /// samples); absent when this sample is itself the best witness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_possible_witness: Option<PlanWitness>,
+}
+
+/// A magnetic condition and the equilibrium it gives at one sample's clamp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanWitness {
+    /// Magnets placed.
+    pub magnets: Vec<PlanMagnet>,
+    /// Electromagnet field.
+    #[serde(rename = "em_field_mT")]
+    pub em_field_mt: [f64; 3],
+    /// The equilibrium's centerline, base to tip.
+    pub centerline_mm: Vec<[f64; 2]>,
 }
 
 /// What happens while the magnets move to the next step's condition.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanTransition {
     /// Minimum wall distance during the move.
     pub min_wall_distance_mm: f64,
     /// Largest jump of any robot point between simulated increments.
     pub max_jump_mm: f64,
+    /// How the rig makes the move: one leg, or two through a waypoint; the last leg ends
+    /// at the next step's condition. Absent in files that do not say.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub legs: Vec<PlanLeg>,
+}
+
+/// One leg of a move: where the sources go and in which order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanLeg {
+    /// Magnets at the end of the leg.
+    pub magnets: Vec<PlanMagnet>,
+    /// Electromagnet field at the end of the leg.
+    #[serde(rename = "em_field_mT")]
+    pub em_field_mt: [f64; 3],
+    /// Sources moved one at a time in this order (arm names, `"electromagnet"`), each in
+    /// straight-line increments; absent: all together.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<Vec<String>>,
 }
 
 /// One step: one magnetic condition over a range of insertion depths.
@@ -240,6 +277,11 @@ pub(crate) mod tests {
             converged: true,
             stable: true,
             best_possible_min_wall_distance_mm: Some(2.9),
+            best_possible_witness: Some(PlanWitness {
+                magnets: vec![],
+                em_field_mt: [0.1, 0.2, 0.0],
+                centerline_mm: vec![[-35.1, 0.0], [-34.1, 0.0]],
+            }),
         };
         PlanFile {
             format: PLAN_FORMAT.into(),
@@ -271,6 +313,11 @@ pub(crate) mod tests {
                     transition: Some(PlanTransition {
                         min_wall_distance_mm: 2.5,
                         max_jump_mm: 0.12,
+                        legs: vec![PlanLeg {
+                            magnets: vec![],
+                            em_field_mt: [0.0, 0.0, 0.0],
+                            order: Some(vec!["arm2".into(), "electromagnet".into()]),
+                        }],
                     }),
                 },
                 PlanStep {
@@ -350,6 +397,7 @@ pub(crate) mod tests {
                 "base_heading_deg",
                 "base_mm",
                 "best_possible_min_wall_distance_mm",
+                "best_possible_witness",
                 "centerline_mm",
                 "converged",
                 "free_length_mm",
@@ -363,7 +411,15 @@ pub(crate) mod tests {
         );
         assert_eq!(
             keys(&step["transition"]),
-            ["max_jump_mm", "min_wall_distance_mm"]
+            ["legs", "max_jump_mm", "min_wall_distance_mm"]
+        );
+        assert_eq!(
+            keys(&step["transition"]["legs"][0]),
+            ["em_field_mT", "magnets", "order"]
+        );
+        assert_eq!(
+            keys(&step["samples"][0]["best_possible_witness"]),
+            ["centerline_mm", "em_field_mT", "magnets"]
         );
         assert_eq!(
             keys(&v["summary"]),

@@ -169,7 +169,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .map(|m| format!("{}({:.0},{:.0})", m.arm, m.center_mm[0], m.center_mm[1]))
             .collect();
         let last = s.samples.last();
-        let tr = s.transition.map_or("-".to_string(), |t| {
+        let tr = s.transition.as_ref().map_or("-".to_string(), |t| {
             format!("{:.2}/{:.2}", t.min_wall_distance_mm, t.max_jump_mm)
         });
         println!(

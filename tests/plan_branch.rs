@@ -1,0 +1,65 @@
+//! On the shipped bifurcation phantom (target in the side branch) the planned robot never
+//! enters the main branch: no node of any sample, nor of any transition's end, lies in the
+//! main branch's lumen outside the trunk and the side branch and more than 8 mm from the
+//! junction (within 8 mm the two branches' lumens still merge into one junction).
+
+use magplan::phantom::synthetic::shipped;
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::{NoProgress, PlanSettings, plan};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+use nalgebra::Point2;
+
+#[test]
+#[ignore = "known failure (issue 6): at 49.5 mm insertion the tip is 0.9 mm past the junction zone in the main branch; run with --ignored"]
+fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/bifurcation.png");
+    let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();
+    let geometry = shipped::bifurcation();
+    let (trunk, main, side) = (&geometry.tubes[0], &geometry.tubes[1], &geometry.tubes[2]);
+    // The sidecar's target is the side branch's end.
+    let t = phantom.target();
+    assert!(side.nearest([t.x * 1e3, t.y * 1e3]).distance_mm < 1.0);
+    let planned = plan(
+        &phantom,
+        &Robot::default(),
+        &Rig::default(),
+        &PlanSettings::default(),
+        &NoProgress,
+    )
+    .unwrap();
+    let in_wrong_branch = |p: &Point2<f64>| {
+        let q = [p.x * 1e3, p.y * 1e3];
+        let inside = |tube: &magplan::phantom::synthetic::Tube| {
+            let n = tube.nearest(q);
+            n.distance_mm < n.half_width_mm
+        };
+        let j = shipped::BIFURCATION_JUNCTION_MM;
+        let from_junction = (q[0] - j[0]).hypot(q[1] - j[1]);
+        inside(main) && !inside(trunk) && !inside(side) && from_junction > 8.0
+    };
+    let mut nodes = 0;
+    for step in &planned.steps {
+        let ends = step.transition.iter().map(|t| &t.end);
+        for s in step.samples.iter().chain(ends) {
+            for p in &s.eq.centerline {
+                assert!(
+                    !in_wrong_branch(p),
+                    "at {:.1} mm insertion a node at ({:.1}, {:.1}) mm is in the main branch (off_route flag {}, clearance {:.2} mm, step {:?})",
+                    s.pose.insertion * 1e3,
+                    p.x * 1e3,
+                    p.y * 1e3,
+                    s.off_route,
+                    s.clearance * 1e3,
+                    step.range
+                );
+                nodes += 1;
+            }
+        }
+    }
+    // The robot does reach past the junction into the side branch.
+    let tip = planned.steps.last().unwrap().samples.last().unwrap();
+    let tip = tip.eq.centerline.last().unwrap();
+    assert!(side.nearest([tip.x * 1e3, tip.y * 1e3]).distance_mm < 3.0);
+    assert!(nodes > 1000, "{nodes}");
+}
