@@ -11,7 +11,7 @@ use magplan::rod::Robot;
 use nalgebra::Point2;
 
 #[test]
-#[ignore = "known failure (issue 6): at 49.5 mm insertion the tip is 0.9 mm past the junction zone in the main branch; run with --ignored"]
+
 fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/bifurcation.png");
     let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();

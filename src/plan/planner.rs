@@ -58,8 +58,11 @@ pub struct PlanSettings {
     pub step_seeds: usize,
     /// That multi-start refinement.
     pub step_search: RefineSettings,
-    /// How many of its best results are refined finely and offered to the final pass.
+    /// How many of its best results are refined finely.
     pub fine_candidates: usize,
+    /// How many of a step's candidates (best first) the final pass tries, besides holding
+    /// the previous step's condition.
+    pub final_candidates: usize,
     /// Refinement.
     pub refine: RefineSettings,
     /// The short refinement of each anchor's best seeds.
@@ -124,6 +127,7 @@ impl Default for PlanSettings {
             },
             step_seeds: 4,
             fine_candidates: 2,
+            final_candidates: 4,
             step_search: RefineSettings {
                 max_iterations: 4,
                 ..RefineSettings::default()
@@ -725,7 +729,12 @@ pub fn plan_with_seeder(
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
     for (iv, cands) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
-        let mut options: Vec<(Condition, f64)> = cands.list.clone();
+        let mut options: Vec<(Condition, f64)> = cands
+            .list
+            .iter()
+            .take(settings.final_candidates.max(1))
+            .cloned()
+            .collect();
         if let Some(prev) = steps.last()
             && !options.iter().any(|(c, _)| *c == prev.condition)
         {
@@ -754,8 +763,15 @@ pub fn plan_with_seeder(
                         (v, Some(tr))
                     }
                 };
+                // A move that takes the robot into another branch is as bad as a step
+                // that does.
+                let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
                 Tried {
-                    step: step_score(&samples, &condition, cands.allowed),
+                    step: if on_route {
+                        step_score(&samples, &condition, cands.allowed)
+                    } else {
+                        f64::NEG_INFINITY
+                    },
                     clean: transition
                         .as_ref()
                         .is_none_or(|t| t.is_clean(&settings.transition)),
@@ -781,7 +797,7 @@ pub fn plan_with_seeder(
         // waypoint (one of the pool's conditions that hold the robot best at this depth)
         // where it still does.
         if let (Some(prev), Some(t)) = (steps.last(), tr.as_ref())
-            && (t.max_jump > settings.transition.max_jump || !t.sound)
+            && (t.max_jump > settings.transition.max_jump || !t.sound || t.off_route)
         {
             let k = iv.start;
             let mut via: Vec<(f64, usize)> = rows

@@ -76,8 +76,10 @@ pub struct TransitionResult {
     pub legs: Vec<Leg>,
     /// The equilibrium at the end (under the new condition).
     pub end: SampleState,
-    /// Whether every increment's equilibrium converged, was stable and kept to the route.
+    /// Whether every increment's equilibrium converged and was stable.
     pub sound: bool,
+    /// Whether the robot left the route (entered another branch) at some increment.
+    pub off_route: bool,
 }
 
 /// A source that moves during a transition.
@@ -233,6 +235,7 @@ fn follow(
     let mut jump: f64 = 0.0;
     let mut count = 0;
     let mut sound = true;
+    let mut off_route = start.off_route;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
         let src = c.sources(ev.rig, ev.model);
@@ -260,7 +263,8 @@ fn follow(
                     count += 1;
                     worst = worst.max(max_jump(&p, &q));
                     lo = lo.min(q.clearance);
-                    sound &= q.is_sound() && !q.off_route;
+                    sound &= q.is_sound();
+                    off_route |= q.off_route;
                     p = q;
                 }
                 next = p;
@@ -271,7 +275,8 @@ fn follow(
                 }
             }
         }
-        sound &= next.is_sound() && !next.off_route;
+        sound &= next.is_sound();
+        off_route |= next.off_route;
         jump = jump.max(j);
         min_clearance = min_clearance.min(next.clearance);
         prev = next;
@@ -286,6 +291,7 @@ fn follow(
         }],
         end: prev,
         sound,
+        off_route,
     }
 }
 
@@ -369,6 +375,7 @@ pub fn plan_move(
             legs: a.legs.into_iter().chain(b.legs).collect(),
             end: b.end,
             sound: a.sound && b.sound,
+            off_route: a.off_route || b.off_route,
         }
     };
     let better = |a: &TransitionResult, b: &TransitionResult| {
