@@ -33,7 +33,7 @@ impl Default for BoundSettings {
     fn default() -> Self {
         Self {
             refine: RefineSettings {
-                max_iterations: 3,
+                max_iterations: 2,
                 ..RefineSettings::default()
             },
         }
@@ -59,6 +59,7 @@ pub fn track(
     poses: &[SamplePose],
     em_ok: &[bool],
     settings: &BoundSettings,
+    tick: &(dyn Fn() + Sync),
 ) -> Vec<Option<Condition>> {
     let n = poses.len();
     let runs: Vec<Vec<(usize, Condition)>> = starts
@@ -74,6 +75,7 @@ pub fn track(
                     cond = r.condition;
                     out.push((k, cond.clone()));
                 }
+                tick();
             }
             out
         })
@@ -160,6 +162,7 @@ mod tests {
             &poses,
             &[true; 3],
             &Default::default(),
+            &|| {},
         );
         assert!(tracked.iter().all(Option::is_some));
         let b = depth_bounds(

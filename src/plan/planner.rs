@@ -19,7 +19,7 @@ use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
 use super::refine::{RefineSettings, refine, step_score};
 use super::search::{SampledSeedSettings, SampledSeeder, Seeder, feasible};
 use super::segment::{Interval, SegmentError, SegmentSettings, StepScores, segment};
-use super::transition::{TransitionResult, TransitionSettings, plan_move, simulate};
+use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
 use crate::field::FieldModel;
 use crate::rig::Rig;
 use crate::rod::{Discretisation, Robot, SolverSettings};
@@ -393,6 +393,19 @@ struct Tried {
     transition: Option<TransitionResult>,
 }
 
+/// The largest distance between matching nodes of two equilibria, m (∞ when they have
+/// different discretisations).
+fn max_node_distance(a: &SampleState, b: &SampleState) -> f64 {
+    if a.eq.centerline.len() != b.eq.centerline.len() {
+        return f64::INFINITY;
+    }
+    a.eq.centerline
+        .iter()
+        .zip(&b.eq.centerline)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
+}
+
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
 /// of it with a clean move, or failing that a better move, is preferred; the first (best
 /// refined) among equals.
@@ -577,10 +590,12 @@ pub fn plan_with_seeder(
 
     // 2. Each depth's own optimum, followed from the anchors' best (the per-depth bound's
     // witnesses and extra starts for the steps' refinement).
-    progress.stage("tracking", 1);
     let starts: Vec<(usize, Condition)> = starts.into_iter().flatten().collect();
-    let tracked = track(&fine_ev, &starts, &poses, &em_ok, &settings.bound);
-    progress.tick();
+    let from = starts.first().map_or(n, |s| s.0);
+    progress.stage("tracking", (n - from) as u64);
+    let tracked = track(&fine_ev, &starts, &poses, &em_ok, &settings.bound, &|| {
+        progress.tick()
+    });
     mark("tracking");
 
     // 3. Each seed over a window of samples (continuation along the insertion).
@@ -793,36 +808,58 @@ pub fn plan_with_seeder(
             transition: mut tr,
             ..
         } = tried.into_iter().nth(best).expect("a step has candidates");
-        // The kept move in full: bisected and reordered where it jumps, and split through a
-        // waypoint (one of the pool's conditions that hold the robot best at this depth)
-        // where it still does.
-        if let (Some(prev), Some(t)) = (steps.last(), tr.as_ref())
-            && (t.max_jump > settings.transition.max_jump || !t.sound || t.off_route)
-        {
-            let k = iv.start;
-            let mut via: Vec<(f64, usize)> = rows
-                .iter()
-                .enumerate()
-                .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-                .map(|(ci, row)| (row[k], ci))
-                .collect();
-            via.sort_by(|a, b| b.0.total_cmp(&a.0));
-            let via: Vec<Condition> = via
-                .iter()
-                .take(settings.transition_waypoints)
-                .map(|&(_, ci)| scores.pool[ci].clone())
-                .collect();
+        // The kept move in full (it was ranked on a preview): bisected and reordered where
+        // it jumps, and split through a waypoint (one of the pool's conditions that hold
+        // the robot best at this depth) where it still jumps or leaves the route.
+        if let (Some(prev), Some(_)) = (steps.last(), tr.as_ref()) {
             let start = prev.samples.last().expect("a step has samples");
-            let full = plan_move(
+            let direct = simulate(
                 &coarse,
                 &prev.condition,
                 &cond,
-                &via,
                 &range[0],
                 start,
                 &settings.transition,
             );
-            samples = fin.run_in_lumen(&cond, range, Some(&full.end.eq));
+            let full = if direct.max_jump > settings.transition.max_jump
+                || !direct.sound
+                || direct.off_route
+            {
+                let k = iv.start;
+                let mut via: Vec<(f64, usize)> = rows
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                    .map(|(ci, row)| (row[k], ci))
+                    .collect();
+                via.sort_by(|a, b| b.0.total_cmp(&a.0));
+                let via: Vec<Condition> = via
+                    .iter()
+                    .take(settings.transition_waypoints)
+                    .map(|&(_, ci)| scores.pool[ci].clone())
+                    .collect();
+                let split = split_move(
+                    &coarse,
+                    &prev.condition,
+                    &cond,
+                    &via,
+                    &range[0],
+                    start,
+                    &settings.transition,
+                );
+                match split {
+                    Some(m) if m.is_better_than(&direct, &settings.transition) => m,
+                    _ => direct,
+                }
+            } else {
+                direct
+            };
+            // The step goes on from where the full move leaves the robot (re-solved only
+            // if that is not where the preview left it).
+            let preview_end = &tr.as_ref().expect("a move into a later step").end;
+            if max_node_distance(&full.end, preview_end) > 1e-6 {
+                samples = fin.run_in_lumen(&cond, range, Some(&full.end.eq));
+            }
             tr = Some(full);
         }
         if let Some(prev) = steps.last_mut() {

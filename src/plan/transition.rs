@@ -3,8 +3,8 @@
 //! last (continuation), so a snap-through shows as a jump of the robot between increments.
 //! Jumps over the limit are bisected; if one stays, the sources are moved one at a time
 //! (magnets in arm order, then the electromagnet; and the reverse) and the order with the
-//! smallest jump is kept. A move that still jumps or touches a wall is split
-//! ([`plan_move`]): it goes through a waypoint, a condition known to hold the robot well at
+//! smallest jump is kept. A move that still jumps or leaves the route can be split
+//! ([`split_move`]): it goes through a waypoint, a condition known to hold the robot well at
 //! this depth, when that is better.
 
 use nalgebra::Point3;
@@ -37,10 +37,13 @@ pub struct TransitionSettings {
 }
 
 impl TransitionSettings {
-    /// The same increments without bisection or reordering: a quick preview for ranking
-    /// candidate moves.
+    /// Increments twice as large, without bisection or reordering: a quick preview for
+    /// ranking candidate moves (the move kept is simulated in full).
     pub fn preview(&self) -> Self {
         Self {
+            max_move: 2.0 * self.max_move,
+            max_turn: 2.0 * self.max_turn,
+            max_em_change: 2.0 * self.max_em_change,
             bisections: 0,
             reorder: false,
             ..*self
@@ -101,16 +104,23 @@ pub struct Leg {
 }
 
 impl TransitionResult {
-    /// The move's ranking: without jumps and sound first, then the larger minimum wall
-    /// distance.
+    /// The move's ranking: sound, on the route and without jumps first, then the larger
+    /// minimum wall distance.
     fn key(&self, s: &TransitionSettings) -> (bool, f64) {
         (
-            self.sound && self.max_jump <= s.max_jump,
+            self.sound && !self.off_route && self.max_jump <= s.max_jump,
             self.min_clearance,
         )
     }
 
-    /// Whether the move needs no splitting: sound, no jump, no wall contact.
+    /// Whether this move ranks above `other`: sound, on the route and without jumps first,
+    /// then the larger minimum wall distance.
+    pub fn is_better_than(&self, other: &TransitionResult, s: &TransitionSettings) -> bool {
+        let (a, b) = (self.key(s), other.key(s));
+        (a.0 && !b.0) || (a.0 == b.0 && a.1 > b.1)
+    }
+
+    /// Whether the move needs no splitting: sound, on the route, no jump, no wall contact.
     pub fn is_clean(&self, s: &TransitionSettings) -> bool {
         self.key(s).0 && self.min_clearance >= s.contact_clearance
     }
@@ -347,11 +357,12 @@ pub fn simulate(
     best
 }
 
-/// The move from `from` to `to` at `pose`: direct ([`simulate`]) when that is clean (no
-/// jump, no wall contact); otherwise the best of the direct move and the two-leg moves
-/// through each of `via` (conditions that hold the robot well at this depth), ranked by
-/// having no jump, then by the minimum wall distance.
-pub fn plan_move(
+/// The best two-leg move from `from` to `to` at `pose` through one of `via` (conditions
+/// that hold the robot well at this depth), for a direct move ([`simulate`]) that jumps or
+/// leaves the route; `None` when `via` offers no waypoint. Waypoints are ranked on a
+/// preview of their legs; only the best is simulated in full. Keep it only if it
+/// [`TransitionResult::is_better_than`] the direct move.
+pub fn split_move(
     ev: &Evaluator,
     from: &Condition,
     to: &Condition,
@@ -359,12 +370,8 @@ pub fn plan_move(
     pose: &SamplePose,
     start: &SampleState,
     s: &TransitionSettings,
-) -> TransitionResult {
+) -> Option<TransitionResult> {
     use rayon::prelude::*;
-    let direct = simulate(ev, from, to, pose, start, s);
-    if direct.is_clean(s) {
-        return direct;
-    }
     let two_legs = |w: &Condition, s: &TransitionSettings| {
         let a = simulate(ev, from, w, pose, start, s);
         let b = simulate(ev, w, to, pose, &a.end, s);
@@ -378,27 +385,23 @@ pub fn plan_move(
             off_route: a.off_route || b.off_route,
         }
     };
-    let better = |a: &TransitionResult, b: &TransitionResult| {
-        let (ka, kb) = (a.key(s), b.key(s));
-        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
-    };
-    // Waypoints are ranked on a preview of their legs; only the best is simulated in full.
     let preview = s.preview();
-    let Some(w) = via
+    let rank = |a: &TransitionResult, b: &TransitionResult| {
+        if a.is_better_than(b, s) {
+            std::cmp::Ordering::Greater
+        } else if b.is_better_than(a, s) {
+            std::cmp::Ordering::Less
+        } else {
+            std::cmp::Ordering::Equal
+        }
+    };
+    let w = via
         .par_iter()
         .filter(|w| *w != from && *w != to)
         .map(|w| (w, two_legs(w, &preview)))
-        .max_by(|a, b| better(&a.1, &b.1))
-        .map(|(w, _)| w)
-    else {
-        return direct;
-    };
-    let split = two_legs(w, s);
-    if better(&split, &direct).is_gt() {
-        split
-    } else {
-        direct
-    }
+        .max_by(|a, b| rank(&a.1, &b.1))
+        .map(|(w, _)| w)?;
+    Some(two_legs(w, s))
 }
 
 #[cfg(test)]
