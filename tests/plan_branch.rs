@@ -63,3 +63,28 @@ fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     assert!(side.nearest([tip.x * 1e3, tip.y * 1e3]).distance_mm < 3.0);
     assert!(nodes > 1000, "{nodes}");
 }
+
+#[test]
+fn a_strategy_that_cannot_keep_to_the_route_is_refused_with_the_depth() {
+    // The electromagnet alone leaves the tip straight (its sphere never holds the free
+    // part), and straight on past the junction is the main branch.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/bifurcation.png");
+    let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();
+    let err = plan(
+        &phantom,
+        &Robot::default(),
+        &Rig::default(),
+        &PlanSettings {
+            strategy: magplan::plan::Strategy::Em,
+            ..PlanSettings::default()
+        },
+        &NoProgress,
+    )
+    .unwrap_err();
+    let magplan::plan::PlanError::NoUsableCondition { insertion_mm, .. } = &err else {
+        panic!("{err}");
+    };
+    // The free part reaches the junction (35 mm along the trunk) and beyond.
+    assert!(*insertion_mm > 30.0 && *insertion_mm < 60.0, "{err}");
+    assert!(err.to_string().contains("--strategy"), "{err}");
+}

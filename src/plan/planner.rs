@@ -289,6 +289,16 @@ pub enum PlanError {
     /// The electromagnet strategy with no usable electromagnet.
     #[error("strategy em needs an electromagnet with max_field_mT > 0")]
     NoElectromagnet,
+    /// At some depth no condition the search tried is usable.
+    #[error(
+        "at {insertion_mm:.1} mm insertion no condition that strategy {strategy} tried holds the robot stably, within the rig's limits and on the route to the target (at that depth the free part enters another branch or has no stable shape); try --strategy hybrid or pm2, a rig whose magnets reach closer, or another target"
+    )]
+    NoUsableCondition {
+        /// Strategy.
+        strategy: String,
+        /// Insertion depth, mm.
+        insertion_mm: f64,
+    },
     /// Segmentation failed.
     #[error("no sequence of steps covers the insertion: {0}")]
     Segment(#[from] SegmentError),
@@ -628,6 +638,13 @@ pub fn plan_with_seeder(
         })
         .collect();
     let pool: Vec<Condition> = jobs.into_iter().map(|(_, c)| c).collect();
+
+    if let Some(k) = (0..n).find(|&k| rows.iter().all(|r| r[k] == f64::NEG_INFINITY)) {
+        return Err(PlanError::NoUsableCondition {
+            strategy: settings.strategy.to_string(),
+            insertion_mm: depths[k] * 1e3,
+        });
+    }
 
     // 4. Segmentation over breakpoints.
     let mut breakpoints: Vec<usize> = (0..n).step_by(settings.breakpoint_every.max(1)).collect();
