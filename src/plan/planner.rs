@@ -389,7 +389,8 @@ struct StepCandidates {
     allowed: bool,
 }
 
-/// One candidate condition for a step in the final pass, after the move into it.
+/// One candidate condition for a step in the final pass, scored after the move into it
+/// (its samples at the refinement's rod).
 struct Tried {
     /// The step's minimum clearance (−∞ where a rig limit is broken), m.
     step: f64,
@@ -399,21 +400,7 @@ struct Tried {
     move_min: f64,
     condition: Condition,
     refined_score: f64,
-    samples: Vec<SampleState>,
     transition: Option<TransitionResult>,
-}
-
-/// The largest distance between matching nodes of two equilibria, m (∞ when they have
-/// different discretisations).
-fn max_node_distance(a: &SampleState, b: &SampleState) -> f64 {
-    if a.eq.centerline.len() != b.eq.centerline.len() {
-        return f64::INFINITY;
-    }
-    a.eq.centerline
-        .iter()
-        .zip(&b.eq.centerline)
-        .map(|(p, q)| (p - q).norm())
-        .fold(0.0, f64::max)
 }
 
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
@@ -758,6 +745,15 @@ pub fn plan_with_seeder(
     // the previous condition is a candidate too.
     progress.stage("final pass", seg.steps.len() as u64);
     let fin = evaluator(settings.final_solver, FieldModel::Exact, 0.0);
+    // Candidates are ranked at the refinement's rod, followed on like the final pass.
+    let rank_ev = evaluator(
+        SolverSettings {
+            continuation: false,
+            ..settings.refine_solver
+        },
+        settings.refine_model,
+        0.0,
+    );
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
     for (iv, cands) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
@@ -777,7 +773,7 @@ pub fn plan_with_seeder(
             .into_par_iter()
             .map(|(condition, refined_score)| {
                 let (samples, transition) = match prev {
-                    None => (fin.run_in_lumen(&condition, range, None), None),
+                    None => (rank_ev.run_in_lumen(&condition, range, None), None),
                     Some(prev) => {
                         // The magnets move at the previous step's last depth (simulated
                         // at the search's fidelity, for speed; previewed here, in full for
@@ -791,7 +787,7 @@ pub fn plan_with_seeder(
                             start,
                             &settings.transition.preview(),
                         );
-                        let v = fin.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                        let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
                         (v, Some(tr))
                     }
                 };
@@ -812,7 +808,6 @@ pub fn plan_with_seeder(
                         .map_or(f64::INFINITY, |t| t.min_clearance),
                     condition,
                     refined_score,
-                    samples,
                     transition,
                 }
             })
@@ -821,7 +816,6 @@ pub fn plan_with_seeder(
         let Tried {
             condition: cond,
             refined_score,
-            mut samples,
             transition: mut tr,
             ..
         } = tried.into_iter().nth(best).expect("a step has candidates");
@@ -871,14 +865,11 @@ pub fn plan_with_seeder(
             } else {
                 direct
             };
-            // The step goes on from where the full move leaves the robot (re-solved only
-            // if that is not where the preview left it).
-            let preview_end = &tr.as_ref().expect("a move into a later step").end;
-            if max_node_distance(&full.end, preview_end) > 1e-6 {
-                samples = fin.run_in_lumen(&cond, range, Some(&full.end.eq));
-            }
             tr = Some(full);
         }
+        // The kept candidate with the plan's own solver, from where the full move leaves
+        // the robot (candidates were ranked with the refinement's 1 mm rod).
+        let samples = fin.run_in_lumen(&cond, range, tr.as_ref().map(|t| &t.end.eq));
         if let Some(prev) = steps.last_mut() {
             prev.transition = tr;
         }
@@ -945,7 +936,6 @@ mod tests {
             move_min,
             condition: Condition::none(),
             refined_score: step,
-            samples: Vec::new(),
             transition: None,
         }
     }
