@@ -108,22 +108,25 @@ fn main() {
             .iter()
             .filter_map(|s| s.transition.as_ref())
             .collect();
+        let ts = &settings.transition;
+        let count = |f: &dyn Fn(&&magplan::plan::transition::TransitionResult) -> bool| {
+            trs.iter().filter(|t| f(t)).count()
+        };
         eprintln!(
-            "  transitions: {} of {} clean (no jump, >= 0.3 mm), worst {:.2} mm, mean {:.2} mm, {} through a waypoint",
-            trs.iter()
-                .filter(|t| t.max_jump <= 1e-3 && t.min_clearance >= 0.3e-3)
-                .count(),
+            "  moves: {} of {} clean (safe and >= 0.3 mm from the walls), {} safe; {} jump over 1 mm, {} bring a magnet inside the gap, {} leave the route; worst {:.2} mm, mean {:.2} mm; {} through a waypoint, {} lifted",
+            count(&|t| t.is_clean(ts)),
             trs.len(),
+            count(&|t| t.is_safe(ts)),
+            count(&|t| t.max_jump > ts.max_jump),
+            count(&|t| t.gap_margin < -ts.gap_tolerance),
+            count(&|t| t.off_route),
             trs.iter()
                 .map(|t| t.min_clearance)
                 .fold(f64::INFINITY, f64::min)
                 * 1e3,
             trs.iter().map(|t| t.min_clearance).sum::<f64>() * 1e3 / trs.len().max(1) as f64,
-            trs.iter().filter(|t| t.legs.len() > 1).count()
-        );
-        eprintln!(
-            "  increments of the kept moves: {}",
-            trs.iter().map(|t| t.increments).sum::<usize>()
+            count(&|t| t.legs.len() > 1),
+            count(&|t| t.legs.iter().any(|l| l.lift > 0.0)),
         );
         println!(
             "| {strategy} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} |",

@@ -132,6 +132,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                 transition: step.transition.as_ref().map(|t| PlanTransition {
                     min_wall_distance_mm: m_to_mm(t.min_clearance),
                     max_jump_mm: m_to_mm(t.max_jump),
+                    min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
                     legs: t
                         .legs
                         .iter()
@@ -146,6 +147,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                                     })
                                     .collect()
                             }),
+                            lift_mm: (l.lift > 0.0).then(|| m_to_mm(l.lift)),
                         })
                         .collect(),
                 }),

@@ -820,22 +820,18 @@ pub fn plan_with_seeder(
             ..
         } = tried.into_iter().nth(best).expect("a step has candidates");
         // The kept move in full (it was ranked on a preview): bisected and reordered where
-        // it jumps, and split through a waypoint (one of the pool's conditions that hold
-        // the robot best at this depth) where it still jumps or leaves the route.
+        // it jumps. Where it is still not safe (it jumps, leaves the route or brings a magnet
+        // inside the minimum gap), the best of it, the move split through a waypoint (one
+        // of the pool's conditions that hold the robot best at this depth) and the move
+        // lifted over the robot.
         if let (Some(prev), Some(_)) = (steps.last(), tr.as_ref()) {
             let start = prev.samples.last().expect("a step has samples");
-            let direct = simulate(
-                &coarse,
-                &prev.condition,
-                &cond,
-                &range[0],
-                start,
-                &settings.transition,
-            );
-            let full = if direct.max_jump > settings.transition.max_jump
-                || !direct.sound
-                || direct.off_route
-            {
+            // The move straight, or lifted over the robot if the straight one fails.
+            let run = |ts: &TransitionSettings| {
+                simulate(&coarse, &prev.condition, &cond, &range[0], start, ts)
+            };
+            let direct = run(&settings.transition);
+            let full = if !direct.is_safe(&settings.transition) {
                 let k = iv.start;
                 let mut via: Vec<(f64, usize)> = rows
                     .iter()
@@ -858,10 +854,16 @@ pub fn plan_with_seeder(
                     start,
                     &settings.transition,
                 );
-                match split {
-                    Some(m) if m.is_better_than(&direct, &settings.transition) => m,
-                    _ => direct,
-                }
+                [split, Some(run(&settings.transition.lifted()))]
+                    .into_iter()
+                    .flatten()
+                    .fold(direct, |best, m| {
+                        if m.is_better_than(&best, &settings.transition) {
+                            m
+                        } else {
+                            best
+                        }
+                    })
             } else {
                 direct
             };

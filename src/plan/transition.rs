@@ -34,9 +34,27 @@ pub struct TransitionSettings {
     pub contact_clearance: f64,
     /// Whether a jumping move is tried again one source at a time.
     pub reorder: bool,
+    /// Height magnets rise to before they move across and come down from after, m (0:
+    /// straight lines; see [`TransitionSettings::lifted`]).
+    pub lift: f64,
+    /// The lift tried for a move that would otherwise bring a magnet inside the minimum
+    /// gap, m.
+    pub lift_height: f64,
+    /// Gap shortfall tolerated during a move, m: the move is simulated with a coarser rod
+    /// than the steps, whose conditions may sit exactly at the minimum gap.
+    pub gap_tolerance: f64,
 }
 
 impl TransitionSettings {
+    /// The same with the magnets lifted by [`TransitionSettings::lift_height`] for the move
+    /// across: they pass over the robot instead of through it.
+    pub fn lifted(&self) -> Self {
+        Self {
+            lift: self.lift_height,
+            ..*self
+        }
+    }
+
     /// Increments twice as large, without bisection or reordering: a quick preview for
     /// ranking candidate moves (the move kept is simulated in full).
     pub fn preview(&self) -> Self {
@@ -62,6 +80,9 @@ impl Default for TransitionSettings {
             park_height: 0.06,
             contact_clearance: 0.3e-3,
             reorder: true,
+            lift: 0.0,
+            lift_height: 0.015,
+            gap_tolerance: 0.05e-3,
         }
     }
 }
@@ -83,6 +104,10 @@ pub struct TransitionResult {
     pub sound: bool,
     /// Whether the robot left the route (entered another branch) at some increment.
     pub off_route: bool,
+    /// Smallest magnet-to-robot gap over the increments minus the rig's minimum, m
+    /// (negative: a magnet came close enough for the robot to snap to it; +∞ without
+    /// magnets).
+    pub gap_margin: f64,
 }
 
 /// A source that moves during a transition.
@@ -101,28 +126,37 @@ pub struct Leg {
     pub to: Condition,
     /// One source at a time in this order; `None`: all together.
     pub order: Option<Vec<Mover>>,
+    /// Height the magnets rise to for the move across, m (0: straight lines).
+    pub lift: f64,
 }
 
 impl TransitionResult {
-    /// The move's ranking: sound, on the route and without jumps first, then the larger
-    /// minimum wall distance.
-    fn key(&self, s: &TransitionSettings) -> (bool, f64) {
-        (
-            self.sound && !self.off_route && self.max_jump <= s.max_jump,
-            self.min_clearance,
-        )
+    /// What the move gets right, most important first: it keeps to the route, keeps the
+    /// magnets beyond the minimum gap, converges to stable equilibria and does not jump.
+    fn merits(&self, s: &TransitionSettings) -> [bool; 4] {
+        [
+            !self.off_route,
+            self.gap_margin >= -s.gap_tolerance,
+            self.sound,
+            self.max_jump <= s.max_jump,
+        ]
     }
 
-    /// Whether this move ranks above `other`: sound, on the route and without jumps first,
-    /// then the larger minimum wall distance.
+    /// Whether this move ranks above `other`: its merits compared in order, then the
+    /// larger minimum wall distance.
     pub fn is_better_than(&self, other: &TransitionResult, s: &TransitionSettings) -> bool {
-        let (a, b) = (self.key(s), other.key(s));
-        (a.0 && !b.0) || (a.0 == b.0 && a.1 > b.1)
+        let (a, b) = (self.merits(s), other.merits(s));
+        a > b || (a == b && self.min_clearance > other.min_clearance)
     }
 
-    /// Whether the move needs no splitting: sound, on the route, no jump, no wall contact.
+    /// Whether the move has every merit: on the route, clear of the magnets, sound, no jump.
+    pub fn is_safe(&self, s: &TransitionSettings) -> bool {
+        self.merits(s).iter().all(|&m| m)
+    }
+
+    /// Whether the move is safe and touches no wall either.
     pub fn is_clean(&self, s: &TransitionSettings) -> bool {
-        self.key(s).0 && self.min_clearance >= s.contact_clearance
+        self.is_safe(s) && self.min_clearance >= s.contact_clearance
     }
 }
 
@@ -133,6 +167,9 @@ pub struct Transition {
     to: Condition,
     /// (arm, start, end) of each magnet, a missing one parked above the other's place.
     magnets: Vec<(usize, PlacedMagnet, PlacedMagnet)>,
+    /// Height magnets rise to before moving across and come down from after, m (0: a
+    /// straight line).
+    lift: f64,
 }
 
 impl Transition {
@@ -167,7 +204,15 @@ impl Transition {
             from: from.clone(),
             to: to.clone(),
             magnets,
+            lift: 0.0,
         }
+    }
+
+    /// The same move with every magnet that is in both conditions raised by `lift` (m)
+    /// first, moved across at that height, then lowered: it passes over the robot instead
+    /// of through it.
+    pub fn lifted(self, lift: f64) -> Self {
+        Self { lift, ..self }
     }
 
     /// Number of independently moving sources: the magnets, then the electromagnet.
@@ -195,10 +240,31 @@ impl Transition {
             }
             let d = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                 - std::f64::consts::PI;
+            let (center, f) = if self.lift > 0.0 && !parked_start && !parked_end {
+                // Up, across, down, by arc length; the turn happens on the way across.
+                let up = nalgebra::Vector3::new(0.0, 0.0, self.lift);
+                let across = (b.center - a.center).norm();
+                let u = s * (2.0 * self.lift + across);
+                if u <= self.lift {
+                    (a.center + up * (u / self.lift), 0.0)
+                } else if u <= self.lift + across {
+                    let f = if across > 0.0 {
+                        (u - self.lift) / across
+                    } else {
+                        1.0
+                    };
+                    (a.center + up + (b.center - a.center) * f, f)
+                } else {
+                    let down = (2.0 * self.lift + across - u) / self.lift;
+                    (b.center + up * down, 1.0)
+                }
+            } else {
+                (a.center + (b.center - a.center) * s, s)
+            };
             magnets.push(PlacedMagnet {
                 arm: *arm,
-                center: a.center + (b.center - a.center) * s,
-                angle: a.angle + d * s,
+                center,
+                angle: a.angle + d * f,
             });
         }
         let se = t[self.magnets.len()];
@@ -214,7 +280,8 @@ impl Transition {
             let (_, a, b) = &self.magnets[k];
             let turn = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                 - std::f64::consts::PI;
-            ((b.center - a.center).norm() / s.max_move).max(turn.abs() / s.max_turn)
+            let path = (b.center - a.center).norm() + 2.0 * self.lift;
+            (path / s.max_move).max(turn.abs() / s.max_turn)
         } else {
             (self.to.em - self.from.em).norm() / s.max_em_change
         };
@@ -246,6 +313,7 @@ fn follow(
     let mut count = 0;
     let mut sound = true;
     let mut off_route = start.off_route;
+    let mut gap_margin = start.gap_margin;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
         let src = c.sources(ev.rig, ev.model);
@@ -275,6 +343,7 @@ fn follow(
                     lo = lo.min(q.clearance);
                     sound &= q.is_sound();
                     off_route |= q.off_route;
+                    gap_margin = gap_margin.min(q.gap_margin);
                     p = q;
                 }
                 next = p;
@@ -287,6 +356,7 @@ fn follow(
         }
         sound &= next.is_sound();
         off_route |= next.off_route;
+        gap_margin = gap_margin.min(next.gap_margin);
         jump = jump.max(j);
         min_clearance = min_clearance.min(next.clearance);
         prev = next;
@@ -298,10 +368,12 @@ fn follow(
         legs: vec![Leg {
             to: tr.to.clone(),
             order: None,
+            lift: tr.lift,
         }],
         end: prev,
         sound,
         off_route,
+        gap_margin,
     }
 }
 
@@ -315,10 +387,20 @@ pub fn simulate(
     start: &SampleState,
     s: &TransitionSettings,
 ) -> TransitionResult {
+    let tr = Transition::new(from, to, s.park_height).lifted(s.lift);
+    simulate_transition(ev, &tr, pose, start, s)
+}
+
+fn simulate_transition(
+    ev: &Evaluator,
+    tr: &Transition,
+    pose: &SamplePose,
+    start: &SampleState,
+    s: &TransitionSettings,
+) -> TransitionResult {
     // Re-solve the start at this evaluator's discretisation, so jumps compare like nodes.
-    let src = from.sources(ev.rig, ev.model);
-    let start = &ev.sample(from, &src, pose, Some(&start.eq));
-    let tr = Transition::new(from, to, s.park_height);
+    let src = tr.from.sources(ev.rig, ev.model);
+    let start = &ev.sample(&tr.from, &src, pose, Some(&start.eq));
     let m = tr.movers();
     let together = (0..m)
         .map(|k| tr.increments(k, s))
@@ -328,7 +410,7 @@ pub fn simulate(
     let schedule: Vec<Vec<f64>> = (0..=together)
         .map(|i| vec![i as f64 / together as f64; m])
         .collect();
-    let mut best = follow(ev, &tr, pose, start, &schedule, s);
+    let mut best = follow(ev, tr, pose, start, &schedule, s);
     if best.max_jump <= s.max_jump || !s.reorder {
         return best;
     }
@@ -345,7 +427,7 @@ pub fn simulate(
                 schedule.push(t.clone());
             }
         }
-        let mut r = follow(ev, &tr, pose, start, &schedule, s);
+        let mut r = follow(ev, tr, pose, start, &schedule, s);
         r.legs[0].order = Some(order.iter().map(|&k| tr.mover(k)).collect());
         if r.max_jump < best.max_jump {
             best = r;
@@ -383,6 +465,7 @@ pub fn split_move(
             end: b.end,
             sound: a.sound && b.sound,
             off_route: a.off_route || b.off_route,
+            gap_margin: a.gap_margin.min(b.gap_margin),
         }
     };
     let preview = s.preview();
@@ -449,5 +532,84 @@ mod tests {
         );
         let h = c.at(&[0.5, 0.5]);
         assert!((h.magnets[0].angle - std::f64::consts::PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_lifted_magnet_goes_up_across_and_down() {
+        let m = |x: f64, angle: f64| PlacedMagnet {
+            arm: 0,
+            center: Point3::new(x, 0.0, 0.0),
+            angle,
+        };
+        let one = |p: PlacedMagnet| Condition {
+            magnets: vec![p],
+            em: Vector2::zeros(),
+        };
+        // 20 mm across, lifted 10 mm: 40 mm of path.
+        let tr = Transition::new(&one(m(0.0, 0.0)), &one(m(0.02, 1.0)), 0.06).lifted(0.01);
+        let at = |t: f64| tr.at(&[t, 0.0]).magnets[0];
+        assert_eq!(at(0.0), m(0.0, 0.0));
+        // A quarter of the way: straight up, not turned yet.
+        let q = at(0.25);
+        assert!((q.center - Point3::new(0.0, 0.0, 0.01)).norm() < 1e-15 && q.angle == 0.0);
+        // Halfway: above the middle, half turned.
+        let h = at(0.5);
+        assert!((h.center - Point3::new(0.01, 0.0, 0.01)).norm() < 1e-15);
+        assert!((h.angle - 0.5).abs() < 1e-12);
+        let e = at(1.0);
+        assert!((e.center - m(0.02, 1.0).center).norm() < 1e-15 && (e.angle - 1.0).abs() < 1e-12);
+        // The increments cover the whole path.
+        let s = TransitionSettings::default();
+        assert_eq!(tr.increments(0, &s), (0.04 / s.max_move).ceil() as usize);
+    }
+
+    #[test]
+    fn moves_rank_route_then_gap_then_soundness_then_jumps_then_clearance() {
+        let s = TransitionSettings::default();
+        // Any equilibrium will do for the end state: the straight robot in a channel.
+        let lumen = crate::plan::test_lumen::Channel::new(0.0);
+        let robot = crate::rod::Robot::default();
+        let rig = crate::rig::Rig::default();
+        let ev = Evaluator {
+            robot: &robot,
+            rig: &rig,
+            lumen: &lumen,
+            insertion: crate::plan::insertion::InsertionModel::new(
+                &robot,
+                crate::plan::insertion::Lumen::centerline(&lumen),
+            ),
+            solver: Default::default(),
+            model: crate::field::FieldModel::Dipole,
+            extra_gap: 0.0,
+        };
+        let none = Condition::none();
+        let end = ev.sample(&none, &none.sources(&rig, ev.model), &ev.pose(0.03), None);
+        let base = |min_clearance: f64| TransitionResult {
+            min_clearance,
+            max_jump: 0.0,
+            increments: 1,
+            legs: vec![],
+            end: end.clone(),
+            sound: true,
+            off_route: false,
+            gap_margin: 1e-3,
+        };
+        let good = base(0.5e-3);
+        let off = TransitionResult {
+            off_route: true,
+            ..base(2e-3)
+        };
+        let close = TransitionResult {
+            gap_margin: -1e-3,
+            ..base(2e-3)
+        };
+        let jumpy = TransitionResult {
+            max_jump: 5e-3,
+            ..base(2e-3)
+        };
+        assert!(good.is_better_than(&jumpy, &s) && jumpy.is_better_than(&close, &s));
+        assert!(close.is_better_than(&off, &s));
+        assert!(base(1e-3).is_better_than(&good, &s) && !good.is_better_than(&good, &s));
+        assert!(good.is_clean(&s) && !base(0.1e-3).is_clean(&s) && !jumpy.is_clean(&s));
     }
 }

@@ -125,6 +125,11 @@ pub struct PlanTransition {
     pub min_wall_distance_mm: f64,
     /// Largest jump of any robot point between simulated increments.
     pub max_jump_mm: f64,
+    /// Smallest magnet-to-robot gap during the move minus the rig's minimum gap (negative:
+    /// a magnet comes close enough for the robot to snap to it); absent without magnets or
+    /// in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_gap_margin_mm: Option<f64>,
     /// How the rig makes the move: one leg, or two through a waypoint; the last leg ends
     /// at the next step's condition. Absent in files that do not say.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -144,6 +149,10 @@ pub struct PlanLeg {
     /// straight-line increments; absent: all together.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order: Option<Vec<String>>,
+    /// The magnets rise this far above their start, move across at that height and come
+    /// down; absent: straight lines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lift_mm: Option<f64>,
 }
 
 /// One step: one magnetic condition over a range of insertion depths.
@@ -313,10 +322,12 @@ pub(crate) mod tests {
                     transition: Some(PlanTransition {
                         min_wall_distance_mm: 2.5,
                         max_jump_mm: 0.12,
+                        min_gap_margin_mm: Some(4.5),
                         legs: vec![PlanLeg {
                             magnets: vec![],
                             em_field_mt: [0.0, 0.0, 0.0],
                             order: Some(vec!["arm2".into(), "electromagnet".into()]),
+                            lift_mm: Some(15.0),
                         }],
                     }),
                 },
@@ -411,11 +422,16 @@ pub(crate) mod tests {
         );
         assert_eq!(
             keys(&step["transition"]),
-            ["legs", "max_jump_mm", "min_wall_distance_mm"]
+            [
+                "legs",
+                "max_jump_mm",
+                "min_gap_margin_mm",
+                "min_wall_distance_mm"
+            ]
         );
         assert_eq!(
             keys(&step["transition"]["legs"][0]),
-            ["em_field_mT", "magnets", "order"]
+            ["em_field_mT", "lift_mm", "magnets", "order"]
         );
         assert_eq!(
             keys(&step["samples"][0]["best_possible_witness"]),

@@ -160,7 +160,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     file.write(&out.join("plan.json")).map_err(internal)?;
 
     println!(
-        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  transition_min/jump_mm"
+        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm"
     );
     for s in &file.steps {
         let mags: Vec<String> = s
@@ -170,7 +170,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .collect();
         let last = s.samples.last();
         let tr = s.transition.as_ref().map_or("-".to_string(), |t| {
-            format!("{:.2}/{:.2}", t.min_wall_distance_mm, t.max_jump_mm)
+            let gap = t
+                .min_gap_margin_mm
+                .map_or("-".to_string(), |g| format!("{g:+.1}"));
+            format!("{:.2}/{:.2}/{gap}", t.min_wall_distance_mm, t.max_jump_mm)
         });
         println!(
             "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {}",
