@@ -108,6 +108,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                         min_wall_distance_mm: m_to_mm(s.clearance),
                         converged: s.eq.converged,
                         stable: s.eq.stable,
+                        off_route: s.off_route,
                         best_possible_min_wall_distance_mm: bound.map(|b| m_to_mm(b.clearance)),
                         best_possible_witness: bound.and_then(|b| b.witness.as_ref()).map(
                             |(c, w)| PlanWitness {

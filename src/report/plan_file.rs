@@ -92,6 +92,10 @@ pub struct PlanSample {
     pub converged: bool,
     /// Whether the equilibrium is stable.
     pub stable: bool,
+    /// Whether part of the robot lies in a branch that does not lead to the target (only
+    /// written when true: the planner avoids it wherever any condition it found can).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub off_route: bool,
     /// The best minimum wall distance a global search over conditions found at this
     /// insertion depth alone (no step around it): a plan cannot beat it; absent when not
     /// computed.
@@ -285,6 +289,7 @@ pub(crate) mod tests {
             min_wall_distance_mm: 2.71,
             converged: true,
             stable: true,
+            off_route: false,
             best_possible_min_wall_distance_mm: Some(2.9),
             best_possible_witness: Some(PlanWitness {
                 magnets: vec![],
@@ -460,6 +465,12 @@ pub(crate) mod tests {
             ]
         );
         assert!(v["steps"][1]["transition"].is_null());
+        // `off_route` is written only when true, and reads back.
+        let mut off = example();
+        off.steps[0].samples[0].off_route = true;
+        let w: serde_json::Value = serde_json::from_str(&off.to_json()).unwrap();
+        assert_eq!(w["steps"][0]["samples"][0]["off_route"], true);
+        assert_eq!(PlanFile::from_json(&off.to_json(), "t").unwrap(), off);
     }
 
     #[test]

@@ -194,6 +194,33 @@ pub fn run(args: Args) -> Result<(), Failure> {
             eprintln!("{name}: {t:.2} s");
         }
     }
+    // Never hidden: samples in a branch that does not lead to the target, and moves that
+    // are not safe.
+    let off: Vec<f64> = file
+        .steps
+        .iter()
+        .flat_map(|s| &s.samples)
+        .filter(|x| x.off_route)
+        .map(|x| x.insertion_mm)
+        .collect();
+    if let (Some(first), Some(last)) = (off.first(), off.last()) {
+        eprintln!(
+            "warning: at {} samples ({first:.1}-{last:.1} mm insertion) part of the robot is in a branch that does not lead to the target: no condition found keeps it out",
+            off.len()
+        );
+    }
+    let tolerance_mm = settings.transition.gap_tolerance * 1e3;
+    let close = file
+        .steps
+        .iter()
+        .filter_map(|s| s.transition.as_ref())
+        .filter(|t| t.min_gap_margin_mm.is_some_and(|g| g < -tolerance_mm))
+        .count();
+    if close > 0 {
+        eprintln!(
+            "warning: {close} move(s) bring a magnet inside the rig's minimum gap, where the robot may snap to it (min_gap_margin_mm < 0 in plan.json)"
+        );
+    }
     let sm = &file.summary;
     println!(
         "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
