@@ -81,7 +81,7 @@ impl Default for TransitionSettings {
             contact_clearance: 0.3e-3,
             reorder: true,
             lift: 0.0,
-            lift_height: 0.015,
+            lift_height: 0.025,
             gap_tolerance: 0.05e-3,
         }
     }
