@@ -68,18 +68,18 @@ fn main() {
             strategy,
             ..PlanSettings::default()
         };
-        let grid = SampledSeeder {
+        let search = SampledSeeder {
             settings: settings.seeds.clone(),
         };
         let with_db = db.as_ref().map(|(db, index)| DatabaseSeeder {
             entries: &db.entries,
             index,
             neighbours: 8,
-            grid: grid.clone(),
+            search: search.clone(),
         });
         let seeder: &dyn magplan::plan::search::Seeder = match &with_db {
             Some(s) => s,
-            None => &grid,
+            None => &search,
         };
         let p = plan_with_seeder(
             &phantom,

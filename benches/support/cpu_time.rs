@@ -35,51 +35,36 @@ pub struct CpuTime;
 /// Criterion measurement by the calling thread's CPU time.
 pub struct ThreadCpuTime;
 
-impl Measurement for ThreadCpuTime {
-    type Intermediate = u64;
-    type Value = u64;
-    fn start(&self) -> u64 {
-        thread_cpu_ns()
-    }
-    fn end(&self, start: u64) -> u64 {
-        thread_cpu_ns() - start
-    }
-    fn add(&self, a: &u64, b: &u64) -> u64 {
-        a + b
-    }
-    fn zero(&self) -> u64 {
-        0
-    }
-    fn to_f64(&self, v: &u64) -> f64 {
-        *v as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &CpuNanos
-    }
+/// A criterion measurement reading a nanosecond CPU clock (written once for both clocks).
+macro_rules! cpu_measurement {
+    ($name:ident, $clock:ident) => {
+        impl Measurement for $name {
+            type Intermediate = u64;
+            type Value = u64;
+            fn start(&self) -> u64 {
+                $clock()
+            }
+            fn end(&self, start: u64) -> u64 {
+                $clock() - start
+            }
+            fn add(&self, a: &u64, b: &u64) -> u64 {
+                a + b
+            }
+            fn zero(&self) -> u64 {
+                0
+            }
+            fn to_f64(&self, v: &u64) -> f64 {
+                *v as f64
+            }
+            fn formatter(&self) -> &dyn ValueFormatter {
+                &CpuNanos
+            }
+        }
+    };
 }
 
-impl Measurement for CpuTime {
-    type Intermediate = u64;
-    type Value = u64;
-    fn start(&self) -> u64 {
-        process_cpu_ns()
-    }
-    fn end(&self, start: u64) -> u64 {
-        process_cpu_ns() - start
-    }
-    fn add(&self, a: &u64, b: &u64) -> u64 {
-        a + b
-    }
-    fn zero(&self) -> u64 {
-        0
-    }
-    fn to_f64(&self, v: &u64) -> f64 {
-        *v as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &CpuNanos
-    }
-}
+cpu_measurement!(ThreadCpuTime, thread_cpu_ns);
+cpu_measurement!(CpuTime, process_cpu_ns);
 
 /// Formats CPU nanoseconds.
 pub struct CpuNanos;

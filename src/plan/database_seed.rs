@@ -1,13 +1,13 @@
 //! Seeding from the shape database: the entries whose equilibrium shape is nearest the
 //! wanted one (the centerline the free part should occupy at the anchor), moved from their
-//! base frame to the anchor's clamp, added to the coarse grid's candidates.
+//! base frame to the anchor's clamp, added to the global search's candidates.
 //!
 //! Entries are stored in the robot's base frame (clamp at the origin, heading +x); one
 //! rigid motion puts their magnets and field at any clamp. Each magnet then goes to an arm
 //! that reaches it (either assignment for two), at the rig's magnet height and the arm's
 //! nearest allowed orientation. Entries needing sources the strategy lacks, or the
 //! electromagnet where it may not be on, are skipped. Every candidate is scored at the
-//! anchor like the grid's, so a database miss costs nothing but the look-up.
+//! anchor like the search's, so a database miss costs nothing but the look-up.
 
 use nalgebra::{Point2, Rotation2, Vector2};
 
@@ -19,7 +19,7 @@ use crate::database::{Actuation, Entry, ShapeIndex};
 use crate::rig::Rig;
 use crate::units::{mm_to_m, mt_to_t};
 
-/// The grid's candidates plus the database's nearest shapes.
+/// The global search's candidates plus the database's nearest shapes.
 pub struct DatabaseSeeder<'a> {
     /// The database's entries (as indexed).
     pub entries: &'a [Entry],
@@ -28,7 +28,7 @@ pub struct DatabaseSeeder<'a> {
     /// Nearest entries looked up per anchor.
     pub neighbours: usize,
     /// The sampled global search it adds to.
-    pub grid: SampledSeeder,
+    pub search: SampledSeeder,
 }
 
 /// An entry's actuation at clamp `pose` on `rig`, or `None` if the strategy or the rig
@@ -84,7 +84,7 @@ impl Seeder for DatabaseSeeder<'_> {
         anchor: &SamplePose,
         em_allowed: bool,
     ) -> Vec<Candidate> {
-        let mut pool = self.grid.seeds(ev, strategy, anchor, em_allowed);
+        let mut pool = self.search.seeds(ev, strategy, anchor, em_allowed);
         let wanted = centred_free_part(ev.lumen.centerline(), anchor, 1e-3);
         for nb in self.index.nearest(&wanted, anchor.heading, self.neighbours) {
             let Some(e) = self.entries.get(nb.entry) else {
@@ -100,7 +100,7 @@ impl Seeder for DatabaseSeeder<'_> {
             }
         }
         pool.sort_by(|a, b| b.score.total_cmp(&a.score));
-        pool.truncate(self.grid.settings.keep);
+        pool.truncate(self.search.settings.keep);
         pool
     }
 }

@@ -457,7 +457,7 @@ impl StepScores for PoolScores {
     }
 }
 
-/// Plans the insertion through `lumen`, seeding with the coarse grid search.
+/// Plans the insertion through `lumen`, seeding with the sampled global search.
 pub fn plan(
     lumen: &dyn Lumen,
     robot: &Robot,
@@ -824,7 +824,7 @@ pub fn plan_with_seeder(
         // inside the minimum gap), the best of it, the move split through a waypoint (one
         // of the pool's conditions that hold the robot best at this depth) and the move
         // lifted over the robot.
-        if let (Some(prev), Some(_)) = (steps.last(), tr.as_ref()) {
+        if let Some(prev) = steps.last() {
             let start = prev.samples.last().expect("a step has samples");
             // The move straight, or lifted over the robot if the straight one fails.
             let run = |ts: &TransitionSettings| {

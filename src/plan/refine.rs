@@ -119,17 +119,13 @@ pub fn refine(
     let mut trust: Vec<f64> = scales.iter().map(|s| s.1).collect();
     let mut iterations = 0;
     let mut accepted = 0;
-    if best == f64::NEG_INFINITY || list.is_empty() {
-        return Refined {
-            condition: cond,
-            samples,
-            min_clearance: best,
-            seed_min_clearance: seed_min,
-            iterations,
-            accepted,
-        };
-    }
-    while iterations < settings.max_iterations {
+    // An infeasible seed or nothing to move: the seed as it is.
+    let max_iterations = if best == f64::NEG_INFINITY || list.is_empty() {
+        0
+    } else {
+        settings.max_iterations
+    };
+    while iterations < max_iterations {
         iterations += 1;
         let x = params.to_vector(&cond);
         // Rows: the critical nodes of each sample.

@@ -11,7 +11,7 @@ use magplan::plan::{PlanSettings, Strategy};
 use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{read_rig, read_robot};
+use crate::inputs::RobotRigArgs;
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -25,12 +25,9 @@ pub struct Args {
     /// Output directory (default: out/bench/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Robot description (robot.json); default: the built-in robot.
-    #[arg(long, value_name = "FILE")]
-    robot: Option<PathBuf>,
-    /// Rig description (rig.json); default: the seed's rig.
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
+    /// `--robot` and `--rig`.
+    #[command(flatten)]
+    inputs: RobotRigArgs,
     /// Largest number of steps of each plan.
     #[arg(long, value_name = "N", default_value_t = 20)]
     max_steps: usize,
@@ -99,8 +96,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     let dir = args.dir.clone().unwrap_or_else(default_dir);
     let images = find_phantoms(&dir).map_err(bad_input)?;
-    let robot = read_robot(args.robot.as_deref())?;
-    let rig = read_rig(args.rig.as_deref())?;
+    let robot = args.inputs.robot()?;
+    let rig = args.inputs.rig()?;
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
         plan: PlanSettings {

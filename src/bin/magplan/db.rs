@@ -38,12 +38,9 @@ enum Command {
 /// Robot, rig and model options shared by commands that simulate.
 #[derive(Debug, clap::Args)]
 pub struct ModelArgs {
-    /// robot.json (default: the built-in robot of SPEC §3).
-    #[arg(long, value_name = "FILE")]
-    pub robot: Option<PathBuf>,
-    /// rig.json (default: the seed's rig of SPEC §3).
-    #[arg(long, value_name = "FILE")]
-    pub rig: Option<PathBuf>,
+    /// `--robot` and `--rig`.
+    #[command(flatten)]
+    pub inputs: crate::inputs::RobotRigArgs,
     /// Magnet field model: `exact` (cylinder) or `dipole`.
     #[arg(long, value_name = "MODEL", default_value_t = FieldModel::Exact)]
     pub model: FieldModel,
@@ -55,12 +52,12 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// Reads and validates the robot.
     pub fn robot(&self) -> Result<Robot, Failure> {
-        crate::inputs::read_robot(self.robot.as_deref())
+        self.inputs.robot()
     }
 
     /// Reads and validates the rig.
     pub fn rig(&self) -> Result<Rig, Failure> {
-        crate::inputs::read_rig(self.rig.as_deref())
+        self.inputs.rig()
     }
 
     /// Build settings with this model (sweep settings default).

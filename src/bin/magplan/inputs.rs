@@ -1,6 +1,6 @@
 //! Reading the robot and rig files that several commands take (`--robot`, `--rig`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use magplan::rig::Rig;
@@ -40,4 +40,27 @@ pub fn parse_point_mm(s: &str) -> Result<[f64; 2], String> {
         return Err(bad());
     }
     Ok([x, y])
+}
+
+/// `--robot` and `--rig`, for every command that simulates.
+#[derive(Debug, clap::Args)]
+pub struct RobotRigArgs {
+    /// Robot description (robot.json); default: the built-in robot of SPEC §3.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// Rig description (rig.json); default: the seed's rig of SPEC §3.
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+}
+
+impl RobotRigArgs {
+    /// Reads and validates the robot.
+    pub fn robot(&self) -> Result<Robot, Failure> {
+        read_robot(self.robot.as_deref())
+    }
+
+    /// Reads and validates the rig.
+    pub fn rig(&self) -> Result<Rig, Failure> {
+        read_rig(self.rig.as_deref())
+    }
 }

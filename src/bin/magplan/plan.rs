@@ -15,7 +15,7 @@ use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
 use magplan::rig::Rig;
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{parse_point_mm, read_rig, read_robot};
+use crate::inputs::{RobotRigArgs, parse_point_mm};
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
@@ -25,12 +25,9 @@ pub struct Args {
     /// Output directory (default: out/<image stem>/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Robot description (robot.json); default: the built-in robot.
-    #[arg(long, value_name = "FILE")]
-    robot: Option<PathBuf>,
-    /// Rig description (rig.json); default: the seed's rig.
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
+    /// `--robot` and `--rig`.
+    #[command(flatten)]
+    inputs: RobotRigArgs,
     /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
@@ -85,8 +82,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
     }
     let image = args.image.clone().unwrap_or_else(default_image);
-    let robot = read_robot(args.robot.as_deref())?;
-    let rig = read_rig(args.rig.as_deref())?;
+    let robot = args.inputs.robot()?;
+    let rig = args.inputs.rig()?;
     let overrides = PhantomOverrides {
         mm_per_px: args.mm_per_px,
         entry_mm: args.entry,
