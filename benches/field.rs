@@ -1,4 +1,4 @@
-//! Field models per point: the exact cylinder and the dipole, field only and field +
+//! Field models per point: the exact cylinder, its table and the dipole, field only and field +
 //! gradient, on one core and batched over all cores (rayon).
 //!
 //! Each benchmark runs twice: `cpu/...` measures the process's CPU time (so "per point per
@@ -14,7 +14,7 @@ use criterion::measurement::{Measurement, WallTime};
 mod cpu_time;
 use cpu_time::CpuTime;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use magplan::field::{CylinderMagnet, Dipole, FieldSource};
+use magplan::field::{CylinderMagnet, Dipole, FieldModel, FieldSource, Sources, UniformField};
 use nalgebra::{Matrix3, Point3, Vector3};
 use rayon::prelude::*;
 use std::hint::black_box;
@@ -48,7 +48,13 @@ fn bench<M: Measurement>(c: &mut Criterion<M>, clock: &str) {
     )
     .unwrap();
     let dipole = Dipole::from(&magnet);
-    let sources: [(&str, &dyn FieldSource); 2] = [("cylinder", &magnet), ("dipole", &dipole)];
+    let none = UniformField::everywhere(Vector3::zeros());
+    let tabulated = Sources::new(vec![magnet.clone()], none, FieldModel::Tabulated);
+    let sources: [(&str, &dyn FieldSource); 3] = [
+        ("cylinder", &magnet),
+        ("tabulated", &tabulated),
+        ("dipole", &dipole),
+    ];
 
     let small = points(1_000, &magnet);
     let mut g = c.benchmark_group(format!("{clock}/one_core"));

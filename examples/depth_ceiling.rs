@@ -13,7 +13,6 @@ use std::time::Instant;
 use magplan::field::FieldModel;
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::Evaluator;
-use magplan::plan::insertion::InsertionModel;
 use magplan::plan::refine::{RefineSettings, refine};
 use magplan::plan::search::{SampledSeedSettings, SampledSeeder, Seeder};
 use magplan::plan::{PlanSettings, Strategy};
@@ -21,38 +20,37 @@ use magplan::rig::Rig;
 use magplan::rod::Robot;
 use rayon::prelude::*;
 
+#[path = "support/args.rs"]
+mod args;
+use args::Args;
+
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let path = args
-        .next()
-        .unwrap_or_else(|| "phantoms/serpentine.png".into());
-    let mut num = |default: f64| {
-        args.next()
-            .map_or(default, |s| s.parse().expect("a number"))
-    };
-    let samples = num(12000.0) as usize;
-    let refined = num(8.0) as usize;
-    let every_mm = num(4.0);
+    let mut args = Args::new();
+    let path = args.image();
+    let samples = args.number(12000.0) as usize;
+    let refined = args.number(8.0) as usize;
+    let every_mm = args.number(4.0);
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
     let plan = PlanSettings::default();
-    let insertion = InsertionModel::new(&robot, phantom.centerline());
     let sampler = Evaluator {
-        robot: &robot,
-        rig: &rig,
-        lumen: &phantom,
-        insertion,
-        solver: plan.coarse_solver,
-        model: plan.search_model,
         extra_gap: plan.search_extra_gap,
+        ..Evaluator::new(
+            &robot,
+            &rig,
+            &phantom,
+            plan.coarse_solver,
+            plan.search_model,
+        )
     };
-    let fine = Evaluator {
-        solver: plan.refine_solver,
-        model: FieldModel::Exact,
-        extra_gap: 0.0,
-        ..sampler
-    };
+    let fine = Evaluator::new(
+        &robot,
+        &rig,
+        &phantom,
+        plan.refine_solver,
+        FieldModel::Exact,
+    );
     let seeder = SampledSeeder {
         settings: SampledSeedSettings {
             samples,
@@ -64,7 +62,7 @@ fn main() {
         max_iterations: 15,
         ..RefineSettings::default()
     };
-    let depths = insertion.depths(plan.start_depth, every_mm * 1e-3);
+    let depths = sampler.insertion.depths(plan.start_depth, every_mm * 1e-3);
     let t = Instant::now();
     let best: Vec<f64> = depths
         .par_iter()

@@ -1,19 +1,22 @@
 //! Every number in plan.json is reproducible from plan.json alone: the field is rebuilt
 //! from each step's magnets and electromagnet field (through the `magplan field` sources
 //! model), the rod from the embedded robot, the phantom from the image it names; samples
-//! are re-solved and their shapes and wall distances compared.
+//! are re-solved and their shapes and wall distances compared, and the moves between steps
+//! re-made along their recorded legs and their wall distances and jumps compared.
 
 use std::path::Path;
 
 use magplan::field::{FieldModel, SourcesSpec};
 use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::evaluate::Evaluator;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::search::SampledSeedSettings;
-use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
-use magplan::report::{PlanFile, PlanSample};
+use magplan::plan::transition::{Leg, Mover, replay};
+use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
+use magplan::report::{PlanFile, PlanMagnet, PlanSample};
 use magplan::rig::Rig;
-use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{BasePose, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve};
 use nalgebra::Point2;
 
 /// A short S-shaped 6 mm lumen in an 80 × 50 mm image (fast enough for a test).
@@ -164,6 +167,69 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     }
     assert!(checked >= 5, "{checked}");
     assert!(witnesses >= 1, "no bound witness was checked");
+
+    // The moves: each re-made from the previous step's last shape along its recorded legs,
+    // in the exact field (the planner simulated them with its table of it).
+    let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
+    let settings = PlanSettings::default();
+    let ev = Evaluator::new(
+        &robot,
+        &rig,
+        &phantom,
+        settings.coarse_solver,
+        FieldModel::Exact,
+    );
+    let mut moves = 0;
+    for pair in file.steps.windows(2) {
+        let (step, next) = (&pair[0], &pair[1]);
+        let made = step.transition.as_ref().expect("a move between steps");
+        let last = step.samples.last().unwrap();
+        let from = condition(&rig, &step.magnets, step.em_field_mt);
+        let sources = from.sources(&rig, FieldModel::Exact);
+        let eq = resolve(&robot, last, &last.centerline_mm, &sources);
+        let pose = ev.pose(last.insertion_mm * 1e-3);
+        let start = ev.measure(&from, &pose, eq);
+        let legs: Vec<Leg> = made
+            .legs
+            .iter()
+            .map(|l| Leg {
+                to: condition(&rig, &l.magnets, l.em_field_mt),
+                order: l.order.as_ref().map(|o| {
+                    o.iter()
+                        .map(|name| match rig.arms.iter().position(|a| &a.name == name) {
+                            Some(k) => Mover::Arm(k),
+                            None => {
+                                assert_eq!(name, "electromagnet");
+                                Mover::Electromagnet
+                            }
+                        })
+                        .collect()
+                }),
+                lift: l.lift_mm.unwrap_or(0.0) * 1e-3,
+            })
+            .collect();
+        // The last leg ends at the next step's condition.
+        assert_eq!(
+            legs.last().unwrap().to,
+            condition(&rig, &next.magnets, next.em_field_mt)
+        );
+        let again = replay(&ev, &from, &legs, &pose, &start, &settings.transition).unwrap();
+        let (wall, jump) = (again.min_clearance * 1e3, again.max_jump * 1e3);
+        assert!(
+            (wall - made.min_wall_distance_mm).abs() <= 0.05,
+            "move after step {}: wall distance {wall} vs {}",
+            step.index,
+            made.min_wall_distance_mm
+        );
+        assert!(
+            (jump - made.max_jump_mm).abs() <= 0.05,
+            "move after step {}: jump {jump} vs {}",
+            step.index,
+            made.max_jump_mm
+        );
+        moves += 1;
+    }
+    assert!(moves >= 1, "no move was checked");
     // The summary is the steps' own numbers.
     let mean = file
         .steps
@@ -172,6 +238,25 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
         .sum::<f64>()
         / file.steps.len() as f64;
     assert!((mean - file.summary.mean_min_wall_distance_mm).abs() < 1e-9);
+}
+
+/// A step's (or leg's) condition from plan.json: magnets by arm name, in the plane.
+fn condition(rig: &Rig, magnets: &[PlanMagnet], em_field_mt: [f64; 3]) -> Condition {
+    Condition {
+        magnets: magnets
+            .iter()
+            .map(|m| PlacedMagnet {
+                arm: rig
+                    .arms
+                    .iter()
+                    .position(|a| a.name == m.arm)
+                    .expect("a magnet of a known arm"),
+                center: nalgebra::Point3::from(nalgebra::Vector3::from(m.center_mm) * 1e-3),
+                angle: m.direction[1].atan2(m.direction[0]),
+            })
+            .collect(),
+        em: nalgebra::Vector2::new(em_field_mt[0], em_field_mt[1]) * 1e-3,
+    }
 }
 
 /// Re-solves the sample's free part under `field`, starting from the angles of the
@@ -184,6 +269,22 @@ fn resolve_and_compare(
     field: &magplan::field::Sources,
     phantom: &Phantom,
 ) -> f64 {
+    resolve(robot, s, centerline_mm, field)
+        .centerline
+        .iter()
+        .map(|p| phantom.wall_distance(p))
+        .fold(f64::INFINITY, f64::min)
+        * 1e3
+}
+
+/// The equilibrium of the sample's free part under `field`, solved from the angles of
+/// `centerline_mm`, checked to stay on that shape (≤ 0.05 mm).
+fn resolve(
+    robot: &Robot,
+    s: &PlanSample,
+    centerline_mm: &[[f64; 2]],
+    field: &magplan::field::Sources,
+) -> Equilibrium {
     let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
     let base = BasePose::new(
         Point2::new(s.base_mm[0] * 1e-3, s.base_mm[1] * 1e-3),
@@ -226,11 +327,7 @@ fn resolve_and_compare(
         s.insertion_mm,
         dev * 1e3
     );
-    eq.centerline
-        .iter()
-        .map(|p| phantom.wall_distance(p))
-        .fold(f64::INFINITY, f64::min)
-        * 1e3
+    eq
 }
 
 fn rig_center(file: &PlanFile) -> nalgebra::Point3<f64> {

@@ -63,8 +63,6 @@ enum Axial<T> {
     Direct(Chain<T>),
     /// `K − γ/(1+γ) L + jump`, with `L = cel(kc, p′², 1, 1)`.
     Split { l: Chain<T>, jump: T },
-    /// γ = 0: the mean of both sides, `K`.
-    Mean,
 }
 
 /// Returns `(cel(kc, 1, 1, −1)/(kc − 1), cel(kc, γ², 1, γ))` for `0 < kc` and real `γ`.
@@ -75,7 +73,9 @@ enum Axial<T> {
 /// third kind with parameters n and k²/n (DLMF 19.7.8, as in Bulirsch's `p < 0` branch):
 /// `cel(kc, γ², 1, γ) = K − γ/(1+γ) cel(kc, p′², 1, 1) + sign(γ) π/2 √((1−γ)/((1+γ)(kc²−γ²)))`,
 /// `p′² = (kc² − γ²)/(1 − γ²)`, `K = cel(kc, 1, 1, 1)`: every term is smooth on each side
-/// and the jump at γ = 0 (the side surface) is explicit; `γ = 0` gives the mean, `K`.
+/// and the jump at γ = 0 (the side surface) is explicit. At `γ = 0` the jump term is left
+/// out, which gives the mean of both sides in the value (`K`) and in the derivatives: on
+/// the cylinder ρ = a beyond the ends, where the field is smooth, that is its derivative.
 #[inline(always)]
 pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
     let one = T::cst(1.0);
@@ -93,13 +93,13 @@ pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
         s: (one + kc) * 2.0,
     };
     let (g, k) = (gamma.val(), kc.val());
-    let mut axial = if g == 0.0 {
-        Axial::Mean
-    } else if 100.0 * g * g <= k * k {
+    let mut axial = if 100.0 * g * g <= k * k {
         let (kc2, g2) = (kc * kc, gamma * gamma);
         let p = ((kc2 - g2) / (one - g2)).sqrt();
+        // sign(γ), 0 on the side surface itself.
+        let sign = if g == 0.0 { 0.0 } else { g.signum() };
         let jump = ((one - gamma) / ((one + gamma) * (kc2 - g2))).sqrt()
-            * (std::f64::consts::FRAC_PI_2 * g.signum());
+            * (std::f64::consts::FRAC_PI_2 * sign);
         Axial::Split {
             l: Chain {
                 p,
@@ -115,9 +115,8 @@ pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
             s: T::cst(g.signum()),
         })
     };
-    if let Axial::Direct(chain) | Axial::Split { l: chain, .. } = &mut axial {
-        chain.step(kc);
-    }
+    let (Axial::Direct(chain) | Axial::Split { l: chain, .. }) = &mut axial;
+    chain.step(kc);
     let mut em = one + kc;
     if (1.0 - k).abs() > TOLERANCE {
         let mut qc = kc.sqrt() * 2.0;
@@ -126,9 +125,8 @@ pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
             let inv = radial.p.recip();
             radial.step_with(kk, inv);
             complete.step_with(kk, inv);
-            if let Axial::Direct(chain) | Axial::Split { l: chain, .. } = &mut axial {
-                chain.step(kk);
-            }
+            let (Axial::Direct(chain) | Axial::Split { l: chain, .. }) = &mut axial;
+            chain.step(kk);
             let g = em;
             em = em + qc;
             if (g.val() - qc.val()).abs() <= g.val() * TOLERANCE {
@@ -143,7 +141,6 @@ pub(crate) fn cylinder_cels<T: Real>(kc: T, gamma: T) -> (T, T) {
         Axial::Split { l, jump } => {
             complete.finish(em) - gamma / (one + gamma) * l.finish(em) + jump
         }
-        Axial::Mean => complete.finish(em),
     };
     (radial.finish(em), axial)
 }

@@ -1,10 +1,11 @@
 //! The exact field of an axially magnetised cylinder (an ideal solenoid), after Derby &
 //! Olbert, "Cylindrical magnets and ideal solenoids", Am. J. Phys. 78, 229 (2010).
 
-use nalgebra::{IsometryMatrix3, Matrix3, Point3, Unit, Vector3};
+use nalgebra::{IsometryMatrix3, Point3, Unit, Vector3};
 
 use super::dual::{Dual2, Real};
 use super::local::{LocalFieldSource, axial_frame};
+use super::table::axisymmetric_sample;
 use super::{FieldSample, cel::cylinder_cels};
 use crate::units::MU_0;
 
@@ -191,6 +192,16 @@ impl CylinderMagnet {
     }
 }
 
+impl CylinderMagnet {
+    /// `[g, ∂g/∂ρ, ∂g/∂z, B_z, ∂B_z/∂ρ, ∂B_z/∂z]` at local (ρ, z), `g = B_ρ/ρ` (smooth
+    /// through the axis); `None` on the rim circle.
+    #[inline]
+    pub(crate) fn meridian(&self, rho: f64, z: f64) -> Option<[f64; 6]> {
+        let (g, bz) = self.cylindrical(Dual2::var(rho, 0), Dual2::var(z, 1))?;
+        Some([g.v, g.d[0], g.d[1], bz.v, bz.d[0], bz.d[1]])
+    }
+}
+
 impl LocalFieldSource for CylinderMagnet {
     fn frame(&self) -> &IsometryMatrix3<f64> {
         &self.frame
@@ -208,30 +219,9 @@ impl LocalFieldSource for CylinderMagnet {
     #[inline]
     fn local_field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let Some((g, bz)) = self.cylindrical(Dual2::var(rho, 0), Dual2::var(p.z, 1)) else {
-            return FieldSample::zero();
-        };
-        // B = (g x, g y, B_z) with g = B_ρ/ρ a smooth function of (ρ, z); ∂ρ/∂x = x/ρ.
-        let (cx, cy) = if rho > 0.0 {
-            (p.x / rho, p.y / rho)
-        } else {
-            (1.0, 0.0)
-        };
-        let g_rho = g.d[0] * rho;
-        let gradient = Matrix3::new(
-            g.v + g_rho * cx * cx,
-            g_rho * cx * cy,
-            g.d[1] * p.x,
-            g_rho * cx * cy,
-            g.v + g_rho * cy * cy,
-            g.d[1] * p.y,
-            bz.d[0] * cx,
-            bz.d[0] * cy,
-            bz.d[1],
-        );
-        FieldSample {
-            b: Vector3::new(g.v * p.x, g.v * p.y, bz.v),
-            gradient,
+        match self.meridian(rho, p.z) {
+            Some(m) => axisymmetric_sample(p, rho, m),
+            None => FieldSample::zero(),
         }
     }
 
@@ -286,6 +276,30 @@ mod tests {
                 b.z
             );
             assert_eq!((b.x, b.y), (0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn gradient_is_right_on_the_cylinder_rho_a_beyond_the_ends() {
+        // There γ = 0 exactly; the field is smooth across, so central differences of B
+        // must match (the mean-of-both-sides branch once dropped ∂/∂ρ of the end terms).
+        let m = rig_magnet();
+        let a = 0.5 * m.diameter();
+        for z in [4.0e-3, 7.1875e-3, -12e-3] {
+            let p = Point3::new(a, 0.0, z);
+            let g = m.local_field_and_gradient(&p).gradient;
+            let h = 1e-8;
+            let d = (m.local_field(&Point3::new(a + h, 0.0, z))
+                - m.local_field(&Point3::new(a - h, 0.0, z)))
+                / (2.0 * h);
+            for i in 0..3 {
+                assert!(
+                    (g[(i, 0)] - d[i]).abs() <= 1e-6 * g.norm(),
+                    "z {z}: row {i}: {} vs {}",
+                    g[(i, 0)],
+                    d[i]
+                );
+            }
         }
     }
 

@@ -13,6 +13,7 @@ mod local;
 mod source;
 mod sources;
 mod spec;
+mod table;
 mod uniform;
 
 pub use cylinder::{CylinderMagnet, MagnetError};
@@ -21,4 +22,5 @@ pub use local::{LocalFieldSource, axial_frame};
 pub use source::{FieldSample, FieldSource, force, torque};
 pub use sources::{FieldModel, Sources};
 pub use spec::{MagnetSpec, SourcesSpec, SourcesSpecError};
+pub use table::CylinderTable;
 pub use uniform::UniformField;

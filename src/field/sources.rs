@@ -1,9 +1,11 @@
-//! The rig's sources together: magnets (exact cylinders or their dipoles) plus the
+//! The rig's sources together: magnets (exact cylinders, tabulated, or their dipoles) plus the
 //! electromagnet's uniform field, superposed.
+
+use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
 
-use super::{CylinderMagnet, Dipole, FieldSample, FieldSource, UniformField};
+use super::{CylinderMagnet, CylinderTable, Dipole, FieldSample, FieldSource, UniformField};
 
 /// Which model stands for each permanent magnet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -13,6 +15,10 @@ pub enum FieldModel {
     Exact,
     /// A point dipole of the same moment at the magnet's centre.
     Dipole,
+    /// The exact field interpolated from a table ([`super::CylinderTable`]): within 1e-6
+    /// (B) and 5e-5 (gradient) of the exact one, relative, beyond the rig's 3 mm gap;
+    /// several times faster; exact within 1 mm of the magnet and far from it.
+    Tabulated,
 }
 
 impl std::str::FromStr for FieldModel {
@@ -21,8 +27,9 @@ impl std::str::FromStr for FieldModel {
         match s {
             "exact" => Ok(Self::Exact),
             "dipole" => Ok(Self::Dipole),
+            "tabulated" => Ok(Self::Tabulated),
             other => Err(format!(
-                "unknown field model `{other}`; use `exact` or `dipole`"
+                "unknown field model `{other}`; use `exact`, `tabulated` or `dipole`"
             )),
         }
     }
@@ -33,6 +40,7 @@ impl std::fmt::Display for FieldModel {
         f.write_str(match self {
             Self::Exact => "exact",
             Self::Dipole => "dipole",
+            Self::Tabulated => "tabulated",
         })
     }
 }
@@ -52,6 +60,8 @@ impl std::fmt::Display for FieldModel {
 pub struct Sources {
     magnets: Vec<CylinderMagnet>,
     dipoles: Vec<Dipole>,
+    /// Each magnet's table, for [`FieldModel::Tabulated`] (empty otherwise).
+    tables: Vec<Arc<CylinderTable>>,
     electromagnet: UniformField,
     model: FieldModel,
 }
@@ -67,14 +77,24 @@ impl Sources {
         Self {
             magnets,
             dipoles,
+            tables: Vec::new(),
             electromagnet,
-            model,
+            model: FieldModel::Exact,
         }
+        .with_model(model)
     }
 
     /// The same sources under another magnet model.
     pub fn with_model(mut self, model: FieldModel) -> Self {
         self.model = model;
+        self.tables = match model {
+            FieldModel::Tabulated => self
+                .magnets
+                .iter()
+                .map(|m| CylinderTable::shared(m.diameter(), m.length()))
+                .collect(),
+            _ => Vec::new(),
+        };
         self
     }
 
@@ -103,7 +123,11 @@ impl Sources {
 
     fn magnet_sources(&self) -> Box<dyn Iterator<Item = &dyn FieldSource> + '_> {
         match self.model {
-            FieldModel::Exact => Box::new(self.magnets.iter().map(|m| m as &dyn FieldSource)),
+            // The table is valid wherever the exact model is (it falls back to it near
+            // the surface).
+            FieldModel::Exact | FieldModel::Tabulated => {
+                Box::new(self.magnets.iter().map(|m| m as &dyn FieldSource))
+            }
             FieldModel::Dipole => Box::new(self.dipoles.iter().map(|d| d as &dyn FieldSource)),
         }
     }
@@ -115,6 +139,11 @@ impl FieldSource for Sources {
         match self.model {
             FieldModel::Exact => self.magnets.iter().for_each(|m| b += m.field(p)),
             FieldModel::Dipole => self.dipoles.iter().for_each(|d| b += d.field(p)),
+            FieldModel::Tabulated => self
+                .magnets
+                .iter()
+                .zip(&self.tables)
+                .for_each(|(m, t)| b += t.field(m, p)),
         }
         b
     }
@@ -130,6 +159,11 @@ impl FieldSource for Sources {
                 .dipoles
                 .iter()
                 .for_each(|d| s += d.field_and_gradient(p)),
+            FieldModel::Tabulated => self
+                .magnets
+                .iter()
+                .zip(&self.tables)
+                .for_each(|(m, t)| s += t.field_and_gradient(m, p)),
         }
         s
     }
@@ -174,7 +208,7 @@ mod tests {
     #[test]
     fn superposes_each_source_under_the_chosen_model() {
         let p = Point3::new(0.002, 0.004, 0.001);
-        for model in [FieldModel::Exact, FieldModel::Dipole] {
+        for model in [FieldModel::Exact, FieldModel::Dipole, FieldModel::Tabulated] {
             let rig = two_magnets(model);
             let mut expect = FieldSample {
                 b: rig.electromagnet().b,
@@ -184,6 +218,9 @@ mod tests {
                 expect += match model {
                     FieldModel::Exact => m.field_and_gradient(&p),
                     FieldModel::Dipole => Dipole::from(m).field_and_gradient(&p),
+                    FieldModel::Tabulated => {
+                        CylinderTable::shared(m.diameter(), m.length()).field_and_gradient(m, &p)
+                    }
                 };
             }
             assert_eq!(rig.field_and_gradient(&p), expect);

@@ -72,6 +72,26 @@ impl std::fmt::Debug for Evaluator<'_> {
 }
 
 impl<'a> Evaluator<'a> {
+    /// An evaluator of `robot` in `lumen` on `rig`, inserted as [`InsertionModel`] says,
+    /// with no gap beyond the rig's.
+    pub fn new(
+        robot: &'a Robot,
+        rig: &'a Rig,
+        lumen: &'a dyn Lumen,
+        solver: SolverSettings,
+        model: FieldModel,
+    ) -> Self {
+        Self {
+            robot,
+            rig,
+            lumen,
+            insertion: InsertionModel::new(robot, lumen.centerline()),
+            solver,
+            model,
+            extra_gap: 0.0,
+        }
+    }
+
     /// The clamp at depth `d` (m).
     pub fn pose(&self, d: f64) -> SamplePose {
         self.insertion.pose(self.lumen.centerline(), d)

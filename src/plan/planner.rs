@@ -17,7 +17,9 @@ use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
 use super::refine::{RefineSettings, refine, step_score};
-use super::search::{SampledSeedSettings, SampledSeeder, Seeder, feasible};
+use super::search::{
+    SampledSeedSettings, SampledSeeder, Seeder, WindowSearchSettings, feasible, window_search,
+};
 use super::segment::{Interval, SegmentError, SegmentSettings, StepScores, segment};
 use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
 use crate::field::FieldModel;
@@ -45,11 +47,13 @@ pub struct PlanSettings {
     pub seeds: SampledSeedSettings,
     /// Rod solver for the global search and the segmentation.
     pub coarse_solver: SolverSettings,
-    /// Field model for the global search's sampling (the segmentation uses the exact one).
+    /// Field model for the global search's sampling.
     pub search_model: FieldModel,
     /// Rod solver for refinement.
     pub refine_solver: SolverSettings,
-    /// Field model for refinement.
+    /// Field model of the segmentation, the refinement, the tracking and the moves: the
+    /// exact field's table, which is within 1e-6 of it and a few times faster. The samples
+    /// and the per-depth bound that plan.json reports are solved with the exact field.
     pub refine_model: FieldModel,
     /// Rod solver of the final pass (what plan.json reports).
     pub final_solver: SolverSettings,
@@ -71,6 +75,11 @@ pub struct PlanSettings {
     pub anchor_refine_count: usize,
     /// Samples either side of an anchor in that refinement.
     pub anchor_refine_half_window: usize,
+    /// The global search over a step's own samples, whose best join the step's
+    /// multi-start refinement, for steps that the pool holds below `window_search_below`.
+    pub step_window_search: WindowSearchSettings,
+    /// Steps whose best pool condition holds less than this get that search, m.
+    pub window_search_below: f64,
     /// Transitions.
     pub transition: TransitionSettings,
     /// Waypoints a transition may pass through when the direct move is not clean.
@@ -117,7 +126,7 @@ impl Default for PlanSettings {
                 max_iterations: 60,
                 ..solver(1e-3, 1e-8)
             },
-            refine_model: FieldModel::Exact,
+            refine_model: FieldModel::Tabulated,
             // No load-stepping restart from the straight rod: that would leave the robot's
             // branch; a warm start that fails to converge is reported as such.
             final_solver: SolverSettings {
@@ -139,6 +148,13 @@ impl Default for PlanSettings {
             },
             anchor_refine_count: 4,
             anchor_refine_half_window: 1,
+            step_window_search: WindowSearchSettings {
+                samples: 4000,
+                followed: 100,
+                keep: 2,
+                ..WindowSearchSettings::default()
+            },
+            window_search_below: 1.5e-3,
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
             transition_tolerance: 0.15e-3,
@@ -426,6 +442,33 @@ fn choose(tried: &[Tried], tolerance: f64) -> usize {
     (1..tried.len()).fold(0, |b, i| if better(&tried[i], &tried[b]) { i } else { b })
 }
 
+/// For every pair of breakpoints (row-major, `b × b`), the best minimum over the samples
+/// between them of any pool condition's row, with that condition's index.
+fn best_table(rows: &[Vec<f64>], breakpoints: &[usize]) -> Vec<Option<(f64, usize)>> {
+    let b = breakpoints.len();
+    let mut best = vec![None; b * b];
+    for (ci, row) in rows.iter().enumerate() {
+        for i in 0..b {
+            let mut m = f64::INFINITY;
+            let mut k = breakpoints[i];
+            for j in i + 1..b {
+                while k <= breakpoints[j] {
+                    m = m.min(row[k]);
+                    k += 1;
+                }
+                if m == f64::NEG_INFINITY {
+                    break;
+                }
+                let cell: &mut Option<(f64, usize)> = &mut best[i * b + j];
+                if cell.is_none_or(|(v, _)| m > v) {
+                    *cell = Some((m, ci));
+                }
+            }
+        }
+    }
+    best
+}
+
 /// Coarse scores of every candidate step, with the condition that achieves each.
 struct PoolScores {
     breakpoints: Vec<usize>,
@@ -486,20 +529,15 @@ pub fn plan_with_seeder(
     let c = lumen.centerline();
     let insertion = InsertionModel::new(robot, c);
     let evaluator = |solver: SolverSettings, model: FieldModel, extra_gap: f64| Evaluator {
-        robot,
-        rig,
-        lumen,
-        insertion,
-        solver,
-        model,
         extra_gap,
+        ..Evaluator::new(robot, rig, lumen, solver, model)
     };
     let sampler = evaluator(
         settings.coarse_solver,
         settings.search_model,
         settings.search_extra_gap,
     );
-    let coarse = evaluator(settings.coarse_solver, FieldModel::Exact, 0.0);
+    let coarse = evaluator(settings.coarse_solver, settings.refine_model, 0.0);
     let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
     let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
     let n = poses.len();
@@ -605,6 +643,18 @@ pub fn plan_with_seeder(
     jobs.push((usize::MAX, Condition::none()));
     progress.stage("segmentation", jobs.len() as u64);
     let w = settings.window;
+    // A condition's clearance at every sample from `lo` to `hi`, followed along the
+    // insertion from the centred shape (−∞ where infeasible or outside).
+    let row_of = |cond: &Condition, lo: usize, hi: usize| {
+        let states = coarse.run(cond, &poses[lo..=hi], None);
+        let mut row = vec![f64::NEG_INFINITY; n];
+        for (k, s) in states.iter().enumerate() {
+            if feasible(s, cond, em_ok[lo + k]) {
+                row[lo + k] = s.clearance;
+            }
+        }
+        row
+    };
     let rows: Vec<Vec<f64>> = jobs
         .par_iter()
         .map(|(a, cond)| {
@@ -613,13 +663,7 @@ pub fn plan_with_seeder(
             } else {
                 (a.saturating_sub(w), (a + w).min(n - 1))
             };
-            let states = coarse.run(cond, &poses[lo..=hi], None);
-            let mut row = vec![f64::NEG_INFINITY; n];
-            for (k, s) in states.iter().enumerate() {
-                if feasible(s, cond, em_ok[lo + k]) {
-                    row[lo + k] = s.clearance;
-                }
-            }
+            let row = row_of(cond, lo, hi);
             progress.tick();
             row
         })
@@ -638,105 +682,93 @@ pub fn plan_with_seeder(
     if *breakpoints.last().unwrap() != n - 1 {
         breakpoints.push(n - 1);
     }
-    let b = breakpoints.len();
-    let mut best = vec![None; b * b];
-    for (ci, row) in rows.iter().enumerate() {
-        for i in 0..b {
-            let mut m = f64::INFINITY;
-            let mut k = breakpoints[i];
-            for j in i + 1..b {
-                while k <= breakpoints[j] {
-                    m = m.min(row[k]);
-                    k += 1;
-                }
-                if m == f64::NEG_INFINITY {
-                    break;
-                }
-                let cell: &mut Option<(f64, usize)> = &mut best[i * b + j];
-                if cell.is_none_or(|(v, _)| m > v) {
-                    *cell = Some((m, ci));
-                }
-            }
-        }
-    }
+    let seg_settings = SegmentSettings {
+        max_steps: settings.max_steps,
+        ..SegmentSettings::default()
+    };
     let scores = PoolScores {
+        best: best_table(&rows, &breakpoints),
         breakpoints: breakpoints.clone(),
-        best,
         pool,
     };
-    let seg = segment(
-        &scores,
-        &breakpoints,
-        &SegmentSettings {
-            max_steps: settings.max_steps,
-            ..SegmentSettings::default()
-        },
-    )?;
-
+    let seg = segment(&scores, &breakpoints, &seg_settings)?;
     mark("segmentation");
     // 5. Refine each step: a few candidates, the best of them refined finely.
-    progress.stage("refinement", seg.steps.len() as u64);
-    let refined: Vec<StepCandidates> = seg
-        .steps
-        .par_iter()
-        .map(|iv| {
-            let (coarse_score, _) = scores.get(*iv).expect("chosen steps have scores");
-            let allowed = em_ok[iv.start..=iv.end].iter().all(|&x| x);
-            let range = &poses[iv.start..=iv.end];
-            // Multi-start: the pool's best conditions over this step, each refined at the
-            // segmentation's fidelity; the best few refined again at the fine one.
-            let mut order: Vec<(f64, usize)> = rows
-                .iter()
-                .enumerate()
-                .map(|(ci, row)| {
-                    let m = row[iv.start..=iv.end]
-                        .iter()
-                        .copied()
-                        .fold(f64::INFINITY, f64::min);
-                    (m, ci)
-                })
-                .filter(|(m, _)| *m > f64::NEG_INFINITY)
-                .collect();
-            order.sort_by(|a, b| b.0.total_cmp(&a.0));
-            // And the depths' own optima at the step's start, middle and end.
-            let mut seeds: Vec<&Condition> = order
-                .iter()
-                .take(settings.step_seeds.max(1))
-                .map(|&(_, ci)| &scores.pool[ci])
-                .collect();
-            for k in [iv.start, (iv.start + iv.end) / 2, iv.end] {
-                if let Some(c) = &tracked[k]
-                    && !seeds.contains(&c)
-                {
-                    seeds.push(c);
-                }
+    let window_seeder = SampledSeeder {
+        settings: settings.seeds.clone(),
+    };
+    let refine_step = |iv: &Interval| {
+        let (coarse_score, _) = scores.get(*iv).expect("chosen steps have scores");
+        let allowed = em_ok[iv.start..=iv.end].iter().all(|&x| x);
+        let range = &poses[iv.start..=iv.end];
+        // Multi-start: the pool's best conditions over this step, each refined at the
+        // segmentation's fidelity; the best few refined again at the fine one.
+        let mut order: Vec<(f64, usize)> = rows
+            .iter()
+            .enumerate()
+            .map(|(ci, row)| {
+                let m = row[iv.start..=iv.end]
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                (m, ci)
+            })
+            .filter(|(m, _)| *m > f64::NEG_INFINITY)
+            .collect();
+        order.sort_by(|a, b| b.0.total_cmp(&a.0));
+        // And the depths' own optima at the step's start, middle and end.
+        let mut seeds: Vec<&Condition> = order
+            .iter()
+            .take(settings.step_seeds.max(1))
+            .map(|&(_, ci)| &scores.pool[ci])
+            .collect();
+        for k in [iv.start, (iv.start + iv.end) / 2, iv.end] {
+            if let Some(c) = &tracked[k]
+                && !seeds.contains(&c)
+            {
+                seeds.push(c);
             }
-            let mut starts: Vec<(Condition, f64)> = seeds
-                .into_iter()
-                .map(|seed| {
-                    let r = refine(&coarse, seed, range, allowed, &settings.step_search);
-                    (r.condition, r.min_clearance)
-                })
-                .collect();
-            starts.sort_by(|a, b| b.1.total_cmp(&a.1));
-            let mut list: Vec<(Condition, f64)> = starts
-                .iter()
-                .take(settings.fine_candidates.max(1))
-                .map(|(c, _)| {
-                    let r = refine(&fine_ev, c, range, allowed, &settings.refine);
-                    (r.condition, r.min_clearance)
-                })
-                .collect();
-            list.sort_by(|a, b| b.1.total_cmp(&a.1));
-            list.extend(starts.into_iter().skip(settings.fine_candidates.max(1)));
-            progress.tick();
-            StepCandidates {
-                list,
-                coarse_score,
+        }
+        let found = if coarse_score < settings.window_search_below {
+            window_search(
+                &sampler,
+                &window_seeder,
+                settings.strategy,
+                range,
                 allowed,
-            }
-        })
-        .collect();
+                &settings.step_window_search,
+            )
+        } else {
+            Vec::new()
+        };
+        seeds.extend(found.iter().map(|c| &c.condition));
+        let mut starts: Vec<(Condition, f64)> = seeds
+            .into_iter()
+            .map(|seed| {
+                let r = refine(&coarse, seed, range, allowed, &settings.step_search);
+                (r.condition, r.min_clearance)
+            })
+            .collect();
+        starts.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut list: Vec<(Condition, f64)> = starts
+            .iter()
+            .take(settings.fine_candidates.max(1))
+            .map(|(c, _)| {
+                let r = refine(&fine_ev, c, range, allowed, &settings.refine);
+                (r.condition, r.min_clearance)
+            })
+            .collect();
+        list.sort_by(|a, b| b.1.total_cmp(&a.1));
+        list.extend(starts.into_iter().skip(settings.fine_candidates.max(1)));
+        progress.tick();
+        StepCandidates {
+            list,
+            coarse_score,
+            allowed,
+        }
+    };
+    progress.stage("refinement", seg.steps.len() as u64);
+    let refined: Vec<StepCandidates> = seg.steps.par_iter().map(refine_step).collect();
 
     mark("refinement");
     // 6. The final pass: the robot's real branch through every step and transition. Each
@@ -845,16 +877,21 @@ pub fn plan_with_seeder(
                     .take(settings.transition_waypoints)
                     .map(|&(_, ci)| scores.pool[ci].clone())
                     .collect();
-                let split = split_move(
-                    &coarse,
-                    &prev.condition,
-                    &cond,
-                    &via,
-                    &range[0],
-                    start,
-                    &settings.transition,
+                let (split, lifted) = rayon::join(
+                    || {
+                        split_move(
+                            &coarse,
+                            &prev.condition,
+                            &cond,
+                            &via,
+                            &range[0],
+                            start,
+                            &settings.transition,
+                        )
+                    },
+                    || run(&settings.transition.lifted()),
                 );
-                [split, Some(run(&settings.transition.lifted()))]
+                [split, Some(lifted)]
                     .into_iter()
                     .flatten()
                     .fold(direct, |best, m| {

@@ -11,6 +11,7 @@ use nalgebra::{Point2, Vector2};
 use super::condition::{Condition, PlacedMagnet, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
+use super::refine::step_score;
 use crate::rig::Orientations;
 
 /// Where a candidate came from, scored at the anchor sample.
@@ -95,7 +96,7 @@ const BASES: [u64; 9] = [2, 3, 5, 7, 11, 13, 17, 19, 23];
 impl SampledSeeder {
     /// The `i`-th sampled condition around `anchor`, or `None` where a magnet falls out
     /// of its arm's reach or inside the lumen.
-    fn condition(
+    pub fn condition(
         &self,
         i: usize,
         ev: &Evaluator,
@@ -201,13 +202,121 @@ impl Seeder for SampledSeeder {
     }
 }
 
+/// Settings of [`window_search`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowSearchSettings {
+    /// Conditions sampled (Halton, as [`SampledSeeder`]) around the step's middle depth.
+    pub samples: usize,
+    /// Newton iterations of the proxy that ranks them (from the centred shape).
+    pub proxy_iterations: usize,
+    /// How many of the best by the proxy are followed over the whole step.
+    pub followed: usize,
+    /// How many of those are returned, best first.
+    pub keep: usize,
+}
+
+impl Default for WindowSearchSettings {
+    fn default() -> Self {
+        Self {
+            samples: 8000,
+            proxy_iterations: 2,
+            followed: 150,
+            keep: 3,
+        }
+    }
+}
+
+/// A global search over one step's samples (`poses`): conditions sampled around the middle
+/// depth are ranked by a proxy, the clearance after a few Newton iterations from the
+/// centred shape, and the best of them followed over the whole step along the insertion
+/// and scored by its minimum clearance.
+///
+/// The proxy costs a fraction of a converged solve and ranks well exactly the conditions
+/// that matter, those that hold the robot near the centred shape (where the first Newton
+/// steps already land close to the equilibrium); conditions it ranks badly would have
+/// scored badly anyway. It lets the search look at several times more conditions than
+/// [`SampledSeeder`] in the same time, which is what a step through a bend needs: the
+/// conditions that hold one there are rare.
+pub fn window_search(
+    ev: &Evaluator,
+    seeder: &SampledSeeder,
+    strategy: Strategy,
+    poses: &[SamplePose],
+    em_allowed: bool,
+    settings: &WindowSearchSettings,
+) -> Vec<Candidate> {
+    let Some(mid) = poses.get(poses.len() / 2) else {
+        return Vec::new();
+    };
+    let mut proxy = *ev;
+    proxy.solver.max_iterations = settings.proxy_iterations;
+    proxy.solver.continuation = false;
+    let mut ranked: Vec<(f64, Condition)> = (0..settings.samples)
+        .filter_map(|i| seeder.condition(i, ev, strategy, mid, em_allowed))
+        .filter_map(|c| {
+            // The limits of `feasible`, all but convergence (the proxy does not converge).
+            let s = proxy.sample(&c, &c.sources(ev.rig, ev.model), mid, None);
+            let usable = s.gap_margin >= 0.0
+                && !s.off_route
+                && (c.em == Vector2::zeros() || (em_allowed && s.inside_em));
+            usable.then_some((s.clearance, c))
+        })
+        .collect();
+    ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
+    ranked.truncate(settings.followed);
+    let mut out: Vec<Candidate> = ranked
+        .into_iter()
+        .map(|(_, condition)| {
+            let states = ev.run(&condition, poses, None);
+            Candidate {
+                score: step_score(&states, &condition, em_allowed),
+                condition,
+            }
+        })
+        .filter(|c| c.score > f64::NEG_INFINITY)
+        .collect();
+    out.sort_by(|a, b| b.score.total_cmp(&a.score));
+    out.truncate(settings.keep);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::insertion::{InsertionModel, Lumen};
-    use crate::plan::test_lumen::Channel;
-    use crate::rig::Rig;
-    use crate::rod::Robot;
+    use crate::plan::insertion::Lumen;
+    use crate::plan::test_lumen::ChannelBench;
+
+    #[test]
+    fn window_search_matches_the_exhaustive_search_it_prunes() {
+        let bench = ChannelBench::new(-0.04);
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
+        let poses: Vec<SamplePose> = (0..4).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
+        let seeder = SampledSeeder::default();
+        let samples = 160;
+        // The slow reference: every sampled condition followed over the step.
+        let mut all: Vec<f64> = (0..samples)
+            .filter_map(|i| seeder.condition(i, &ev, Strategy::Pm2, &poses[2], false))
+            .map(|c| step_score(&ev.run(&c, &poses, None), &c, false))
+            .filter(|s| *s > f64::NEG_INFINITY)
+            .collect();
+        all.sort_by(|a, b| b.total_cmp(a));
+        let search = |followed: usize| {
+            let settings = WindowSearchSettings {
+                samples,
+                followed,
+                keep: 5,
+                ..WindowSearchSettings::default()
+            };
+            window_search(&ev, &seeder, Strategy::Pm2, &poses, false, &settings)
+        };
+        // Without pruning it is the exhaustive search, best first.
+        let full: Vec<f64> = search(samples).iter().map(|c| c.score).collect();
+        assert_eq!(full, all[..5]);
+        // The proxy keeps the best condition among its best quarter.
+        let pruned = search(samples / 4);
+        assert_eq!(pruned[0].score, all[0]);
+        assert!(pruned.windows(2).all(|w| w[0].score >= w[1].score));
+    }
 
     #[test]
     fn halton_is_the_radical_inverse() {
@@ -238,18 +347,9 @@ mod tests {
 
     #[test]
     fn samples_keep_to_the_annulus_the_reach_and_the_orientations() {
-        let lumen = Channel::new(-0.04);
-        let robot = Robot::default();
-        let rig = Rig::default();
-        let ev = Evaluator {
-            robot: &robot,
-            rig: &rig,
-            lumen: &lumen,
-            insertion: InsertionModel::new(&robot, lumen.centerline()),
-            solver: Default::default(),
-            model: crate::field::FieldModel::Dipole,
-            extra_gap: 0.0,
-        };
+        let bench = ChannelBench::new(-0.04);
+        let (lumen, rig) = (&bench.lumen, &bench.rig);
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
         let pose = ev.pose(0.05);
         let mid = lumen
             .centerline()

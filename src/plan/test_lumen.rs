@@ -25,3 +25,28 @@ impl Lumen for Channel {
         3e-3 - p.y.abs()
     }
 }
+
+/// The default robot and rig in a [`Channel`], for tests at the evaluator's level.
+pub(crate) struct ChannelBench {
+    pub(crate) lumen: Channel,
+    pub(crate) robot: crate::rod::Robot,
+    pub(crate) rig: crate::rig::Rig,
+}
+
+impl ChannelBench {
+    pub(crate) fn new(x0: f64) -> Self {
+        Self {
+            lumen: Channel::new(x0),
+            robot: Default::default(),
+            rig: Default::default(),
+        }
+    }
+
+    pub(crate) fn evaluator(
+        &self,
+        solver: crate::rod::SolverSettings,
+        model: crate::field::FieldModel,
+    ) -> super::evaluate::Evaluator<'_> {
+        super::evaluate::Evaluator::new(&self.robot, &self.rig, &self.lumen, solver, model)
+    }
+}

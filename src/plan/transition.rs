@@ -274,6 +274,36 @@ impl Transition {
         }
     }
 
+    /// The fractions of each mover's move at every increment, from all 0 to all 1: all
+    /// together, or one mover at a time in `order` (indices of [`Transition::mover`]).
+    fn schedule(&self, order: Option<&[usize]>, s: &TransitionSettings) -> Vec<Vec<f64>> {
+        let m = self.movers();
+        match order {
+            None => {
+                let together = (0..m)
+                    .map(|k| self.increments(k, s))
+                    .max()
+                    .unwrap_or(1)
+                    .max(1);
+                (0..=together)
+                    .map(|i| vec![i as f64 / together as f64; m])
+                    .collect()
+            }
+            Some(order) => {
+                let mut t = vec![0.0; m];
+                let mut schedule = vec![t.clone()];
+                for &k in order {
+                    let n = self.increments(k, s).max(1);
+                    for i in 1..=n {
+                        t[k] = i as f64 / n as f64;
+                        schedule.push(t.clone());
+                    }
+                }
+                schedule
+            }
+        }
+    }
+
     /// Increments a mover needs.
     fn increments(&self, k: usize, s: &TransitionSettings) -> usize {
         let n = if k < self.magnets.len() {
@@ -398,19 +428,9 @@ fn simulate_transition(
     start: &SampleState,
     s: &TransitionSettings,
 ) -> TransitionResult {
-    // Re-solve the start at this evaluator's discretisation, so jumps compare like nodes.
-    let src = tr.from.sources(ev.rig, ev.model);
-    let start = &ev.sample(&tr.from, &src, pose, Some(&start.eq));
+    let start = &restart(ev, &tr.from, pose, start);
     let m = tr.movers();
-    let together = (0..m)
-        .map(|k| tr.increments(k, s))
-        .max()
-        .unwrap_or(1)
-        .max(1);
-    let schedule: Vec<Vec<f64>> = (0..=together)
-        .map(|i| vec![i as f64 / together as f64; m])
-        .collect();
-    let mut best = follow(ev, tr, pose, start, &schedule, s);
+    let mut best = follow(ev, tr, pose, start, &tr.schedule(None, s), s);
     if best.max_jump <= s.max_jump || !s.reorder {
         return best;
     }
@@ -418,15 +438,7 @@ fn simulate_transition(
     let forward: Vec<usize> = (0..m).collect();
     let backward: Vec<usize> = (0..m).rev().collect();
     for order in [forward, backward] {
-        let mut t = vec![0.0; m];
-        let mut schedule = vec![t.clone()];
-        for &k in &order {
-            let n = tr.increments(k, s).max(1);
-            for i in 1..=n {
-                t[k] = i as f64 / n as f64;
-                schedule.push(t.clone());
-            }
-        }
+        let schedule = tr.schedule(Some(&order), s);
         let mut r = follow(ev, tr, pose, start, &schedule, s);
         r.legs[0].order = Some(order.iter().map(|&k| tr.mover(k)).collect());
         if r.max_jump < best.max_jump {
@@ -437,6 +449,67 @@ fn simulate_transition(
         }
     }
     best
+}
+
+/// `start` re-solved under `cond` at this evaluator's discretisation, so that jumps compare
+/// like nodes.
+fn restart(
+    ev: &Evaluator,
+    cond: &Condition,
+    pose: &SamplePose,
+    start: &SampleState,
+) -> SampleState {
+    ev.sample(cond, &cond.sources(ev.rig, ev.model), pose, Some(&start.eq))
+}
+
+/// Two moves one after the other, as one.
+fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
+    TransitionResult {
+        min_clearance: a.min_clearance.min(b.min_clearance),
+        max_jump: a.max_jump.max(b.max_jump),
+        increments: a.increments + b.increments,
+        legs: a.legs.into_iter().chain(b.legs).collect(),
+        end: b.end,
+        sound: a.sound && b.sound,
+        off_route: a.off_route || b.off_route,
+        gap_margin: a.gap_margin.min(b.gap_margin),
+    }
+}
+
+/// Makes the move `legs` describe from `from`, exactly as given (each leg's mover order
+/// and lift, no reordering): what the rig executes from plan.json, simulated again. With
+/// the evaluator and settings the planner used, it reproduces the planner's move.
+///
+/// A leg's `order` names movers that must exist in it; a mover it leaves out does not move.
+pub fn replay(
+    ev: &Evaluator,
+    from: &Condition,
+    legs: &[Leg],
+    pose: &SamplePose,
+    start: &SampleState,
+    s: &TransitionSettings,
+) -> Option<TransitionResult> {
+    let mut cond = from.clone();
+    let mut state = start.clone();
+    let mut done: Option<TransitionResult> = None;
+    for leg in legs {
+        let tr = Transition::new(&cond, &leg.to, s.park_height).lifted(leg.lift);
+        let order: Option<Vec<usize>> = leg.order.as_ref().map(|o| {
+            o.iter()
+                .filter_map(|mv| (0..tr.movers()).find(|&k| tr.mover(k) == *mv))
+                .collect()
+        });
+        let begin = restart(ev, &cond, pose, &state);
+        let mut r = follow(ev, &tr, pose, &begin, &tr.schedule(order.as_deref(), s), s);
+        r.legs[0].order = leg.order.clone();
+        state = r.end.clone();
+        cond = leg.to.clone();
+        done = Some(match done {
+            None => r,
+            Some(d) => chain(d, r),
+        });
+    }
+    done
 }
 
 /// The best two-leg move from `from` to `to` at `pose` through one of `via` (conditions
@@ -457,16 +530,7 @@ pub fn split_move(
     let two_legs = |w: &Condition, s: &TransitionSettings| {
         let a = simulate(ev, from, w, pose, start, s);
         let b = simulate(ev, w, to, pose, &a.end, s);
-        TransitionResult {
-            min_clearance: a.min_clearance.min(b.min_clearance),
-            max_jump: a.max_jump.max(b.max_jump),
-            increments: a.increments + b.increments,
-            legs: a.legs.into_iter().chain(b.legs).collect(),
-            end: b.end,
-            sound: a.sound && b.sound,
-            off_route: a.off_route || b.off_route,
-            gap_margin: a.gap_margin.min(b.gap_margin),
-        }
+        chain(a, b)
     };
     let preview = s.preview();
     let rank = |a: &TransitionResult, b: &TransitionResult| {
@@ -567,23 +631,10 @@ mod tests {
     fn moves_rank_route_then_gap_then_soundness_then_jumps_then_clearance() {
         let s = TransitionSettings::default();
         // Any equilibrium will do for the end state: the straight robot in a channel.
-        let lumen = crate::plan::test_lumen::Channel::new(0.0);
-        let robot = crate::rod::Robot::default();
-        let rig = crate::rig::Rig::default();
-        let ev = Evaluator {
-            robot: &robot,
-            rig: &rig,
-            lumen: &lumen,
-            insertion: crate::plan::insertion::InsertionModel::new(
-                &robot,
-                crate::plan::insertion::Lumen::centerline(&lumen),
-            ),
-            solver: Default::default(),
-            model: crate::field::FieldModel::Dipole,
-            extra_gap: 0.0,
-        };
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
         let none = Condition::none();
-        let end = ev.sample(&none, &none.sources(&rig, ev.model), &ev.pose(0.03), None);
+        let end = ev.sample(&none, &none.sources(ev.rig, ev.model), &ev.pose(0.03), None);
         let base = |min_clearance: f64| TransitionResult {
             min_clearance,
             max_jump: 0.0,
@@ -611,5 +662,74 @@ mod tests {
         assert!(close.is_better_than(&off, &s));
         assert!(base(1e-3).is_better_than(&good, &s) && !good.is_better_than(&good, &s));
         assert!(good.is_clean(&s) && !base(0.1e-3).is_clean(&s) && !jumpy.is_clean(&s));
+    }
+
+    #[test]
+    fn replaying_the_recorded_legs_reproduces_every_kind_of_move() {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let rig = &bench.rig;
+        let solver = crate::rod::SolverSettings {
+            discretisation: crate::rod::Discretisation {
+                max_element_length_m: 2e-3,
+                min_elements: 4,
+            },
+            ..Default::default()
+        };
+        let ev = bench.evaluator(solver, crate::field::FieldModel::Dipole);
+        let pose = ev.pose(0.05);
+        let magnet = |arm: usize, x: f64, y: f64, angle: f64| PlacedMagnet {
+            arm,
+            center: Point3::new(x, y, 0.0),
+            angle,
+        };
+        let a = Condition {
+            magnets: vec![magnet(0, 0.04, 0.012, 1.5)],
+            em: Vector2::zeros(),
+        };
+        let b = Condition {
+            magnets: vec![magnet(0, 0.035, -0.014, -1.2), magnet(1, 0.05, 0.015, 0.4)],
+            em: Vector2::zeros(),
+        };
+        let w = Condition {
+            magnets: vec![magnet(0, 0.045, 0.02, 0.0)],
+            em: Vector2::zeros(),
+        };
+        let start = ev.sample(&a, &a.sources(rig, ev.model), &pose, None);
+        let s = TransitionSettings::default();
+        // A jump limit no move meets forces the reordered schedules.
+        let strict = TransitionSettings {
+            max_jump: 1e-9,
+            ..s
+        };
+        let moves = [
+            (simulate(&ev, &a, &b, &pose, &start, &s), s),
+            (simulate(&ev, &a, &b, &pose, &start, &strict), strict),
+            (
+                simulate(&ev, &a, &b, &pose, &start, &s.lifted()),
+                s.lifted(),
+            ),
+            (
+                split_move(&ev, &a, &b, std::slice::from_ref(&w), &pose, &start, &s)
+                    .expect("a waypoint"),
+                s,
+            ),
+        ];
+        assert!(moves[1].0.legs[0].order.is_some());
+        assert!(moves[2].0.legs[0].lift > 0.0 && moves[3].0.legs.len() == 2);
+        for (made, settings) in &moves {
+            let again = replay(&ev, &a, &made.legs, &pose, &start, settings).expect("legs");
+            assert_eq!(again.min_clearance, made.min_clearance);
+            assert_eq!(again.max_jump, made.max_jump);
+            assert_eq!(again.increments, made.increments);
+            assert_eq!(again.gap_margin, made.gap_margin);
+            assert_eq!(again.end.eq.centerline, made.end.eq.centerline);
+            assert_eq!(again.legs, made.legs);
+        }
+        // A different order is a different move.
+        let mut other = moves[1].0.legs.clone();
+        other[0].order.as_mut().unwrap().reverse();
+        let swapped = replay(&ev, &a, &other, &pose, &start, &strict).unwrap();
+        let path = |r: &TransitionResult| (r.min_clearance, r.max_jump);
+        assert_ne!(path(&swapped), path(&moves[1].0));
     }
 }

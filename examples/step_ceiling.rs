@@ -1,0 +1,235 @@
+//! The per-step ceiling: what one condition can hold over a step, from a global search far
+//! larger than the planner's, for every step the planner could choose; and the best plan
+//! those ceilings allow. It shows with numbers where a bend is too sharp for the targets,
+//! step by step rather than depth by depth (a step holds one condition while the robot
+//! advances, which is what the bends punish).
+//!
+//! `cargo run --release --example step_ceiling [IMAGE] [SAMPLES] [MAX_STEP_MM]`
+//!
+//! For every candidate step (the planner's breakpoints, every 2 mm, steps up to
+//! MAX_STEP_MM long, default 12, and the planner's own steps whatever their length):
+//! SAMPLES conditions of the hybrid strategy (default 30 000) are ranked by the proxy of
+//! [`window_search`], the best 300 followed over the step, the best 16 of those refined
+//! briefly in the search's field, and the best 4 refined for the step alone in the exact
+//! field (1 mm rod, 15 iterations). The best result is the step's ceiling. The
+//! segmentation of [`magplan::plan::segment`] then picks the best plan over the ceilings,
+//! with the planner's step limit.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use magplan::field::FieldModel;
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::evaluate::Evaluator;
+use magplan::plan::refine::{RefineSettings, refine};
+use magplan::plan::search::{SampledSeeder, WindowSearchSettings, window_search};
+use magplan::plan::segment::{Interval, SegmentSettings, StepScores, segment};
+use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+use rayon::prelude::*;
+
+#[path = "support/args.rs"]
+mod args;
+use args::Args;
+
+/// Ceilings by step, mm.
+struct Ceilings(HashMap<Interval, f64>);
+
+impl StepScores for Ceilings {
+    fn score(&self, iv: Interval) -> Option<f64> {
+        self.0.get(&iv).copied()
+    }
+}
+
+fn main() {
+    let mut args = Args::new();
+    let path = args.image();
+    let samples = args.number(30000.0) as usize;
+    let max_step_mm = args.number(12.0);
+    let phantom =
+        Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
+    let (robot, rig) = (Robot::default(), Rig::default());
+    let settings = PlanSettings::default();
+    let t = Instant::now();
+    let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).expect("a plan");
+    let plan_s = t.elapsed().as_secs_f64();
+
+    let sampler = Evaluator {
+        extra_gap: settings.search_extra_gap,
+        ..Evaluator::new(
+            &robot,
+            &rig,
+            &phantom,
+            settings.coarse_solver,
+            settings.search_model,
+        )
+    };
+    let fine = Evaluator::new(
+        &robot,
+        &rig,
+        &phantom,
+        settings.refine_solver,
+        FieldModel::Exact,
+    );
+    let poses: Vec<_> = planned.depths.iter().map(|&d| sampler.pose(d)).collect();
+    let n = poses.len();
+    let every = settings.breakpoint_every;
+    let mut breakpoints: Vec<usize> = (0..n).step_by(every).collect();
+    if *breakpoints.last().unwrap() != n - 1 {
+        breakpoints.push(n - 1);
+    }
+    let longest = (max_step_mm * 1e-3 / settings.sample_spacing).round() as usize;
+    let mut steps: Vec<Interval> = Vec::new();
+    for (i, &a) in breakpoints.iter().enumerate() {
+        for &b in &breakpoints[i + 1..] {
+            if b - a <= longest {
+                steps.push(Interval { start: a, end: b });
+            }
+        }
+    }
+    for s in &planned.steps {
+        let iv = Interval {
+            start: s.range.0,
+            end: s.range.1,
+        };
+        if !steps.contains(&iv) {
+            steps.push(iv);
+        }
+    }
+    // The electromagnet only where the planner allowed it (the whole free part inside its
+    // sphere); on the serpentine that is nowhere.
+    let em_ok = |iv: &Interval| {
+        planned
+            .steps
+            .iter()
+            .filter(|s| s.range.0 <= iv.end && iv.start <= s.range.1)
+            .all(|s| s.em_allowed)
+    };
+    let search = WindowSearchSettings {
+        samples,
+        followed: 300,
+        keep: 16,
+        ..WindowSearchSettings::default()
+    };
+    let seeder = SampledSeeder::default();
+    let screen = RefineSettings {
+        max_iterations: 4,
+        ..RefineSettings::default()
+    };
+    let deep = RefineSettings {
+        max_iterations: 15,
+        ..RefineSettings::default()
+    };
+    let done = AtomicUsize::new(0);
+    let t = Instant::now();
+    let ceilings: HashMap<Interval, f64> = steps
+        .par_iter()
+        .map(|iv| {
+            let range = &poses[iv.start..=iv.end];
+            let allowed = em_ok(iv);
+            let found = window_search(&sampler, &seeder, Strategy::Hybrid, range, allowed, &search);
+            let mut screened: Vec<_> = found
+                .iter()
+                .map(|c| refine(&sampler, &c.condition, range, allowed, &screen))
+                .collect();
+            screened.sort_by(|a, b| b.min_clearance.total_cmp(&a.min_clearance));
+            let best = screened
+                .iter()
+                .take(4)
+                .map(|r| refine(&fine, &r.condition, range, allowed, &deep).min_clearance)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if k % 25 == 0 {
+                eprintln!(
+                    "{k} of {} steps, {:.0} s",
+                    steps.len(),
+                    t.elapsed().as_secs_f64()
+                );
+            }
+            (*iv, best * 1e3)
+        })
+        .collect();
+    let search_s = t.elapsed().as_secs_f64();
+
+    let mm = |k: usize| planned.depths[k] * 1e3;
+    println!("## The plan's steps against their ceilings\n");
+    println!("| step, insertion mm | plan mm | ceiling mm |");
+    println!("|---|---|---|");
+    for s in &planned.steps {
+        let iv = Interval {
+            start: s.range.0,
+            end: s.range.1,
+        };
+        println!(
+            "| {:.0}-{:.0} | {:.2} | {:.2} |",
+            mm(iv.start),
+            mm(iv.end),
+            s.min_clearance * 1e3,
+            ceilings[&iv]
+        );
+    }
+    let ceilings = Ceilings(ceilings);
+    let best = segment(
+        &ceilings,
+        &breakpoints,
+        &SegmentSettings {
+            max_steps: settings.max_steps,
+            ..SegmentSettings::default()
+        },
+    )
+    .expect("a segmentation over the ceilings");
+    println!(
+        "\n## The best plan over the ceilings ({} steps at most)\n",
+        settings.max_steps
+    );
+    println!("| step, insertion mm | ceiling mm |");
+    println!("|---|---|");
+    let scores: Vec<f64> = best
+        .steps
+        .iter()
+        .map(|iv| ceilings.score(*iv).expect("a chosen step has a ceiling"))
+        .collect();
+    for (iv, s) in best.steps.iter().zip(&scores) {
+        println!("| {:.0}-{:.0} | {s:.2} |", mm(iv.start), mm(iv.end));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let worst = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let plan_scores: Vec<f64> = planned
+        .steps
+        .iter()
+        .map(|s| s.min_clearance * 1e3)
+        .collect();
+    // The narrowest stretch: the 2 mm step with the lowest ceiling, which every plan must
+    // cover with a step at least that long.
+    let shortest = ceilings
+        .0
+        .iter()
+        .filter(|(iv, _)| iv.end - iv.start == every)
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .expect("2 mm steps");
+    println!(
+        "\nplan: {} steps, mean {:.2} mm, worst {:.2} mm ({plan_s:.1} s)",
+        plan_scores.len(),
+        mean(&plan_scores),
+        worst(&plan_scores)
+    );
+    println!(
+        "best over the ceilings: {} steps, mean {:.2} mm, worst {:.2} mm, length-weighted mean {:.2} mm",
+        scores.len(),
+        mean(&scores),
+        worst(&scores),
+        best.mean
+    );
+    println!(
+        "lowest 2 mm step: {:.0}-{:.0} mm insertion, {:.2} mm",
+        mm(shortest.0.start),
+        mm(shortest.0.end),
+        shortest.1
+    );
+    println!(
+        "{} candidate steps searched with {samples} samples each in {search_s:.0} s",
+        ceilings.0.len()
+    );
+}

@@ -1,0 +1,25 @@
+//! The ceiling examples' command line: an image, then numbers with defaults.
+
+/// `[IMAGE] [NUMBER...]`, read in order.
+pub struct Args(std::iter::Skip<std::env::Args>);
+
+impl Args {
+    /// The process's arguments.
+    pub fn new() -> Self {
+        Self(std::env::args().skip(1))
+    }
+
+    /// The phantom image (default: the shipped serpentine).
+    pub fn image(&mut self) -> String {
+        self.0
+            .next()
+            .unwrap_or_else(|| "phantoms/serpentine.png".into())
+    }
+
+    /// The next number, or `default` when there are no more arguments.
+    pub fn number(&mut self, default: f64) -> f64 {
+        self.0
+            .next()
+            .map_or(default, |s| s.parse().expect("a number"))
+    }
+}
