@@ -416,7 +416,6 @@ struct Tried {
     move_min: f64,
     condition: Condition,
     refined_score: f64,
-    transition: Option<TransitionResult>,
 }
 
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
@@ -467,6 +466,18 @@ fn best_table(rows: &[Vec<f64>], breakpoints: &[usize]) -> Vec<Option<(f64, usiz
         }
     }
     best
+}
+
+/// The order in which candidates' moves are made in full until one keeps the rig's limits:
+/// the chosen one first, then the others that keep the limits over the step, best step
+/// clearance first.
+fn fallback_order(tried: &[Tried], chosen: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..tried.len())
+        .filter(|&i| i != chosen && tried[i].step > f64::NEG_INFINITY)
+        .collect();
+    order.sort_by(|&a, &b| tried[b].step.total_cmp(&tried[a].step));
+    order.insert(0, chosen);
+    order
 }
 
 /// Coarse scores of every candidate step, with the condition that achieves each.
@@ -840,72 +851,88 @@ pub fn plan_with_seeder(
                         .map_or(f64::INFINITY, |t| t.min_clearance),
                     condition,
                     refined_score,
-                    transition,
                 }
             })
             .collect();
         let best = choose(&tried, settings.transition_tolerance);
-        let Tried {
-            condition: cond,
-            refined_score,
-            transition: mut tr,
-            ..
-        } = tried.into_iter().nth(best).expect("a step has candidates");
         // The kept move in full (it was ranked on a preview): bisected and reordered where
         // it jumps. Where it is still not safe (it jumps, leaves the route or brings a magnet
         // inside the minimum gap), the best of it, the move split through a waypoint (one
         // of the pool's conditions that hold the robot best at this depth) and the move
         // lifted over the robot.
-        if let Some(prev) = steps.last() {
+        let full_move = |prev: &PlannedStep, cond: &Condition| {
             let start = prev.samples.last().expect("a step has samples");
-            // The move straight, or lifted over the robot if the straight one fails.
             let run = |ts: &TransitionSettings| {
-                simulate(&coarse, &prev.condition, &cond, &range[0], start, ts)
+                simulate(&coarse, &prev.condition, cond, &range[0], start, ts)
             };
             let direct = run(&settings.transition);
-            let full = if !direct.is_safe(&settings.transition) {
-                let k = iv.start;
-                let mut via: Vec<(f64, usize)> = rows
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-                    .map(|(ci, row)| (row[k], ci))
-                    .collect();
-                via.sort_by(|a, b| b.0.total_cmp(&a.0));
-                let via: Vec<Condition> = via
-                    .iter()
-                    .take(settings.transition_waypoints)
-                    .map(|&(_, ci)| scores.pool[ci].clone())
-                    .collect();
-                let (split, lifted) = rayon::join(
-                    || {
-                        split_move(
-                            &coarse,
-                            &prev.condition,
-                            &cond,
-                            &via,
-                            &range[0],
-                            start,
-                            &settings.transition,
-                        )
-                    },
-                    || run(&settings.transition.lifted()),
-                );
-                [split, Some(lifted)]
-                    .into_iter()
-                    .flatten()
-                    .fold(direct, |best, m| {
-                        if m.is_better_than(&best, &settings.transition) {
-                            m
-                        } else {
-                            best
-                        }
-                    })
-            } else {
-                direct
-            };
-            tr = Some(full);
-        }
+            if direct.is_safe(&settings.transition) {
+                return direct;
+            }
+            let k = iv.start;
+            let mut via: Vec<(f64, usize)> = rows
+                .iter()
+                .enumerate()
+                .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                .map(|(ci, row)| (row[k], ci))
+                .collect();
+            via.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let via: Vec<Condition> = via
+                .iter()
+                .take(settings.transition_waypoints)
+                .map(|&(_, ci)| scores.pool[ci].clone())
+                .collect();
+            let (split, lifted) = rayon::join(
+                || {
+                    split_move(
+                        &coarse,
+                        &prev.condition,
+                        cond,
+                        &via,
+                        &range[0],
+                        start,
+                        &settings.transition,
+                    )
+                },
+                || run(&settings.transition.lifted()),
+            );
+            [split, Some(lifted)]
+                .into_iter()
+                .flatten()
+                .fold(direct, |best, m| {
+                    if m.is_better_than(&best, &settings.transition) {
+                        m
+                    } else {
+                        best
+                    }
+                })
+        };
+        // The rig's limits hold during moves too: where the kept candidate's move, made in
+        // full, leaves the route or brings a magnet inside the minimum gap, the other
+        // candidates are tried in order of their step clearance (holding the previous
+        // condition, which needs no move, among them), and the first whose move keeps the
+        // limits is taken. Only when none does is the first kept, and reported.
+        let (pick, tr) = match steps.last() {
+            None => (best, None),
+            Some(prev) => {
+                let mut first = None;
+                let mut kept = None;
+                for i in fallback_order(&tried, best) {
+                    let m = full_move(prev, &tried[i].condition);
+                    if m.keeps_rig_limits(&settings.transition) {
+                        kept = Some((i, Some(m)));
+                        break;
+                    }
+                    first.get_or_insert((i, Some(m)));
+                }
+                kept.or(first).expect("the kept candidate is tried first")
+            }
+        };
+        let Tried {
+            condition: cond,
+            refined_score,
+            ..
+        } = tried.into_iter().nth(pick).expect("a step has candidates");
         // The kept candidate with the plan's own solver, from where the full move leaves
         // the robot (candidates were ranked with the refinement's 1 mm rod).
         let samples = fin.run_in_lumen(&cond, range, tr.as_ref().map(|t| &t.end.eq));
@@ -975,8 +1002,20 @@ mod tests {
             move_min,
             condition: Condition::none(),
             refined_score: step,
-            transition: None,
         }
+    }
+
+    #[test]
+    fn moves_are_made_in_full_chosen_first_then_by_step_clearance() {
+        let t = [
+            tried(1.0e-3, false, 0.0),
+            tried(f64::NEG_INFINITY, true, 1.0),
+            tried(2.0e-3, false, 0.0),
+            tried(1.5e-3, true, 0.0),
+        ];
+        // The chosen one first even if others score better; infeasible ones never.
+        assert_eq!(fallback_order(&t, 3), [3, 2, 0]);
+        assert_eq!(fallback_order(&t, 0), [0, 2, 3]);
     }
 
     #[test]

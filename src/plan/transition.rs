@@ -149,6 +149,13 @@ impl TransitionResult {
         a > b || (a == b && self.min_clearance > other.min_clearance)
     }
 
+    /// Whether the move keeps the rig's limits: on the route and every magnet beyond the
+    /// minimum gap (the first two merits).
+    pub fn keeps_rig_limits(&self, s: &TransitionSettings) -> bool {
+        let m = self.merits(s);
+        m[0] && m[1]
+    }
+
     /// Whether the move has every merit: on the route, clear of the magnets, sound, no jump.
     pub fn is_safe(&self, s: &TransitionSettings) -> bool {
         self.merits(s).iter().all(|&m| m)
