@@ -87,6 +87,9 @@ pub struct PlanSettings {
     /// A step's candidate this close to the best step clearance may be taken for a
     /// cleaner move into it, m.
     pub transition_tolerance: f64,
+    /// A kept candidate whose step, made for real after its move, falls further than this
+    /// below its ranking gives way to the next candidate, m.
+    pub final_tolerance: f64,
     /// The per-depth bound ([`super::bound`]).
     pub bound: BoundSettings,
     /// Gap kept beyond the rig's minimum while sampling with the search's field model, m
@@ -158,6 +161,7 @@ impl Default for PlanSettings {
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
             transition_tolerance: 0.15e-3,
+            final_tolerance: 0.3e-3,
             bound: BoundSettings::default(),
             em_margin: 1e-3,
             search_extra_gap: 1e-3,
@@ -907,42 +911,50 @@ pub fn plan_with_seeder(
                     }
                 })
         };
-        // The rig's limits hold during moves too: where the kept candidate's move, made in
-        // full, leaves the route or brings a magnet inside the minimum gap, the other
-        // candidates are tried in order of their step clearance (holding the previous
-        // condition, which needs no move, among them), and the first whose move keeps the
-        // limits is taken. Only when none does is the first kept, and reported.
-        let (pick, tr) = match steps.last() {
-            None => (best, None),
-            Some(prev) => {
-                let mut first = None;
-                let mut kept = None;
-                for i in fallback_order(&tried, best) {
-                    let m = full_move(prev, &tried[i].condition);
-                    if m.keeps_rig_limits(&settings.transition) {
-                        kept = Some((i, Some(m)));
-                        break;
-                    }
-                    first.get_or_insert((i, Some(m)));
-                }
-                kept.or(first).expect("the kept candidate is tried first")
-            }
+        // The kept candidate, made for real: its move in full, then its samples with the
+        // plan's own solver from wherever that move leaves the robot (candidates were ranked
+        // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
+        // keeps the rig's limits (the route, the minimum gap) and the step comes within
+        // `final_tolerance` of its ranking; otherwise the other candidates are made in turn,
+        // by their step clearance (holding the previous condition, which needs no move,
+        // among them), and the first that passes is taken, or failing all, the best of them
+        // (limits first, then clearance).
+        let attempt = |i: usize| {
+            let cond = &tried[i].condition;
+            let tr = steps.last().map(|prev| full_move(prev, cond));
+            let samples = fin.run_in_lumen(cond, range, tr.as_ref().map(|t| &t.end.eq));
+            let min_clearance = samples
+                .iter()
+                .map(|s| s.clearance)
+                .fold(f64::INFINITY, f64::min);
+            let limits = tr
+                .as_ref()
+                .is_none_or(|t| t.keeps_rig_limits(&settings.transition));
+            (i, tr, samples, min_clearance, limits)
         };
+        let mut made = None;
+        for i in fallback_order(&tried, best) {
+            let a = attempt(i);
+            let passes = a.4 && a.3 >= tried[i].step - settings.final_tolerance;
+            let better = made
+                .as_ref()
+                .is_none_or(|m: &(usize, _, _, f64, bool)| (a.4, a.3) > (m.4, m.3));
+            if better {
+                made = Some(a);
+            }
+            if passes || steps.is_empty() {
+                break;
+            }
+        }
+        let (pick, tr, samples, min_clearance, _) = made.expect("the chosen candidate is made");
         let Tried {
             condition: cond,
             refined_score,
             ..
         } = tried.into_iter().nth(pick).expect("a step has candidates");
-        // The kept candidate with the plan's own solver, from where the full move leaves
-        // the robot (candidates were ranked with the refinement's 1 mm rod).
-        let samples = fin.run_in_lumen(&cond, range, tr.as_ref().map(|t| &t.end.eq));
         if let Some(prev) = steps.last_mut() {
             prev.transition = tr;
         }
-        let min_clearance = samples
-            .iter()
-            .map(|s| s.clearance)
-            .fold(f64::INFINITY, f64::min);
         steps.push(PlannedStep {
             range: (iv.start, iv.end),
             condition: cond,
