@@ -166,6 +166,12 @@ impl SampledSeeder {
     }
 }
 
+/// Whether `strategy` has a source that may act (a magnet, or the electromagnet where it is
+/// allowed); without one, no field is the only condition.
+fn any_source(ev: &Evaluator, strategy: Strategy, em_allowed: bool) -> bool {
+    strategy.magnets().min(ev.rig.arms.len()) > 0 || (strategy.uses_em() && em_allowed)
+}
+
 /// Whether an evaluated sample meets the rig limits and keeps to the route: a sound
 /// equilibrium, the magnet gap, the electromagnet only where the whole free part is inside
 /// its sphere, and no node in a branch that does not lead to the target.
@@ -185,9 +191,11 @@ impl Seeder for SampledSeeder {
         em_allowed: bool,
     ) -> Vec<Candidate> {
         // With no source that may act here, "nothing" is the only condition.
-        let any =
-            strategy.magnets().min(ev.rig.arms.len()) > 0 || (strategy.uses_em() && em_allowed);
-        let samples = if any { self.settings.samples } else { 0 };
+        let samples = if any_source(ev, strategy, em_allowed) {
+            self.settings.samples
+        } else {
+            0
+        };
         let mut pool: Vec<Candidate> = std::iter::once(Condition::none())
             .chain((0..samples).filter_map(|i| self.condition(i, ev, strategy, anchor, em_allowed)))
             .map(|condition| Candidate {
@@ -248,6 +256,9 @@ pub fn window_search(
     let Some(mid) = poses.get(poses.len() / 2) else {
         return Vec::new();
     };
+    if !any_source(ev, strategy, em_allowed) {
+        return Vec::new();
+    }
     let mut proxy = *ev;
     proxy.solver.max_iterations = settings.proxy_iterations;
     proxy.solver.continuation = false;
