@@ -1,8 +1,9 @@
 //! The field models against references that share no code with them: magpylib's cylinder
-//! (committed data), the dipole far field, finite differences, Maxwell's equations and
-//! rotation symmetry.
+//! (committed data), the dipole far field, finite differences, Maxwell's equations,
+//! rotation symmetry, and a current-loop quadrature (also for the planner's table of the
+//! exact field).
 
-use magplan::field::{CylinderMagnet, Dipole, FieldSource};
+use magplan::field::{CylinderMagnet, CylinderTable, Dipole, FieldSource};
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use proptest::prelude::*;
 
@@ -258,6 +259,33 @@ proptest! {
         let scale = b_rho.hypot(b_z);
         prop_assert!((got.x - b_rho).abs() < 1e-11 * scale, "B_ρ {} vs {b_rho}", got.x);
         prop_assert!((got.z - b_z).abs() < 1e-11 * scale, "B_z {} vs {b_z}", got.z);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The table the planner searches with (`FieldModel::Tabulated`) against the same slow
+    /// current-loop reference, beyond the rig's gap (3 mm) plus the robot's radius from
+    /// the rig's magnet, out to 120 mm (past the table, where it hands over to the exact
+    /// model).
+    #[test]
+    fn the_table_matches_a_sum_of_current_loops_beyond_the_gap(
+        near in proptest::bool::ANY,
+        u in 0.0..1.0f64,
+        v in -1.0..1.0f64,
+    ) {
+        let (a, b, br) = (1.75e-3, 3.5e-3, 1.42);
+        let m = CylinderMagnet::new(Point3::origin(), Vector3::z(), 2.0 * a, 2.0 * b, br).unwrap();
+        // Half the points within 15 mm of the centre, half out to 120 mm.
+        let extent = if near { 0.015 } else { 0.12 };
+        let (rho, z) = (u * extent, v * extent);
+        prop_assume!(m.surface_distance(&Point3::new(rho, 0.0, z)) >= 3.3e-3);
+        let table = CylinderTable::shared(2.0 * a, 2.0 * b);
+        let got = table.field(&m, &Point3::new(rho, 0.0, z));
+        let (b_rho, b_z) = cylinder_by_current_loops(a, b, br, rho, z);
+        let scale = b_rho.hypot(b_z);
+        prop_assert!((got.x - b_rho).abs() < 1e-6 * scale, "B_ρ {} vs {b_rho} at ({rho}, {z})", got.x);
+        prop_assert!((got.z - b_z).abs() < 1e-6 * scale, "B_z {} vs {b_z} at ({rho}, {z})", got.z);
     }
 }
 
