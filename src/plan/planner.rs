@@ -90,6 +90,9 @@ pub struct PlanSettings {
     /// A kept candidate whose step, made for real after its move, falls further than this
     /// below its ranking gives way to the next candidate, m.
     pub final_tolerance: f64,
+    /// A kept candidate whose move still jumps gives way to one with a safe move that
+    /// ranks at most this much lower, m.
+    pub safe_move_tolerance: f64,
     /// The per-depth bound ([`super::bound`]).
     pub bound: BoundSettings,
     /// Gap kept beyond the rig's minimum while sampling with the search's field model, m
@@ -162,6 +165,7 @@ impl Default for PlanSettings {
             transition_waypoints: 3,
             transition_tolerance: 0.15e-3,
             final_tolerance: 0.3e-3,
+            safe_move_tolerance: 0.3e-3,
             bound: BoundSettings::default(),
             em_margin: 1e-3,
             search_extra_gap: 1e-3,
@@ -930,23 +934,41 @@ pub fn plan_with_seeder(
             let limits = tr
                 .as_ref()
                 .is_none_or(|t| t.keeps_rig_limits(&settings.transition));
-            (i, tr, samples, min_clearance, limits)
+            let safe = tr.as_ref().is_none_or(|t| t.is_safe(&settings.transition));
+            (i, tr, samples, min_clearance, limits, safe)
         };
+        // Passing: keeps the limits and its ranking. A move that still jumps or fails to
+        // converge is worth trading for another candidate's safe one only within
+        // `safe_move_tolerance` of the chosen candidate's ranking.
+        let floor = tried[best].step - settings.safe_move_tolerance;
         let mut made = None;
+        let mut passed = None;
         for i in fallback_order(&tried, best) {
+            if passed.is_some() && tried[i].step < floor {
+                break;
+            }
             let a = attempt(i);
             let passes = a.4 && a.3 >= tried[i].step - settings.final_tolerance;
             let better = made
                 .as_ref()
-                .is_none_or(|m: &(usize, _, _, f64, bool)| (a.4, a.3) > (m.4, m.3));
-            if better {
+                .is_none_or(|m: &(usize, _, _, f64, bool, bool)| (a.4, a.3) > (m.4, m.3));
+            if steps.is_empty() {
                 made = Some(a);
-            }
-            if passes || steps.is_empty() {
                 break;
             }
+            if passes && a.5 && a.3 >= floor {
+                made = Some(a);
+                passed = None;
+                break;
+            }
+            if passes && passed.is_none() {
+                passed = Some(a);
+            } else if better {
+                made = Some(a);
+            }
         }
-        let (pick, tr, samples, min_clearance, _) = made.expect("the chosen candidate is made");
+        let (pick, tr, samples, min_clearance, _, _) =
+            passed.or(made).expect("the chosen candidate is made");
         let Tried {
             condition: cond,
             refined_score,
