@@ -34,16 +34,7 @@ fn main() {
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
     let plan = PlanSettings::default();
-    let sampler = Evaluator {
-        extra_gap: plan.search_extra_gap,
-        ..Evaluator::new(
-            &robot,
-            &rig,
-            &phantom,
-            plan.coarse_solver,
-            plan.search_model,
-        )
-    };
+    let sampler = plan.sampler(&robot, &rig, &phantom);
     let fine = Evaluator::new(
         &robot,
         &rig,

@@ -92,10 +92,11 @@ fn main() {
         .expect("plan");
         for s in &p.steps {
             eprintln!(
-                "  step {:?} coarse {:.2} refined {:.2} final {:.2} bound {:.2} mm, {} magnets, em {:.1} mT",
+                "  step {:?} coarse {:.2} refined {} final {:.2} bound {:.2} mm, {} magnets, em {:.1} mT",
                 s.range,
                 s.coarse_score * 1e3,
-                s.refined_score * 1e3,
+                s.refined_score
+                    .map_or("(held)".into(), |v| format!("{:.2}", v * 1e3)),
                 s.min_clearance * 1e3,
                 s.bound_min_clearance().unwrap_or(f64::NAN) * 1e3,
                 s.condition.magnets.len(),

@@ -56,16 +56,7 @@ fn main() {
     let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).expect("a plan");
     let plan_s = t.elapsed().as_secs_f64();
 
-    let sampler = Evaluator {
-        extra_gap: settings.search_extra_gap,
-        ..Evaluator::new(
-            &robot,
-            &rig,
-            &phantom,
-            settings.coarse_solver,
-            settings.search_model,
-        )
-    };
+    let sampler = settings.sampler(&robot, &rig, &phantom);
     let fine = Evaluator::new(
         &robot,
         &rig,

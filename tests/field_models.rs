@@ -3,7 +3,7 @@
 //! rotation symmetry, and a current-loop quadrature (also for the planner's table of the
 //! exact field).
 
-use magplan::field::{CylinderMagnet, CylinderTable, Dipole, FieldSource};
+use magplan::field::{CylinderMagnet, CylinderTable, Dipole, FieldSource, TabulatedCylinder};
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use proptest::prelude::*;
 
@@ -281,7 +281,7 @@ proptest! {
         let (rho, z) = (u * extent, v * extent);
         prop_assume!(m.surface_distance(&Point3::new(rho, 0.0, z)) >= 3.3e-3);
         let table = CylinderTable::shared(2.0 * a, 2.0 * b);
-        let got = table.field(&m, &Point3::new(rho, 0.0, z));
+        let got = TabulatedCylinder { magnet: &m, table: &table }.field(&Point3::new(rho, 0.0, z));
         let (b_rho, b_z) = cylinder_by_current_loops(a, b, br, rho, z);
         let scale = b_rho.hypot(b_z);
         prop_assert!((got.x - b_rho).abs() < 1e-6 * scale, "B_ρ {} vs {b_rho} at ({rho}, {z})", got.x);

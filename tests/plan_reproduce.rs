@@ -227,6 +227,15 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
             step.index,
             made.max_jump_mm
         );
+        let gap = again.gap_margin.is_finite().then_some(again.gap_margin * 1e3);
+        match (gap, made.min_gap_margin_mm) {
+            (Some(a), Some(b)) => assert!(
+                (a - b).abs() <= 0.05,
+                "move after step {}: gap margin {a} vs {b}",
+                step.index
+            ),
+            (a, b) => assert_eq!(a, b, "move after step {}: gap margin", step.index),
+        }
         moves += 1;
     }
     assert!(moves >= 1, "no move was checked");

@@ -190,9 +190,7 @@ impl CylinderMagnet {
         let scale = self.remanence / std::f64::consts::PI;
         Some((radial * (scale * inv_a), axial / dpr * scale))
     }
-}
 
-impl CylinderMagnet {
     /// `[g, ∂g/∂ρ, ∂g/∂z, B_z, ∂B_z/∂ρ, ∂B_z/∂z]` at local (ρ, z), `g = B_ρ/ρ` (smooth
     /// through the axis); `None` on the rim circle.
     #[inline]

@@ -22,5 +22,5 @@ pub use local::{LocalFieldSource, axial_frame};
 pub use source::{FieldSample, FieldSource, force, torque};
 pub use sources::{FieldModel, Sources};
 pub use spec::{MagnetSpec, SourcesSpec, SourcesSpecError};
-pub use table::CylinderTable;
+pub use table::{CylinderTable, TabulatedCylinder};
 pub use uniform::UniformField;

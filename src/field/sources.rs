@@ -5,7 +5,15 @@ use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
 
-use super::{CylinderMagnet, CylinderTable, Dipole, FieldSample, FieldSource, UniformField};
+use super::{
+    CylinderMagnet, CylinderTable, Dipole, FieldSample, FieldSource, TabulatedCylinder,
+    UniformField,
+};
+
+/// `magnet` through `table`.
+fn tabulated<'a>(magnet: &'a CylinderMagnet, table: &'a CylinderTable) -> TabulatedCylinder<'a> {
+    TabulatedCylinder { magnet, table }
+}
 
 /// Which model stands for each permanent magnet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -143,7 +151,7 @@ impl FieldSource for Sources {
                 .magnets
                 .iter()
                 .zip(&self.tables)
-                .for_each(|(m, t)| b += t.field(m, p)),
+                .for_each(|(m, t)| b += tabulated(m, t).field(p)),
         }
         b
     }
@@ -163,7 +171,7 @@ impl FieldSource for Sources {
                 .magnets
                 .iter()
                 .zip(&self.tables)
-                .for_each(|(m, t)| s += t.field_and_gradient(m, p)),
+                .for_each(|(m, t)| s += tabulated(m, t).field_and_gradient(p)),
         }
         s
     }
@@ -219,7 +227,8 @@ mod tests {
                     FieldModel::Exact => m.field_and_gradient(&p),
                     FieldModel::Dipole => Dipole::from(m).field_and_gradient(&p),
                     FieldModel::Tabulated => {
-                        CylinderTable::shared(m.diameter(), m.length()).field_and_gradient(m, &p)
+                        tabulated(m, &CylinderTable::shared(m.diameter(), m.length()))
+                            .field_and_gradient(&p)
                     }
                 };
             }

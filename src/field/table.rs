@@ -11,7 +11,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use nalgebra::{Matrix3, Point3, Vector3};
+use nalgebra::{IsometryMatrix3, Matrix3, Point3, Vector3};
 
 use super::FieldSample;
 use super::cylinder::CylinderMagnet;
@@ -27,6 +27,8 @@ pub const EXACT_WITHIN: f64 = 1e-3;
 struct Level {
     /// Node spacing, m.
     h: f64,
+    /// Its reciprocal, 1/m.
+    inv_h: f64,
     /// Nodes per axis (ρ and z from 0 to `(n − 1) h`).
     n: usize,
     nodes: Vec<[f64; 8]>,
@@ -101,14 +103,18 @@ impl Level {
                 nodes.push(node);
             }
         }
-        Self { h, n, nodes }
+        Self {
+            h,
+            inv_h: 1.0 / h,
+            n,
+            nodes,
+        }
     }
 
     /// The cell holding (ρ, z ≥ 0) and the local coordinates in it, or `None` outside.
     #[inline(always)]
     fn cell(&self, rho: f64, z: f64) -> Option<(usize, f64, f64)> {
-        let inv = 1.0 / self.h;
-        let (x, y) = (rho * inv, z * inv);
+        let (x, y) = (rho * self.inv_h, z * self.inv_h);
         let last = (self.n - 1) as f64;
         if !(x < last && y < last) {
             return None;
@@ -123,7 +129,7 @@ impl Level {
         let (base, t, u) = self.cell(rho, z)?;
         let (bt, dt) = hermite(t);
         let (bu, du) = hermite(u);
-        let (h, inv) = (self.h, 1.0 / self.h);
+        let (h, inv) = (self.h, self.inv_h);
         let mut out = [0.0; 6];
         for a in 0..2 {
             // Weights of a node's value and ρ-slope along ρ, and their ρ-derivatives (per
@@ -213,18 +219,18 @@ impl CylinderTable {
         t
     }
 
-    /// Whether this table is for `magnet`'s size.
-    pub fn fits(&self, magnet: &CylinderMagnet) -> bool {
-        self.diameter == magnet.diameter() && self.length == magnet.length()
+    /// Whether local (ρ, z) lies within [`EXACT_WITHIN`] of the magnet, where the exact
+    /// model is used.
+    #[inline]
+    fn near_magnet(&self, rho: f64, z: f64) -> bool {
+        rho - 0.5 * self.diameter < EXACT_WITHIN && z.abs() - 0.5 * self.length < EXACT_WITHIN
     }
 
     /// `[g, g_ρ, g_z, B_z, B_zρ, B_zz]` at local (ρ, z) for `remanence`, or `None` where the
     /// exact model is to be used.
     #[inline]
     fn meridian(&self, rho: f64, z: f64, remanence: f64) -> Option<[f64; 6]> {
-        let near_rho = rho - 0.5 * self.diameter < EXACT_WITHIN;
-        let near_z = z.abs() - 0.5 * self.length < EXACT_WITHIN;
-        if near_rho && near_z {
+        if self.near_magnet(rho, z) {
             return None;
         }
         let az = z.abs();
@@ -247,7 +253,7 @@ impl CylinderTable {
     /// used (as [`Self::meridian`]).
     #[inline]
     fn meridian_value(&self, rho: f64, z: f64, remanence: f64) -> Option<[f64; 2]> {
-        if rho - 0.5 * self.diameter < EXACT_WITHIN && z.abs() - 0.5 * self.length < EXACT_WITHIN {
+        if self.near_magnet(rho, z) {
             return None;
         }
         let az = z.abs();
@@ -257,36 +263,43 @@ impl CylinderTable {
         let s = if z < 0.0 { -remanence } else { remanence };
         Some([s * v[0], remanence * v[1]])
     }
+}
 
-    /// B and its gradient of `magnet` (which must fit this table) at the phantom-frame
-    /// point `p`: interpolated, or exact near the magnet and far from it.
+/// A magnet evaluated through the table of its size: a [`LocalFieldSource`] like the exact
+/// [`CylinderMagnet`] it stands for, whose frame and world-frame methods it shares.
+#[derive(Debug, Clone, Copy)]
+pub struct TabulatedCylinder<'a> {
+    /// The magnet.
+    pub magnet: &'a CylinderMagnet,
+    /// The table of its diameter and length ([`CylinderTable::shared`]).
+    pub table: &'a CylinderTable,
+}
+
+impl LocalFieldSource for TabulatedCylinder<'_> {
+    fn frame(&self) -> &IsometryMatrix3<f64> {
+        self.magnet.frame()
+    }
+
     #[inline]
-    pub fn field_and_gradient(&self, magnet: &CylinderMagnet, p: &Point3<f64>) -> FieldSample {
-        let frame = magnet.frame();
-        let q = frame.inverse_transform_point(p);
+    fn local_field(&self, q: &Point3<f64>) -> Vector3<f64> {
         let rho = (q.x * q.x + q.y * q.y).sqrt();
-        let local = match self.meridian(rho, q.z, magnet.remanence()) {
-            Some(m) => axisymmetric_sample(&q, rho, m),
-            None => magnet.local_field_and_gradient(&q),
-        };
-        let r = frame.rotation.matrix();
-        FieldSample {
-            b: r * local.b,
-            gradient: r * local.gradient * r.transpose(),
+        match self.table.meridian_value(rho, q.z, self.magnet.remanence()) {
+            Some([g, bz]) => Vector3::new(g * q.x, g * q.y, bz),
+            None => self.magnet.local_field(q),
         }
     }
 
-    /// B of `magnet` at the phantom-frame point `p` (see [`Self::field_and_gradient`]).
     #[inline]
-    pub fn field(&self, magnet: &CylinderMagnet, p: &Point3<f64>) -> Vector3<f64> {
-        let frame = magnet.frame();
-        let q = frame.inverse_transform_point(p);
+    fn local_field_and_gradient(&self, q: &Point3<f64>) -> FieldSample {
         let rho = (q.x * q.x + q.y * q.y).sqrt();
-        let local = match self.meridian_value(rho, q.z, magnet.remanence()) {
-            Some([g, bz]) => Vector3::new(g * q.x, g * q.y, bz),
-            None => magnet.local_field(&q),
-        };
-        frame.rotation * local
+        match self.table.meridian(rho, q.z, self.magnet.remanence()) {
+            Some(m) => axisymmetric_sample(q, rho, m),
+            None => self.magnet.local_field_and_gradient(q),
+        }
+    }
+
+    fn local_is_valid_at(&self, q: &Point3<f64>) -> bool {
+        self.magnet.local_is_valid_at(q)
     }
 }
 
@@ -336,6 +349,10 @@ mod tests {
         let axis = Vector3::new(0.3, -0.8, 0.1);
         let magnet =
             CylinderMagnet::new(Point3::new(0.01, 0.02, 0.0), axis, 3.5e-3, 7e-3, 1.42).unwrap();
+        let tabulated = TabulatedCylinder {
+            magnet: &magnet,
+            table: &table,
+        };
         let (mut worst_b, mut worst_g, mut tried) = ([0.0f64; 2], [0.0f64; 2], 0);
         // Points on a spiral from 3 mm to 90 mm from the centre, all directions.
         for k in 0..4000 {
@@ -352,14 +369,14 @@ mod tests {
             }
             tried += 1;
             let (eb, eg) = relative(
-                &table.field_and_gradient(&magnet, &p),
+                &tabulated.field_and_gradient(&p),
                 &magnet.field_and_gradient(&p),
             );
             // Within the rig's gap (3 mm) plus the robot's radius, and beyond.
             let k = usize::from(magnet.surface_distance(&p) >= 3.3e-3);
             worst_b[k] = worst_b[k].max(eb);
             worst_g[k] = worst_g[k].max(eg);
-            let b = table.field(&magnet, &p);
+            let b = tabulated.field(&p);
             // The field-only path interpolates the same table.
             assert!((b - magnet.field(&p)).norm() <= 2.0 * eb.max(1e-15) * b.norm());
         }

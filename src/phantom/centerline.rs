@@ -137,9 +137,19 @@ impl Centerline {
     /// [`Centerline::project`] onto the stretch between arc lengths `s_lo` and `s_hi` (m)
     /// only: where the path passes close to itself, the stretch a point belongs to.
     pub fn project_within(&self, p: &Point2<f64>, s_lo: f64, s_hi: f64) -> (f64, f64) {
+        self.project_onto_stretch(p, self.stretch(s_lo, s_hi))
+    }
+
+    /// The segments (first and last index) between arc lengths `s_lo` and `s_hi` (m), for
+    /// projecting many points onto one stretch ([`Centerline::project_onto_stretch`]).
+    pub fn stretch(&self, s_lo: f64, s_hi: f64) -> (usize, usize) {
         let (lo, _) = self.locate(s_lo);
         let (hi, _) = self.locate(s_hi);
-        let hi = hi.max(lo);
+        (lo, hi.max(lo))
+    }
+
+    /// [`Centerline::project_within`] onto a stretch from [`Centerline::stretch`].
+    pub fn project_onto_stretch(&self, p: &Point2<f64>, (lo, hi): (usize, usize)) -> (f64, f64) {
         // The nearest of every STRIDE-th point, then the segments around it: the stretch
         // is short enough (tens of mm) not to come back within a stride of itself.
         const STRIDE: usize = 8;

@@ -126,28 +126,14 @@ pub fn depth_bounds(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::insertion::{InsertionModel, Lumen};
-    use crate::plan::test_lumen::Channel;
-    use crate::rig::Rig;
-    use crate::rod::Robot;
+    use crate::plan::test_lumen::ChannelBench;
 
     #[test]
     fn tracking_improves_on_its_start_and_the_bound_takes_the_better_witness() {
-        let lumen = Channel::new(0.0);
-        let robot = Robot::default();
-        let mut rig = Rig::default();
-        rig.electromagnet.center_mm = [40.0, 0.0, 0.0];
-        rig.electromagnet.radius_mm = 60.0;
-        let insertion = InsertionModel::new(&robot, lumen.centerline());
-        let ev = Evaluator {
-            robot: &robot,
-            rig: &rig,
-            lumen: &lumen,
-            insertion,
-            solver: Default::default(),
-            model: crate::field::FieldModel::Exact,
-            extra_gap: 0.0,
-        };
+        let mut bench = ChannelBench::new(0.0);
+        bench.rig.electromagnet.center_mm = [40.0, 0.0, 0.0];
+        bench.rig.electromagnet.radius_mm = 60.0;
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Exact);
         let poses: Vec<SamplePose> = [0.03, 0.031, 0.032].iter().map(|&d| ev.pose(d)).collect();
         // A field across the straight channel bends the tip towards the wall; the optimum
         // is no field (3 mm, centred), which tracking must approach from there.
@@ -181,7 +167,7 @@ mod tests {
         );
         // The witness is what the plan's solver gives from the centred shape.
         let (c, s) = b0.witness.as_ref().unwrap();
-        let again = ev.sample(c, &c.sources(&rig, ev.model), &poses[0], None);
+        let again = ev.sample(c, &c.sources(ev.rig, ev.model), &poses[0], None);
         assert_eq!(again.clearance, s.clearance);
         assert_eq!(s.clearance, b0.clearance);
         // Sample 2: the plan's own sample is better (an impossible 3.5 mm stands in for it).

@@ -177,10 +177,10 @@ impl<'a> Evaluator<'a> {
     /// for a branch. Nodes outside the lumen are the wall distance's business.
     pub fn off_route(&self, pose: &SamplePose, nodes: &[Point2<f64>], clearance: &[f64]) -> bool {
         let c = self.lumen.centerline();
-        let (lo, hi) = (pose.base_s - 2e-3, pose.base_s + pose.free_length + 5e-3);
+        let stretch = c.stretch(pose.base_s - 2e-3, pose.base_s + pose.free_length + 5e-3);
         nodes.iter().zip(clearance).any(|(p, &w)| {
             w > 0.0 && {
-                let (s, d) = c.project_within(p, lo, hi);
+                let (s, d) = c.project_onto_stretch(p, stretch);
                 d > c.half_width_at(s) + ROUTE_TOLERANCE
             }
         })

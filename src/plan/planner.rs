@@ -154,12 +154,7 @@ impl Default for PlanSettings {
             },
             anchor_refine_count: 4,
             anchor_refine_half_window: 1,
-            step_window_search: WindowSearchSettings {
-                samples: 4000,
-                followed: 100,
-                keep: 2,
-                ..WindowSearchSettings::default()
-            },
+            step_window_search: WindowSearchSettings::default(),
             window_search_below: 1.5e-3,
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
@@ -169,6 +164,22 @@ impl Default for PlanSettings {
             bound: BoundSettings::default(),
             em_margin: 1e-3,
             search_extra_gap: 1e-3,
+        }
+    }
+}
+
+impl PlanSettings {
+    /// The evaluator the global search samples with: its rod, its field model and its
+    /// extra gap.
+    pub fn sampler<'a>(
+        &self,
+        robot: &'a Robot,
+        rig: &'a Rig,
+        lumen: &'a dyn Lumen,
+    ) -> Evaluator<'a> {
+        Evaluator {
+            extra_gap: self.search_extra_gap,
+            ..Evaluator::new(robot, rig, lumen, self.coarse_solver, self.search_model)
         }
     }
 }
@@ -188,8 +199,9 @@ pub struct PlannedStep {
     pub ideal_min_clearance: f64,
     /// The segmentation's (coarse) score and the refined one, m.
     pub coarse_score: f64,
-    /// Refined score (before the final pass), m.
-    pub refined_score: f64,
+    /// Refined score (before the final pass), m; `None` when the step holds the previous
+    /// step's condition, which was not refined for it.
+    pub refined_score: Option<f64>,
     /// Whether the electromagnet was allowed.
     pub em_allowed: bool,
     /// The move to the next step (none after the last).
@@ -423,7 +435,7 @@ struct Tried {
     /// The move's minimum clearance (+∞ for the first step), m.
     move_min: f64,
     condition: Condition,
-    refined_score: f64,
+    refined_score: Option<f64>,
 }
 
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
@@ -474,6 +486,20 @@ fn best_table(rows: &[Vec<f64>], breakpoints: &[usize]) -> Vec<Option<(f64, usiz
         }
     }
     best
+}
+
+/// A step's candidate made for real in the final pass: its move in full, then its samples.
+struct Made {
+    /// Index of the candidate.
+    pick: usize,
+    transition: Option<TransitionResult>,
+    samples: Vec<SampleState>,
+    /// The samples' minimum clearance, m.
+    min_clearance: f64,
+    /// Whether the move keeps the rig's limits (route, gap).
+    limits: bool,
+    /// Whether the move is safe (also sound and without a jump).
+    safe: bool,
 }
 
 /// The order in which candidates' moves are made in full until one keeps the rig's limits:
@@ -551,11 +577,7 @@ pub fn plan_with_seeder(
         extra_gap,
         ..Evaluator::new(robot, rig, lumen, solver, model)
     };
-    let sampler = evaluator(
-        settings.coarse_solver,
-        settings.search_model,
-        settings.search_extra_gap,
-    );
+    let sampler = settings.sampler(robot, rig, lumen);
     let coarse = evaluator(settings.coarse_solver, settings.refine_model, 0.0);
     let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
     let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
@@ -808,16 +830,16 @@ pub fn plan_with_seeder(
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
     for (iv, cands) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
-        let mut options: Vec<(Condition, f64)> = cands
+        let mut options: Vec<(Condition, Option<f64>)> = cands
             .list
             .iter()
             .take(settings.final_candidates.max(1))
-            .cloned()
+            .map(|(c, score)| (c.clone(), Some(*score)))
             .collect();
         if let Some(prev) = steps.last()
             && !options.iter().any(|(c, _)| *c == prev.condition)
         {
-            options.push((prev.condition.clone(), f64::NAN));
+            options.push((prev.condition.clone(), None));
         }
         let prev = steps.last();
         let tried: Vec<Tried> = options
@@ -923,52 +945,62 @@ pub fn plan_with_seeder(
         // by their step clearance (holding the previous condition, which needs no move,
         // among them), and the first that passes is taken, or failing all, the best of them
         // (limits first, then clearance).
-        let attempt = |i: usize| {
-            let cond = &tried[i].condition;
-            let tr = steps.last().map(|prev| full_move(prev, cond));
-            let samples = fin.run_in_lumen(cond, range, tr.as_ref().map(|t| &t.end.eq));
-            let min_clearance = samples
-                .iter()
-                .map(|s| s.clearance)
-                .fold(f64::INFINITY, f64::min);
-            let limits = tr
-                .as_ref()
-                .is_none_or(|t| t.keeps_rig_limits(&settings.transition));
-            let safe = tr.as_ref().is_none_or(|t| t.is_safe(&settings.transition));
-            (i, tr, samples, min_clearance, limits, safe)
+        let attempt = |pick: usize| {
+            let cond = &tried[pick].condition;
+            let transition = steps.last().map(|prev| full_move(prev, cond));
+            let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
+            Made {
+                pick,
+                min_clearance: samples
+                    .iter()
+                    .map(|s| s.clearance)
+                    .fold(f64::INFINITY, f64::min),
+                limits: transition
+                    .as_ref()
+                    .is_none_or(|t| t.keeps_rig_limits(&settings.transition)),
+                safe: transition
+                    .as_ref()
+                    .is_none_or(|t| t.is_safe(&settings.transition)),
+                transition,
+                samples,
+            }
         };
         // Passing: keeps the limits and its ranking. A move that still jumps or fails to
         // converge is worth trading for another candidate's safe one only within
         // `safe_move_tolerance` of the chosen candidate's ranking.
         let floor = tried[best].step - settings.safe_move_tolerance;
-        let mut made = None;
-        let mut passed = None;
+        let mut fallback: Option<Made> = None;
+        let mut passed: Option<Made> = None;
         for i in fallback_order(&tried, best) {
             if passed.is_some() && tried[i].step < floor {
                 break;
             }
             let a = attempt(i);
-            let passes = a.4 && a.3 >= tried[i].step - settings.final_tolerance;
-            let better = made
-                .as_ref()
-                .is_none_or(|m: &(usize, _, _, f64, bool, bool)| (a.4, a.3) > (m.4, m.3));
             if steps.is_empty() {
-                made = Some(a);
+                fallback = Some(a);
                 break;
             }
-            if passes && a.5 && a.3 >= floor {
-                made = Some(a);
-                passed = None;
+            let passes = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
+            if passes && a.safe && a.min_clearance >= floor {
+                passed = Some(a);
                 break;
             }
             if passes && passed.is_none() {
                 passed = Some(a);
-            } else if better {
-                made = Some(a);
+            } else if fallback
+                .as_ref()
+                .is_none_or(|m| (a.limits, a.min_clearance) > (m.limits, m.min_clearance))
+            {
+                fallback = Some(a);
             }
         }
-        let (pick, tr, samples, min_clearance, _, _) =
-            passed.or(made).expect("the chosen candidate is made");
+        let Made {
+            pick,
+            transition: tr,
+            samples,
+            min_clearance,
+            ..
+        } = passed.or(fallback).expect("the chosen candidate is made");
         let Tried {
             condition: cond,
             refined_score,
@@ -1035,7 +1067,7 @@ mod tests {
             clean,
             move_min,
             condition: Condition::none(),
-            refined_score: step,
+            refined_score: Some(step),
         }
     }
 

@@ -96,7 +96,7 @@ const BASES: [u64; 9] = [2, 3, 5, 7, 11, 13, 17, 19, 23];
 impl SampledSeeder {
     /// The `i`-th sampled condition around `anchor`, or `None` where a magnet falls out
     /// of its arm's reach or inside the lumen.
-    pub fn condition(
+    fn condition(
         &self,
         i: usize,
         ev: &Evaluator,
@@ -176,8 +176,12 @@ fn any_source(ev: &Evaluator, strategy: Strategy, em_allowed: bool) -> bool {
 /// equilibrium, the magnet gap, the electromagnet only where the whole free part is inside
 /// its sphere, and no node in a branch that does not lead to the target.
 pub fn feasible(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
-    s.is_sound()
-        && !s.off_route
+    s.is_sound() && within_limits(s, cond, em_allowed)
+}
+
+/// [`feasible`] but for convergence: for a solve stopped early on purpose.
+fn within_limits(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
+    !s.off_route
         && s.gap_margin >= 0.0
         && (cond.em == Vector2::zeros() || (em_allowed && s.inside_em))
 }
@@ -226,10 +230,10 @@ pub struct WindowSearchSettings {
 impl Default for WindowSearchSettings {
     fn default() -> Self {
         Self {
-            samples: 8000,
+            samples: 4000,
             proxy_iterations: 2,
-            followed: 150,
-            keep: 3,
+            followed: 100,
+            keep: 2,
         }
     }
 }
@@ -265,12 +269,8 @@ pub fn window_search(
     let mut ranked: Vec<(f64, Condition)> = (0..settings.samples)
         .filter_map(|i| seeder.condition(i, ev, strategy, mid, em_allowed))
         .filter_map(|c| {
-            // The limits of `feasible`, all but convergence (the proxy does not converge).
             let s = proxy.sample(&c, &c.sources(ev.rig, ev.model), mid, None);
-            let usable = s.gap_margin >= 0.0
-                && !s.off_route
-                && (c.em == Vector2::zeros() || (em_allowed && s.inside_em));
-            usable.then_some((s.clearance, c))
+            within_limits(&s, &c, em_allowed).then_some((s.clearance, c))
         })
         .collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));

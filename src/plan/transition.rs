@@ -29,8 +29,8 @@ pub struct TransitionSettings {
     /// Height above its place a magnet is lifted to when its arm has none in one of the
     /// two conditions, m.
     pub park_height: f64,
-    /// A move whose robot stays this far from the walls (and does not jump) is not split,
-    /// m: the robot's radius, so its skin does not touch.
+    /// A safe move whose robot stays this far from the walls is clean
+    /// ([`TransitionResult::is_clean`]), m: the robot's radius, so its skin does not touch.
     pub contact_clearance: f64,
     /// Whether a jumping move is tried again one source at a time.
     pub reorder: bool,
