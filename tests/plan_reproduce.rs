@@ -227,7 +227,10 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
             step.index,
             made.max_jump_mm
         );
-        let gap = again.gap_margin.is_finite().then_some(again.gap_margin * 1e3);
+        let gap = again
+            .gap_margin
+            .is_finite()
+            .then_some(again.gap_margin * 1e3);
         match (gap, made.min_gap_margin_mm) {
             (Some(a), Some(b)) => assert!(
                 (a - b).abs() <= 0.05,
