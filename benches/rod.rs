@@ -77,6 +77,7 @@ fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
             robot: &tip,
             base,
             field: &before,
+            contact: None,
         },
         &settings,
         Start::Straight,
@@ -85,6 +86,7 @@ fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
         robot: &tip,
         base,
         field: &after,
+        contact: None,
     };
     let cold = solve(&problem, &settings, Start::Straight);
     let warm = solve(&problem, &settings, Start::Warm(&prev));
@@ -94,6 +96,7 @@ fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {
         robot: &tip,
         base,
         field: &counted,
+        contact: None,
     };
     solve(&counted_problem, &settings, Start::Straight);
     let cold_evals = counted.1.swap(0, Ordering::Relaxed);
@@ -125,6 +128,7 @@ fn parts(c: &mut Criterion) {
         field: &field,
         base: BasePose::new(Point2::origin(), 0.0),
         load_scale: 1.0,
+        contact: None,
     };
     let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.01 * j as f64).collect();
     let p = Point3::new(0.01, 0.002, 0.0);

@@ -114,7 +114,7 @@ fn main() {
             trs.iter().filter(|t| f(t)).count()
         };
         eprintln!(
-            "  moves: {} of {} clean (safe and >= 0.3 mm from the walls), {} safe; {} jump over 1 mm, {} bring a magnet inside the gap, {} leave the route; worst {:.2} mm, mean {:.2} mm; {} through a waypoint, {} lifted",
+            "  moves: {} of {} clean (safe and >= 0.3 mm from the walls), {} safe; {} jump over 1 mm, {} bring a magnet inside the gap, {} leave the route; worst {:.2} mm, mean {:.2} mm; {} touch the walls, largest wall force {:.2} mN; {} through a waypoint, {} lifted",
             count(&|t| t.is_clean(ts)),
             trs.len(),
             count(&|t| t.is_safe(ts)),
@@ -126,6 +126,8 @@ fn main() {
                 .fold(f64::INFINITY, f64::min)
                 * 1e3,
             trs.iter().map(|t| t.min_clearance).sum::<f64>() * 1e3 / trs.len().max(1) as f64,
+            count(&|t| t.max_wall_force > 0.0),
+            trs.iter().map(|t| t.max_wall_force).fold(0.0, f64::max) * 1e3,
             count(&|t| t.legs.len() > 1),
             count(&|t| t.legs.iter().any(|l| l.lift > 0.0)),
         );

@@ -21,6 +21,15 @@ pub fn m_to_mm(length_m: f64) -> f64 {
     length_m / M_PER_MM
 }
 
+/// Newton per millinewton.
+pub const N_PER_MN: f64 = 1e-3;
+
+/// Newtons to millinewtons.
+#[inline]
+pub fn n_to_mn(force_n: f64) -> f64 {
+    force_n / N_PER_MN
+}
+
 /// Millitesla to tesla.
 #[inline]
 pub fn mt_to_t(field_mt: f64) -> f64 {

@@ -87,6 +87,16 @@ fn fast_wall_distance_equals_the_exact_one() {
         let p = c.point_at(s) + nalgebra::Vector2::new(-t.y, t.x) * off;
         let (fast, exact) = (ph.wall_distance(&p), ph.wall_distance_exact(&p));
         assert_eq!(fast.signum(), exact.signum(), "sign at {p:?}");
+        // The nearest wall point is the one the distance is measured to.
+        let q = ph.nearest_wall_point(&p);
+        assert!(
+            ((p - q).norm() - fast.abs()).abs() < 1e-12,
+            "nearest point at {p:?}"
+        );
+        assert!(
+            ph.wall_distance_exact(&q).abs() < 1e-9,
+            "{q:?} is not on a wall"
+        );
         if exact > 0.0 {
             max_in = max_in.max((fast - exact).abs());
             n += 1;

@@ -16,7 +16,10 @@ use magplan::plan::transition::{Leg, Mover, replay};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
 use magplan::report::{PlanFile, PlanMagnet, PlanSample};
 use magplan::rig::Rig;
-use magplan::rod::{BasePose, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{
+    BasePose, Contact, DEFAULT_CONTACT_STIFFNESS_N_PER_M2, Equilibrium, Robot, RodProblem,
+    SolverSettings, Start, solve,
+};
 use nalgebra::Point2;
 
 /// A short S-shaped 6 mm lumen in an 80 × 50 mm image (fast enough for a test).
@@ -172,21 +175,25 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     // in the exact field (the planner simulated them with its table of it).
     let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
     let settings = PlanSettings::default();
-    let ev = Evaluator::new(
-        &robot,
-        &rig,
-        &phantom,
-        settings.coarse_solver,
-        FieldModel::Exact,
-    );
+    let ev = Evaluator {
+        walls: true,
+        ..Evaluator::new(
+            &robot,
+            &rig,
+            &phantom,
+            settings.coarse_solver,
+            FieldModel::Exact,
+        )
+    };
     let mut moves = 0;
+    let mut touching = 0;
     for pair in file.steps.windows(2) {
         let (step, next) = (&pair[0], &pair[1]);
         let made = step.transition.as_ref().expect("a move between steps");
         let last = step.samples.last().unwrap();
         let from = condition(&rig, &step.magnets, step.em_field_mt);
         let sources = from.sources(&rig, FieldModel::Exact);
-        let eq = resolve(&robot, last, &last.centerline_mm, &sources);
+        let eq = resolve(&robot, last, &last.centerline_mm, &sources, &phantom);
         let pose = ev.pose(last.insertion_mm * 1e-3);
         let start = ev.measure(&from, &pose, eq);
         let legs: Vec<Leg> = made
@@ -239,9 +246,18 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
             ),
             (a, b) => assert_eq!(a, b, "move after step {}: gap margin", step.index),
         }
+        let force = again.max_wall_force * 1e3;
+        let reported = made.max_wall_force_mn.expect("a move's wall force");
+        assert!(
+            (force - reported).abs() <= 0.02 * reported.max(0.05),
+            "move after step {}: wall force {force} mN vs {reported} mN",
+            step.index
+        );
+        touching += usize::from(reported > 0.0);
         moves += 1;
     }
     assert!(moves >= 1, "no move was checked");
+    eprintln!("{moves} moves, {touching} touching the walls");
     // The summary is the steps' own numbers.
     let mean = file
         .steps
@@ -281,21 +297,40 @@ fn resolve_and_compare(
     field: &magplan::field::Sources,
     phantom: &Phantom,
 ) -> f64 {
-    resolve(robot, s, centerline_mm, field)
-        .centerline
+    let eq = resolve(robot, s, centerline_mm, field, phantom);
+    // Where the robot touches the walls, their reaction is reported and reproduced too.
+    let force_mn = walls(robot, phantom).total_reaction(&eq.centerline) * 1e3;
+    let reported = s.wall_force_mn.unwrap_or(0.0);
+    assert!(
+        (force_mn - reported).abs() <= 0.02 * reported.max(0.05),
+        "at {} mm: wall force {force_mn} mN vs {reported} mN",
+        s.insertion_mm
+    );
+    eq.centerline
         .iter()
         .map(|p| phantom.wall_distance(p))
         .fold(f64::INFINITY, f64::min)
         * 1e3
 }
 
-/// The equilibrium of the sample's free part under `field`, solved from the angles of
-/// `centerline_mm`, checked to stay on that shape (≤ 0.05 mm).
+/// The phantom's walls as the rod touches them: at the robot's radius, with the solver's
+/// default stiffness.
+fn walls<'a>(robot: &Robot, phantom: &'a Phantom) -> Contact<'a> {
+    Contact {
+        walls: phantom,
+        radius_m: robot.sections.last().unwrap().diameter_mm * 0.5e-3,
+        stiffness_n_per_m2: DEFAULT_CONTACT_STIFFNESS_N_PER_M2,
+    }
+}
+
+/// The equilibrium of the sample's free part under `field`, touching the phantom's walls,
+/// solved from the angles of `centerline_mm`, checked to stay on that shape (≤ 0.05 mm).
 fn resolve(
     robot: &Robot,
     s: &PlanSample,
     centerline_mm: &[[f64; 2]],
     field: &magplan::field::Sources,
+    phantom: &Phantom,
 ) -> Equilibrium {
     let free = robot.free_part(s.free_length_mm * 1e-3).unwrap();
     let base = BasePose::new(
@@ -317,6 +352,7 @@ fn resolve(
             robot: &free,
             base,
             field,
+            contact: Some(walls(robot, phantom)),
         },
         &SolverSettings::default(),
         Start::Angles(&unwrapped),

@@ -23,6 +23,7 @@ fn solve_uniform(robot: &Robot, phi: f64, elements: usize) -> magplan::rod::Equi
         robot,
         base: BasePose::new(Point2::new(0.01, -0.02), 0.0),
         field: &field,
+        contact: None,
     };
     solve(&problem, &settings(elements), Start::Straight)
 }
@@ -70,6 +71,7 @@ fn straight_heading_and_base_position_do_not_matter_in_a_uniform_field() {
         robot: &robot,
         base: BasePose::new(Point2::new(-0.03, 0.04), base_angle),
         field: &field,
+        contact: None,
     };
     let eq = solve(&problem, &settings(100), Start::Straight);
     let plain = solve_uniform(&robot, phi, 100);
@@ -138,6 +140,7 @@ fn antiparallel_field_buckles_above_pi_squared_over_four() {
         robot: &robot,
         base,
         field: &field,
+        contact: None,
     };
     let eq = solve(&problem, &no_escape, Start::Straight);
     assert!(eq.converged && eq.stable && eq.tip_angle_rad() == 0.0);
@@ -151,6 +154,7 @@ fn antiparallel_field_buckles_above_pi_squared_over_four() {
         robot: &robot,
         base,
         field: &field,
+        contact: None,
     };
     let straight = solve(&problem, &no_escape, Start::Straight);
     assert!(straight.converged && !straight.stable && straight.tip_angle_rad() == 0.0);

@@ -53,6 +53,7 @@ fn several_magnetised_sections_on_a_stiff_body_match_piecewise_shooting() {
         robot: &robot,
         base: BasePose::new(Point2::origin(), 0.0),
         field: &field,
+        contact: None,
     };
     let eq = solve(&problem, &fine(500), Start::Straight);
     assert!(eq.converged && eq.stable);
@@ -100,6 +101,7 @@ fn tip_problem<'a>(robot: &'a Robot, field: &'a Sum) -> RodProblem<'a> {
         robot,
         base: BasePose::new(Point2::new(0.0, 0.0), 0.0),
         field,
+        contact: None,
     }
 }
 
@@ -153,6 +155,7 @@ fn continuation_rescues_a_solve_that_fails_directly() {
         robot: &robot,
         base: BasePose::new(Point2::origin(), 0.0),
         field: &field,
+        contact: None,
     };
     let tight = SolverSettings {
         max_iterations: 6,

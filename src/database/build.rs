@@ -192,6 +192,7 @@ impl<'a> Simulator<'a> {
             robot: &self.free,
             base: BasePose::new(Point2::origin(), 0.0),
             field: sources,
+            contact: None,
         };
         match warm {
             // The sweep's own continuation: a neighbour's equilibrium. When Newton cannot

@@ -48,10 +48,17 @@ impl Seg {
     /// Squared distance from `p` (as [`seg_dist2`], to rounding).
     #[inline]
     fn dist2(&self, p: [f64; 2]) -> f64 {
+        let q = self.closest(p);
+        let (ex, ey) = (p[0] - q[0], p[1] - q[1]);
+        ex * ex + ey * ey
+    }
+
+    /// The segment's point nearest to `p`.
+    #[inline]
+    fn closest(&self, p: [f64; 2]) -> [f64; 2] {
         let (px, py) = (p[0] - self.a[0], p[1] - self.a[1]);
         let t = ((px * self.d[0] + py * self.d[1]) * self.inv_l2).clamp(0.0, 1.0);
-        let (ex, ey) = (px - t * self.d[0], py - t * self.d[1]);
-        ex * ex + ey * ey
+        [self.a[0] + t * self.d[0], self.a[1] + t * self.d[1]]
     }
 }
 
@@ -172,6 +179,20 @@ impl NearestWall {
     /// `None` outside the band the field covers.
     #[inline]
     pub fn distance_px(&self, walls: &WallSegments, p: [f64; 2]) -> Option<f64> {
+        self.nearest_segment(walls, p).map(|(_, d2)| d2.sqrt())
+    }
+
+    /// The wall point nearest to `p` (working pixel coordinates), or `None` outside the
+    /// band the field covers.
+    #[inline]
+    pub fn nearest_point_px(&self, walls: &WallSegments, p: [f64; 2]) -> Option<[f64; 2]> {
+        self.nearest_segment(walls, p)
+            .map(|(s, _)| self.geom[s as usize].closest(p))
+    }
+
+    /// The nearest wall segment to `p` and its squared distance (pixels²).
+    #[inline]
+    fn nearest_segment(&self, walls: &WallSegments, p: [f64; 2]) -> Option<(u32, f64)> {
         if !(p[0] >= 0.0 && p[1] >= 0.0) {
             return None;
         }
@@ -202,7 +223,7 @@ impl NearestWall {
         }
         // Walk on along the wall while it gets nearer (inside tight curves the nearest
         // segment of `p` can be a few steps from its neighbours' ones).
-        Some(walk_to_nearest(&self.geom, walls, p, best, bd).1.sqrt())
+        Some(walk_to_nearest(&self.geom, walls, p, best, bd))
     }
 }
 

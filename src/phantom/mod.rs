@@ -777,6 +777,23 @@ impl Phantom {
         if self.in_lumen(p) { d } else { -d }
     }
 
+    /// The nearest point of the walls to `p` (m): fast, as [`Phantom::wall_distance`]
+    /// finds it, or by the exact query against all wall segments (BVH) outside the band
+    /// near the walls that the fast one covers.
+    pub fn nearest_wall_point(&self, p: &Point2<f64>) -> Point2<f64> {
+        let q = self.frame.to_px(p);
+        match self.nearest.nearest_point_px(&self.segs, q) {
+            Some(w) => self.frame.to_m(w[0], w[1]),
+            None => {
+                let w = self
+                    .exact
+                    .project_local_point(PVec::new(p.x, p.y), false)
+                    .point;
+                Point2::new(w.x, w.y)
+            }
+        }
+    }
+
     /// The pruned skeleton, and its free ends and junctions inside the image (m). Free
     /// ends in the image are spurs: a clean vessel has none (its ends run out through the
     /// openings).

@@ -8,7 +8,8 @@ use super::insertion::{InsertionModel, Lumen, SamplePose};
 use crate::field::{FieldModel, Sources};
 use crate::rig::Rig;
 use crate::rod::{
-    BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, SolverSettings, Start, solve_discrete,
+    BasePose, Contact, DEFAULT_CONTACT_STIFFNESS_N_PER_M2, DiscreteRod, Equilibrium, Robot,
+    RodProblem, SolverSettings, Start, solve_discrete,
 };
 
 /// How far beyond the route's half-width a node inside the lumen may lie before it counts
@@ -34,6 +35,9 @@ pub struct SampleState {
     /// Whether a node inside the lumen lies off the planned route: in a branch that does
     /// not lead to the target ([`Evaluator::off_route`]).
     pub off_route: bool,
+    /// The walls' total reaction on the robot, N (0 where the walls are not modelled,
+    /// [`Evaluator::walls`]).
+    pub wall_force: f64,
 }
 
 impl SampleState {
@@ -61,6 +65,11 @@ pub struct Evaluator<'a> {
     /// Gap kept beyond the rig's minimum while searching, m (keeps magnets where the
     /// cheap dipole model the search uses is accurate; 0 for the reported pass).
     pub extra_gap: f64,
+    /// Whether the lumen's walls push back ([`Contact`], the default stiffness), as they do
+    /// on the rig: what the reported moves and samples are solved with. Without it the rod
+    /// passes through walls, which suits the optimiser (the clearance it maximises keeps
+    /// its gradient beyond contact) and costs less.
+    pub walls: bool,
 }
 
 impl std::fmt::Debug for Evaluator<'_> {
@@ -89,7 +98,17 @@ impl<'a> Evaluator<'a> {
             solver,
             model,
             extra_gap: 0.0,
+            walls: false,
         }
+    }
+
+    /// The walls' contact, when [`Evaluator::walls`] says they push back.
+    pub fn contact(&self) -> Option<Contact<'a>> {
+        self.walls.then(|| Contact {
+            walls: self.lumen,
+            radius_m: self.robot_radius(),
+            stiffness_n_per_m2: DEFAULT_CONTACT_STIFFNESS_N_PER_M2,
+        })
     }
 
     /// The clamp at depth `d` (m).
@@ -137,6 +156,7 @@ impl<'a> Evaluator<'a> {
             robot: &free,
             base: BasePose::new(pose.base, pose.heading),
             field: sources,
+            contact: self.contact(),
         };
         let eq = match start {
             Some(e) => solve_discrete(&rod, &problem, &self.solver, Start::Warm(e)),
@@ -159,7 +179,11 @@ impl<'a> Evaluator<'a> {
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
         let off_route = self.off_route(pose, &eq.centerline, &node_clearance);
+        let wall_force = self
+            .contact()
+            .map_or(0.0, |c| c.total_reaction(&eq.centerline));
         SampleState {
+            wall_force,
             pose: *pose,
             eq,
             node_clearance,
@@ -228,9 +252,9 @@ impl<'a> Evaluator<'a> {
         self.follow(cond, poses, first, false)
     }
 
-    /// [`Evaluator::run`] with the walls' say: the rod model has no contact, so where the
-    /// continued equilibrium would cross a wall (negative clearance), which the real walls
-    /// forbid, the equilibrium reached from the centred shape is taken if it lies deeper in
+    /// [`Evaluator::run`] with the walls' say: where the continued equilibrium crosses a
+    /// wall (negative clearance; without [`Evaluator::walls`] nothing stops it) or is not
+    /// sound, the equilibrium reached from the centred shape is taken if it lies deeper in
     /// the lumen.
     pub fn run_in_lumen(
         &self,

@@ -12,7 +12,7 @@ use crate::report::{
 use crate::rig::Rig;
 use crate::rod::Robot;
 use crate::shape::describe;
-use crate::units::{m_to_mm, t_to_mt};
+use crate::units::{m_to_mm, n_to_mn, t_to_mt};
 
 /// What the file says about the phantom besides the plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +109,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                         converged: s.eq.converged,
                         stable: s.eq.stable,
                         off_route: s.off_route,
+                        wall_force_mn: (s.wall_force > 0.0).then(|| n_to_mn(s.wall_force)),
                         best_possible_min_wall_distance_mm: bound.map(|b| m_to_mm(b.clearance)),
                         best_possible_witness: bound.and_then(|b| b.witness.as_ref()).map(
                             |(c, w)| PlanWitness {
@@ -134,6 +135,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                     min_wall_distance_mm: m_to_mm(t.min_clearance),
                     max_jump_mm: m_to_mm(t.max_jump),
                     min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
+                    max_wall_force_mn: Some(n_to_mn(t.max_wall_force)),
                     legs: t
                         .legs
                         .iter()

@@ -9,22 +9,38 @@
 use nalgebra::Point2;
 
 use crate::phantom::{Centerline, Phantom};
-use crate::rod::Robot;
+use crate::rod::{Robot, Walls};
 
-/// What the planner needs of a phantom: its centerline and a fast wall distance.
-pub trait Lumen: Sync {
+/// What the planner needs of a phantom: its centerline, and its walls with a fast signed
+/// wall distance (positive inside the lumen, m), which the rod may also touch.
+pub trait Lumen: Walls {
     /// The centerline from entry to target (m).
     fn centerline(&self) -> &Centerline;
-    /// Signed distance from `p` (m) to the nearest wall, m (positive inside the lumen).
-    fn wall_distance(&self, p: &Point2<f64>) -> f64;
 }
 
 impl Lumen for Phantom {
     fn centerline(&self) -> &Centerline {
         Phantom::centerline(self)
     }
+}
+
+impl Walls for Phantom {
     fn wall_distance(&self, p: &Point2<f64>) -> f64 {
         Phantom::wall_distance(self, p)
+    }
+
+    /// The distance to the nearest wall point and the direction from it: the normal is
+    /// the segment's own, not a difference quotient of the distance across the cells'
+    /// choices of segment.
+    fn contact_distance(&self, p: &Point2<f64>) -> (f64, nalgebra::Vector2<f64>) {
+        let v = p - self.nearest_wall_point(p);
+        let d = v.norm();
+        let n = if d > 0.0 {
+            v / d
+        } else {
+            nalgebra::Vector2::zeros()
+        };
+        if self.in_lumen(p) { (d, n) } else { (-d, -n) }
     }
 }
 

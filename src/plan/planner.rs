@@ -817,16 +817,22 @@ pub fn plan_with_seeder(
     // on from wherever that move leaves the robot, keep it furthest from the walls; holding
     // the previous condition is a candidate too.
     progress.stage("final pass", seg.steps.len() as u64);
-    let fin = evaluator(settings.final_solver, FieldModel::Exact, 0.0);
+    // What the plan reports is solved with the walls pushing back, as on the rig: the
+    // moves, which cross the bends' walls, and the samples that follow them.
+    fn walled(ev: Evaluator) -> Evaluator {
+        Evaluator { walls: true, ..ev }
+    }
+    let fin = walled(evaluator(settings.final_solver, FieldModel::Exact, 0.0));
+    let mover = walled(coarse);
     // Candidates are ranked at the refinement's rod, followed on like the final pass.
-    let rank_ev = evaluator(
+    let rank_ev = walled(evaluator(
         SolverSettings {
             continuation: false,
             ..settings.refine_solver
         },
         settings.refine_model,
         0.0,
-    );
+    ));
     let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
     for (iv, cands) in seg.steps.iter().zip(refined) {
         let range = &poses[iv.start..=iv.end];
@@ -853,7 +859,7 @@ pub fn plan_with_seeder(
                         // the one kept).
                         let start = prev.samples.last().expect("a step has samples");
                         let tr = simulate(
-                            &coarse,
+                            &mover,
                             &prev.condition,
                             &condition,
                             &range[0],
@@ -893,7 +899,7 @@ pub fn plan_with_seeder(
         let full_move = |prev: &PlannedStep, cond: &Condition| {
             let start = prev.samples.last().expect("a step has samples");
             let run = |ts: &TransitionSettings| {
-                simulate(&coarse, &prev.condition, cond, &range[0], start, ts)
+                simulate(&mover, &prev.condition, cond, &range[0], start, ts)
             };
             let direct = run(&settings.transition);
             if direct.is_safe(&settings.transition) {
@@ -915,7 +921,7 @@ pub fn plan_with_seeder(
             let (split, lifted) = rayon::join(
                 || {
                     split_move(
-                        &coarse,
+                        &mover,
                         &prev.condition,
                         cond,
                         &via,

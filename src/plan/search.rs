@@ -296,6 +296,7 @@ mod tests {
     use super::*;
     use crate::plan::insertion::Lumen;
     use crate::plan::test_lumen::ChannelBench;
+    use crate::rod::Walls;
 
     #[test]
     fn window_search_matches_the_exhaustive_search_it_prunes() {

@@ -4,6 +4,7 @@ use nalgebra::Point2;
 
 use super::insertion::Lumen;
 use crate::phantom::Centerline;
+use crate::rod::Walls;
 
 /// A straight 6 mm channel along x from `x0` (m), 80 mm long, sampled every 1 mm.
 pub(crate) struct Channel(Centerline);
@@ -21,6 +22,9 @@ impl Lumen for Channel {
     fn centerline(&self) -> &Centerline {
         &self.0
     }
+}
+
+impl Walls for Channel {
     fn wall_distance(&self, p: &Point2<f64>) -> f64 {
         3e-3 - p.y.abs()
     }

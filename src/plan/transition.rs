@@ -94,6 +94,9 @@ pub struct TransitionResult {
     pub min_clearance: f64,
     /// Largest movement of any robot node between increments, m.
     pub max_jump: f64,
+    /// Largest total reaction of the walls on the robot at any increment, N (0 where the
+    /// walls are not modelled, [`Evaluator::walls`]).
+    pub max_wall_force: f64,
     /// Increments simulated.
     pub increments: usize,
     /// The legs of the move, in order: one, or two through a waypoint.
@@ -345,12 +348,9 @@ fn follow(
     s: &TransitionSettings,
 ) -> TransitionResult {
     let mut prev = start.clone();
-    let mut min_clearance = start.clearance;
+    let mut seen = Watch::new(start);
     let mut jump: f64 = 0.0;
     let mut count = 0;
-    let mut sound = true;
-    let mut off_route = start.off_route;
-    let mut gap_margin = start.gap_margin;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
         let src = c.sources(ev.rig, ev.model);
@@ -366,7 +366,6 @@ fn follow(
                 let n = 1usize << b;
                 let mut p = prev.clone();
                 let mut worst: f64 = 0.0;
-                let mut lo = p.clearance;
                 for i in 1..=n {
                     let f = i as f64 / n as f64;
                     let t: Vec<f64> = w[0]
@@ -377,30 +376,24 @@ fn follow(
                     let q = solve(&t, &p);
                     count += 1;
                     worst = worst.max(max_jump(&p, &q));
-                    lo = lo.min(q.clearance);
-                    sound &= q.is_sound();
-                    off_route |= q.off_route;
-                    gap_margin = gap_margin.min(q.gap_margin);
+                    seen.see(&q);
                     p = q;
                 }
                 next = p;
                 j = worst;
-                min_clearance = min_clearance.min(lo);
                 if j <= s.max_jump {
                     break;
                 }
             }
         }
-        sound &= next.is_sound();
-        off_route |= next.off_route;
-        gap_margin = gap_margin.min(next.gap_margin);
+        seen.see(&next);
         jump = jump.max(j);
-        min_clearance = min_clearance.min(next.clearance);
         prev = next;
     }
     TransitionResult {
-        min_clearance,
+        min_clearance: seen.min_clearance,
         max_jump: jump,
+        max_wall_force: seen.max_wall_force,
         increments: count,
         legs: vec![Leg {
             to: tr.to.clone(),
@@ -408,9 +401,38 @@ fn follow(
             lift: tr.lift,
         }],
         end: prev,
-        sound,
-        off_route,
-        gap_margin,
+        sound: seen.sound,
+        off_route: seen.off_route,
+        gap_margin: seen.gap_margin,
+    }
+}
+
+/// What a move's equilibria have shown so far.
+struct Watch {
+    min_clearance: f64,
+    max_wall_force: f64,
+    sound: bool,
+    off_route: bool,
+    gap_margin: f64,
+}
+
+impl Watch {
+    fn new(start: &SampleState) -> Self {
+        Self {
+            min_clearance: start.clearance,
+            max_wall_force: start.wall_force,
+            sound: true,
+            off_route: start.off_route,
+            gap_margin: start.gap_margin,
+        }
+    }
+
+    fn see(&mut self, s: &SampleState) {
+        self.min_clearance = self.min_clearance.min(s.clearance);
+        self.max_wall_force = self.max_wall_force.max(s.wall_force);
+        self.sound &= s.is_sound();
+        self.off_route |= s.off_route;
+        self.gap_margin = self.gap_margin.min(s.gap_margin);
     }
 }
 
@@ -474,6 +496,7 @@ fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
     TransitionResult {
         min_clearance: a.min_clearance.min(b.min_clearance),
         max_jump: a.max_jump.max(b.max_jump),
+        max_wall_force: a.max_wall_force.max(b.max_wall_force),
         increments: a.increments + b.increments,
         legs: a.legs.into_iter().chain(b.legs).collect(),
         end: b.end,
@@ -645,6 +668,7 @@ mod tests {
         let base = |min_clearance: f64| TransitionResult {
             min_clearance,
             max_jump: 0.0,
+            max_wall_force: 0.0,
             increments: 1,
             legs: vec![],
             end: end.clone(),
@@ -738,5 +762,54 @@ mod tests {
         let swapped = replay(&ev, &a, &other, &pose, &start, &strict).unwrap();
         let path = |r: &TransitionResult| (r.min_clearance, r.max_jump);
         assert_ne!(path(&swapped), path(&moves[1].0));
+    }
+
+    #[test]
+    fn with_the_walls_a_move_that_would_cross_one_presses_on_it_instead() {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let rig = &bench.rig;
+        let solver = crate::rod::SolverSettings {
+            discretisation: crate::rod::Discretisation {
+                max_element_length_m: 1e-3,
+                min_elements: 4,
+            },
+            ..Default::default()
+        };
+        let free = bench.evaluator(solver, crate::field::FieldModel::Dipole);
+        let walled = Evaluator {
+            walls: true,
+            ..free
+        };
+        let pose = free.pose(0.05);
+        // A magnet 10 mm below the channel's axis near the tip pulls it down through the
+        // wall (at y = −3 mm) unless the wall pushes back.
+        let pull = Condition {
+            magnets: vec![PlacedMagnet {
+                arm: 0,
+                center: Point3::new(0.045, -0.010, 0.0),
+                angle: std::f64::consts::FRAC_PI_2,
+            }],
+            em: Vector2::zeros(),
+        };
+        let none = Condition::none();
+        let s = TransitionSettings::default();
+        let run = |ev: &Evaluator| {
+            let start = ev.sample(&none, &none.sources(rig, ev.model), &pose, None);
+            simulate(ev, &none, &pull, &pose, &start, &s)
+        };
+        let (through, pressed) = (run(&free), run(&walled));
+        assert!(
+            through.min_clearance < -0.5e-3 && through.max_wall_force == 0.0,
+            "without walls the tip must cross one: {through:?}"
+        );
+        // Touching (the centerline one radius from the wall) to within the penalty's give.
+        let r = free.robot_radius();
+        assert!(
+            pressed.min_clearance > r - 0.02e-3 && pressed.min_clearance < r,
+            "with walls: {} m",
+            pressed.min_clearance
+        );
+        assert!(pressed.max_wall_force > 0.0 && pressed.end.wall_force > 0.0);
+        assert!(pressed.sound && !pressed.is_clean(&s));
     }
 }

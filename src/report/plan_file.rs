@@ -96,6 +96,14 @@ pub struct PlanSample {
     /// written when true: the planner avoids it wherever any condition it found can).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub off_route: bool,
+    /// The walls' total reaction on the robot, where it touches them (absent: no contact,
+    /// or a file that does not say).
+    #[serde(
+        rename = "wall_force_mN",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub wall_force_mn: Option<f64>,
     /// The best minimum wall distance a global search over conditions found at this
     /// insertion depth alone (no step around it): a plan cannot beat it; absent when not
     /// computed.
@@ -134,6 +142,14 @@ pub struct PlanTransition {
     /// in files that do not say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_gap_margin_mm: Option<f64>,
+    /// Largest total reaction of the walls on the robot during the move (the robot is
+    /// simulated touching them, as on the rig); absent in files that do not say.
+    #[serde(
+        rename = "max_wall_force_mN",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_wall_force_mn: Option<f64>,
     /// How the rig makes the move: one leg, or two through a waypoint; the last leg ends
     /// at the next step's condition. Absent in files that do not say.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -290,6 +306,7 @@ pub(crate) mod tests {
             converged: true,
             stable: true,
             off_route: false,
+            wall_force_mn: Some(0.25),
             best_possible_min_wall_distance_mm: Some(2.9),
             best_possible_witness: Some(PlanWitness {
                 magnets: vec![],
@@ -328,6 +345,7 @@ pub(crate) mod tests {
                         min_wall_distance_mm: 2.5,
                         max_jump_mm: 0.12,
                         min_gap_margin_mm: Some(4.5),
+                        max_wall_force_mn: Some(1.0 / 3.0),
                         legs: vec![PlanLeg {
                             magnets: vec![],
                             em_field_mt: [0.0, 0.0, 0.0],
@@ -422,7 +440,8 @@ pub(crate) mod tests {
                 "shape_class",
                 "stable",
                 "tda_deg",
-                "tip_angle_deg"
+                "tip_angle_deg",
+                "wall_force_mN"
             ]
         );
         assert_eq!(
@@ -430,6 +449,7 @@ pub(crate) mod tests {
             [
                 "legs",
                 "max_jump_mm",
+                "max_wall_force_mN",
                 "min_gap_margin_mm",
                 "min_wall_distance_mm"
             ]

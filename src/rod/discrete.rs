@@ -26,6 +26,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Point2, Point3, Vector2};
 
 use super::Robot;
+use super::contact::{Contact, ContactTerms};
 use crate::field::FieldSource;
 
 /// The clamp at the base of the free part: position (m) and tangent heading (rad, CCW from
@@ -76,6 +77,8 @@ pub struct Loading<'a> {
     pub base: BasePose,
     /// Multiplies the magnetic energy; 1 is the physical load, smaller for continuation.
     pub load_scale: f64,
+    /// Walls the rod touches, if any (their reaction is not scaled by `load_scale`).
+    pub contact: Option<&'a Contact<'a>>,
 }
 
 /// The free part of a robot cut into elements (see the module documentation).
@@ -252,7 +255,10 @@ impl DiscreteRod {
                 mag += m.x * b.x + m.y * b.y;
             }
         }
-        self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag
+        let walls = load.contact.map_or(0.0, |c| {
+            c.energy(&self.h, &self.centerline(&load.base, theta)[1..])
+        });
+        self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag + walls
     }
 
     /// Π, ∇Π and, when `hessian_fd_step_m` is `Some(δ)`, the Hessian (∇∇(m·B) by forward
@@ -341,7 +347,26 @@ impl DiscreteRod {
             let lever = 0.5 * f[j] + f_after[j];
             grad[j] -= lam * (mpb[j] + self.h[j] * normal[j].dot(&lever));
         }
+
+        // Wall reactions at the nodes: node e + 1 (ending element e) moves with θ_k for
+        // k ≤ e, so element k carries the suffix sum of reactions from its own end on.
+        let mut contact = match load.contact {
+            Some(c) => c.terms(&self.h, &self.centerline(&load.base, theta)[1..]),
+            None => ContactTerms::default(),
+        };
+        if load.contact.is_some() {
+            energy += contact.energy;
+            for e in (0..n.saturating_sub(1)).rev() {
+                let (f_next, k_next) = (contact.force[e + 1], contact.stiffness[e + 1]);
+                contact.force[e] += f_next;
+                contact.stiffness[e] += k_next;
+            }
+            for j in 0..n {
+                grad[j] -= self.h[j] * normal[j].dot(&contact.force[j]);
+            }
+        }
         Sample {
+            contact,
             kin,
             normal,
             moment,
@@ -466,6 +491,21 @@ impl DiscreteRod {
             }
             hm[(k, k)] -= lam * self.h[k] * self.h[k] * normal[k].dot(&(w_diag * normal[k]));
         }
+        // Wall reactions (suffix sums): their turning of the lever, diagonal, and the
+        // Gauss–Newton stiffness Σ_{e ≥ max(j,k)} k_e (n_j·∇d)(n_k·∇d) h_j h_k.
+        let c = &sample.contact;
+        if !c.force.is_empty() {
+            for k in 0..n {
+                hm[(k, k)] += self.h[k] * kin.tangent[k].dot(&c.force[k]);
+                let sn = c.stiffness[k] * normal[k];
+                for j in 0..k {
+                    let v = self.h[j] * self.h[k] * normal[j].dot(&sn);
+                    hm[(j, k)] += v;
+                    hm[(k, j)] += v;
+                }
+                hm[(k, k)] += self.h[k] * self.h[k] * normal[k].dot(&sn);
+            }
+        }
         hm
     }
 }
@@ -480,6 +520,9 @@ fn curvature_of(m: &Vector2<f64>, d: &[Matrix2<f64>; 2]) -> Matrix2<f64> {
 /// Per-element data of one configuration, shared by the gradient and the Hessian.
 pub(crate) struct Sample {
     kin: Kinematics,
+    /// Suffix sums (from each element's end node on) of the wall reactions and their
+    /// stiffnesses; empty without contact.
+    contact: ContactTerms,
     normal: Vec<Vector2<f64>>,
     moment: Vec<Vector2<f64>>,
     /// In-plane block of the field gradient, ∂B_c/∂x_a for c, a ∈ {x, y}.
@@ -519,6 +562,7 @@ mod tests {
             field: &field,
             base: BasePose::new(Point2::origin(), 0.0),
             load_scale: 1.0,
+            contact: None,
         };
         let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.02 * j as f64).collect();
         let sample = rod.sample(&load, &theta);

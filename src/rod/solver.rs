@@ -16,6 +16,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Point2};
 
 use super::Robot;
+use super::contact::Contact;
 use super::discrete::{BasePose, DiscreteRod, Discretisation, Loading, Sample};
 use crate::field::FieldSource;
 
@@ -130,6 +131,8 @@ pub struct RodProblem<'a> {
     pub base: BasePose,
     /// The field sources.
     pub field: &'a dyn FieldSource,
+    /// The walls the rod touches, if any ([`Contact`]); `None` lets it pass through them.
+    pub contact: Option<Contact<'a>>,
 }
 
 /// Outcome of one Newton run at a fixed load.
@@ -153,7 +156,7 @@ struct Run {
 /// let tip = Robot::default().free_part(0.025).unwrap();
 /// let field = UniformField::everywhere(Vector3::new(0.0, 0.01, 0.0)); // 10 mT along +y
 /// let base = BasePose::new(Point2::origin(), 0.0);
-/// let problem = RodProblem { robot: &tip, base, field: &field };
+/// let problem = RodProblem { robot: &tip, base, field: &field, contact: None };
 /// let eq = solve(&problem, &SolverSettings::default(), Start::Straight);
 /// assert!(eq.converged && eq.stable);
 /// assert!(eq.tip_angle_rad() > 0.5 && eq.tip_angle_rad() < std::f64::consts::FRAC_PI_2);
@@ -176,6 +179,7 @@ pub fn solve_discrete(
         field: problem.field,
         base,
         load_scale: 1.0,
+        contact: problem.contact.as_ref(),
     };
     let mut history = Vec::new();
     let mut run = newton(rod, &load, theta0, settings, &mut history);

@@ -157,7 +157,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     file.write(&out.join("plan.json")).map_err(internal)?;
 
     println!(
-        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm"
+        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN"
     );
     for s in &file.steps {
         let mags: Vec<String> = s
@@ -170,7 +170,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
             let gap = t
                 .min_gap_margin_mm
                 .map_or("-".to_string(), |g| format!("{g:+.1}"));
-            format!("{:.2}/{:.2}/{gap}", t.min_wall_distance_mm, t.max_jump_mm)
+            let force = t
+                .max_wall_force_mn
+                .map_or("-".to_string(), |f| format!("{f:.2}"));
+            format!(
+                "{:<20}  {force}",
+                format!("{:.2}/{:.2}/{gap}", t.min_wall_distance_mm, t.max_jump_mm)
+            )
         });
         println!(
             "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {}",

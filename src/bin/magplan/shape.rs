@@ -69,6 +69,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 robot: &free,
                 base,
                 field: &sources,
+                contact: None,
             };
             let eq = solve(&problem, &SolverSettings::default(), Start::Straight);
             if !eq.converged {
