@@ -31,6 +31,17 @@ fn robot() -> Robot {
     }
 }
 
+/// The robot of [`robot`] in 1 mm elements.
+fn discretised() -> DiscreteRod {
+    DiscreteRod::new(
+        &robot(),
+        &Discretisation {
+            max_element_length_m: 1e-3,
+            min_elements: 1,
+        },
+    )
+}
+
 /// Checks the gradient against central differences of the energy (to 1e-6 of its largest
 /// entry) and returns the Hessian by central differences of the gradient.
 fn finite_differences(
@@ -67,14 +78,7 @@ fn finite_differences(
 
 #[test]
 fn gradient_and_hessian_match_finite_differences() {
-    let robot = robot();
-    let rod = DiscreteRod::new(
-        &robot,
-        &Discretisation {
-            max_element_length_m: 1e-3,
-            min_elements: 1,
-        },
-    );
+    let rod = discretised();
     let field = magnets();
     let load = Loading {
         field: &field,
@@ -134,14 +138,7 @@ impl Walls for HalfPlane {
 
 #[test]
 fn wall_contact_gradient_and_hessian_match_finite_differences() {
-    let robot = robot();
-    let rod = DiscreteRod::new(
-        &robot,
-        &Discretisation {
-            max_element_length_m: 1e-3,
-            min_elements: 1,
-        },
-    );
+    let rod = discretised();
     let field = magnets();
     let base = BasePose::new(Point2::new(-0.001, 0.002), 0.2);
     let n = rod.elements();
