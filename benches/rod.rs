@@ -10,7 +10,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 #[path = "support/cpu_time.rs"]
 mod cpu_time;
 use magplan::field::{CylinderMagnet, FieldModel, FieldSample, FieldSource, Sources, UniformField};
-use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{
+    BasePose, Contact, DEFAULT_CONTACT_STIFFNESS_N_PER_M2, Robot, RodProblem, SolverSettings,
+    Start, Walls, solve,
+};
 use nalgebra::{Point2, Point3, Vector3};
 
 /// Magnets at 15-30 mm from the tip's base, out of its reach; 5 mT from the electromagnet.
@@ -64,6 +67,67 @@ fn equilibrium(c: &mut Criterion) {
     ] {
         solve_in(c, name, model);
     }
+    pressed(c);
+}
+
+/// Solid beyond the line y = `at` (on the side the field bends the tip to).
+struct Ceiling {
+    at: f64,
+}
+
+impl Walls for Ceiling {
+    fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+        self.at - p.y
+    }
+}
+
+/// The same solves with the tip stopped by a wall halfway to where the field takes it.
+fn pressed(c: &mut Criterion) {
+    let tip = Robot::default().free_part(0.025).unwrap();
+    let settings = SolverSettings::default();
+    let base = BasePose::new(Point2::origin(), 0.0);
+    let (before, after) = (rig(0.0, FieldModel::Exact), rig(0.0002, FieldModel::Exact));
+    let problem = |field, contact| RodProblem {
+        robot: &tip,
+        base,
+        field,
+        contact,
+    };
+    let free = solve(&problem(&after, None), &settings, Start::Straight);
+    let reach = free.centerline.iter().map(|p| p.y).fold(0.0, f64::max);
+    let walls = Ceiling {
+        at: 0.5 * reach + 0.3e-3,
+    };
+    let contact = Some(Contact {
+        walls: &walls,
+        radius_m: 0.3e-3,
+        stiffness_n_per_m2: DEFAULT_CONTACT_STIFFNESS_N_PER_M2,
+    });
+    let prev = solve(&problem(&before, contact), &settings, Start::Straight);
+    let cold = solve(&problem(&after, contact), &settings, Start::Straight);
+    let warm = solve(&problem(&after, contact), &settings, Start::Warm(&prev));
+    assert!(cold.converged && cold.stable && warm.converged && warm.stable);
+    eprintln!(
+        "rod bench (cylinders, pressed on a wall at {:.2} mm, free tip reaches {:.2} mm): cold {} iterations, warm {} iterations",
+        walls.at * 1e3,
+        reach * 1e3,
+        cold.iterations,
+        warm.iterations
+    );
+    both_clocks(c, "rod/cold_25mm_tip_2cylinders_em_pressed", || {
+        solve(
+            black_box(&problem(&after, contact)),
+            &settings,
+            Start::Straight,
+        )
+    });
+    both_clocks(c, "rod/warm_25mm_tip_2cylinders_em_pressed", || {
+        solve(
+            black_box(&problem(&after, contact)),
+            &settings,
+            Start::Warm(&prev),
+        )
+    });
 }
 
 fn solve_in(c: &mut Criterion, name: &str, model: FieldModel) {

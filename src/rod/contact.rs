@@ -12,14 +12,16 @@
 //! element angles, and the penalty must enter the same exact gradient and dense Hessian as
 //! the magnetic forces (see [`super::DiscreteRod`]), which no library provides.
 //!
-//! The default stiffness (1e6 N/m²) holds a distributed push of 0.3 N/m, a magnet 5 mm
-//! away pulling the whole free part, to 0.3 µm of penetration, and a 5 mN push on one node
-//! (0.5 mm elements) to 10 µm.
+//! The default stiffness (1e5 N/m²) holds a distributed push of 0.3 N/m, a magnet 5 mm
+//! away pulling the whole free part, to 3 µm of penetration, and 0.1 mN on one node of a
+//! 0.5 mm rod (more than any wall force of the shipped plans) to 2 µm. Stiffer walls
+//! (1e6) gave the same serpentine plan and left one more of the narrowing phantom's moves
+//! unconverged (BENCHMARKS.md).
 
 use nalgebra::{Matrix2, Point2, Vector2};
 
 /// Default penalty stiffness per unit length of rod, N/m².
-pub const DEFAULT_CONTACT_STIFFNESS_N_PER_M2: f64 = 1e6;
+pub const DEFAULT_CONTACT_STIFFNESS_N_PER_M2: f64 = 1e5;
 
 /// Step of the central differences of [`Walls::wall_normal`]'s default, m.
 const NORMAL_STEP_M: f64 = 1e-6;
@@ -77,6 +79,15 @@ impl std::fmt::Debug for Contact<'_> {
     }
 }
 
+/// The nodes' wall distances at one configuration, which bound them at any other (a
+/// distance is 1-Lipschitz): a node that cannot have come within reach of a wall since is
+/// not queried. One per Newton solve saves most of the queries of its iterations.
+#[derive(Debug, Clone)]
+pub(crate) struct Screen {
+    nodes: Vec<Point2<f64>>,
+    distance: Vec<f64>,
+}
+
 /// The contact terms at one configuration, per node after the base (node e + 1 ends
 /// element e).
 #[derive(Debug, Clone, Default)]
@@ -90,6 +101,21 @@ pub(crate) struct ContactTerms {
 }
 
 impl Contact<'_> {
+    /// The screen of the nodes after the base at one configuration.
+    pub(crate) fn screen(&self, nodes: &[Point2<f64>]) -> Screen {
+        Screen {
+            nodes: nodes.to_vec(),
+            distance: nodes.iter().map(|p| self.walls.wall_distance(p)).collect(),
+        }
+    }
+
+    /// Whether node `e` at `p` may touch a wall, by the screen's bound.
+    fn may_touch(&self, screen: Option<&Screen>, e: usize, p: &Point2<f64>) -> bool {
+        screen.is_none_or(|s| {
+            s.distance[e] - (p - s.nodes[e]).norm() <= self.radius_m + CONTACT_SCREEN_M
+        })
+    }
+
     /// The penetration r − d (m) and the wall's normal at `p`, where it is positive.
     fn penetration(&self, p: &Point2<f64>) -> Option<(f64, Vector2<f64>)> {
         if self.walls.wall_distance(p) > self.radius_m + CONTACT_SCREEN_M {
@@ -111,10 +137,12 @@ impl Contact<'_> {
     }
 
     /// U alone, J, for the nodes after the base.
-    pub(crate) fn energy(&self, h: &[f64], nodes: &[Point2<f64>]) -> f64 {
+    pub(crate) fn energy(&self, h: &[f64], nodes: &[Point2<f64>], screen: Option<&Screen>) -> f64 {
         self.node_stiffness(h)
             .zip(nodes)
-            .map(|(k, p)| {
+            .enumerate()
+            .filter(|(e, (_, p))| self.may_touch(screen, *e, p))
+            .map(|(_, (k, p))| {
                 self.penetration(p)
                     .map_or(0.0, |(phi, _)| 0.5 * k * phi * phi)
             })
@@ -146,13 +174,21 @@ impl Contact<'_> {
     }
 
     /// U, the reactions and the Gauss–Newton stiffnesses for the nodes after the base.
-    pub(crate) fn terms(&self, h: &[f64], nodes: &[Point2<f64>]) -> ContactTerms {
+    pub(crate) fn terms(
+        &self,
+        h: &[f64],
+        nodes: &[Point2<f64>],
+        screen: Option<&Screen>,
+    ) -> ContactTerms {
         let mut t = ContactTerms {
             energy: 0.0,
             force: vec![Vector2::zeros(); h.len()],
             stiffness: vec![Matrix2::zeros(); h.len()],
         };
         for (e, (k, p)) in self.node_stiffness(h).zip(nodes).enumerate() {
+            if !self.may_touch(screen, e, p) {
+                continue;
+            }
             if let Some((phi, n)) = self.penetration(p) {
                 t.energy += 0.5 * k * phi * phi;
                 t.force[e] = k * phi * n;
@@ -184,12 +220,18 @@ mod tests {
         };
         let h = [1e-3, 1e-3];
         let nodes = [Point2::new(0.0, 0.2e-3), Point2::new(1e-3, 0.5e-3)];
-        let t = c.terms(&h, &nodes);
+        let t = c.terms(&h, &nodes, None);
         // Node 1 stands for 1 mm of rod (half of each element), the tip for half of one.
         assert!((t.force[0] - Vector2::new(0.0, 1e6 * 1e-3 * 0.1e-3)).norm() < 1e-12);
         assert_eq!(t.force[1], Vector2::zeros());
         assert!((t.energy - 0.5 * 1e3 * 1e-8).abs() < 1e-15);
-        assert!((c.energy(&h, &nodes) - t.energy).abs() < 1e-18);
+        assert!((c.energy(&h, &nodes, None) - t.energy).abs() < 1e-18);
+        // A screen taken elsewhere only skips nodes that cannot have reached the wall.
+        let screen = c.screen(&[Point2::new(0.0, 1e-3), Point2::new(1e-3, 3e-3)]);
+        assert_eq!(c.terms(&h, &nodes, Some(&screen)).force, t.force);
+        let far = c.screen(&[Point2::new(0.0, 5e-3), Point2::new(1e-3, 5e-3)]);
+        let moved = [Point2::new(0.0, 5e-3), Point2::new(1e-3, 0.1e-3)];
+        assert!(c.terms(&h, &moved, Some(&far)).force[1].y > 0.0);
         assert!((t.stiffness[0] - Matrix2::new(0.0, 0.0, 0.0, 1e3)).norm() < 1e-6);
     }
 

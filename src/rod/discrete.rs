@@ -26,7 +26,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Point2, Point3, Vector2};
 
 use super::Robot;
-use super::contact::{Contact, ContactTerms};
+use super::contact::{Contact, ContactTerms, Screen};
 use crate::field::FieldSource;
 
 /// The clamp at the base of the free part: position (m) and tangent heading (rad, CCW from
@@ -246,6 +246,16 @@ impl DiscreteRod {
 
     /// Π(θ), J. Needs only the field, not its gradient (used by line searches).
     pub fn energy(&self, load: &Loading, theta: &[f64]) -> f64 {
+        self.energy_screened(load, theta, None)
+    }
+
+    /// [`DiscreteRod::energy`] with the walls queried only where `screen` allows.
+    pub(crate) fn energy_screened(
+        &self,
+        load: &Loading,
+        theta: &[f64],
+        screen: Option<&Screen>,
+    ) -> f64 {
         let kin = self.kinematics(&load.base, theta);
         let mut mag = 0.0;
         for (j, (t, p)) in theta.iter().zip(&kin.midpoint).enumerate() {
@@ -256,7 +266,7 @@ impl DiscreteRod {
             }
         }
         let walls = load.contact.map_or(0.0, |c| {
-            c.energy(&self.h, &self.centerline(&load.base, theta)[1..])
+            c.energy(&self.h, &self.centerline(&load.base, theta)[1..], screen)
         });
         self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag + walls
     }
@@ -269,7 +279,7 @@ impl DiscreteRod {
         theta: &[f64],
         hessian_fd_step_m: Option<f64>,
     ) -> Evaluation {
-        let sample = self.sample(load, theta);
+        let sample = self.sample(load, theta, None);
         let hessian = match hessian_fd_step_m {
             Some(delta) => {
                 let curvature = self.curvature(load, &sample, delta, 1);
@@ -284,8 +294,9 @@ impl DiscreteRod {
         }
     }
 
-    /// Kinematics, per-element field data, Π and ∇Π at `theta`.
-    pub(crate) fn sample(&self, load: &Loading, theta: &[f64]) -> Sample {
+    /// Kinematics, per-element field data, Π and ∇Π at `theta` (the walls queried only
+    /// where `screen` allows).
+    pub(crate) fn sample(&self, load: &Loading, theta: &[f64], screen: Option<&Screen>) -> Sample {
         let n = self.elements();
         let lam = load.load_scale;
         let kin = self.kinematics(&load.base, theta);
@@ -351,7 +362,7 @@ impl DiscreteRod {
         // Wall reactions at the nodes: node e + 1 (ending element e) moves with θ_k for
         // k ≤ e, so element k carries the suffix sum of reactions from its own end on.
         let mut contact = match load.contact {
-            Some(c) => c.terms(&self.h, &self.centerline(&load.base, theta)[1..]),
+            Some(c) => c.terms(&self.h, &self.centerline(&load.base, theta)[1..], screen),
             None => ContactTerms::default(),
         };
         if load.contact.is_some() {
@@ -565,7 +576,7 @@ mod tests {
             contact: None,
         };
         let theta: Vec<f64> = (0..rod.elements()).map(|j| 0.02 * j as f64).collect();
-        let sample = rod.sample(&load, &theta);
+        let sample = rod.sample(&load, &theta, None);
         let nearest = sample
             .midpoints()
             .iter()

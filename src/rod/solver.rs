@@ -288,7 +288,13 @@ fn newton(
     let mut iterations = 0;
     let mut escapes = 0;
     let mut mu: f64 = 0.0;
-    let mut cur = rod.sample(load, &theta);
+    // The walls are queried only for nodes that may have come within reach of one since
+    // the solve began.
+    let screen = load
+        .contact
+        .map(|c| c.screen(&rod.centerline(&load.base, &theta)[1..]));
+    let screen = screen.as_ref();
+    let mut cur = rod.sample(load, &theta, screen);
     // Field curvatures and the midpoints where they were taken.
     let mut curvature: Option<CurvatureCache> = None;
     let mut hessian_at = |cur: &Sample, fresh: bool| -> DMatrix<f64> {
@@ -342,7 +348,7 @@ fn newton(
             let h = hessian_at(&cur, true);
             theta = escape_direction(rod, load, &theta, &h, &diag, settings);
             escapes += 1;
-            cur = rod.sample(load, &theta);
+            cur = rod.sample(load, &theta, screen);
             history.push(cur.energy);
             previous = None;
             continue;
@@ -389,7 +395,7 @@ fn newton(
         // When the predicted decrease is below the energy's round-off (the last steps of a
         // converging solve), a full step that lowers the residual is accepted instead.
         let full = step_to(1.0);
-        let trial = rod.sample(load, &full);
+        let trial = rod.sample(load, &full, screen);
         let noise = ENERGY_ROUND_OFF * cur.energy.abs();
         let lost_in_round_off = -slope < noise
             && trial.energy <= cur.energy + noise
@@ -401,9 +407,9 @@ fn newton(
             let mut found = None;
             for _ in 0..40 {
                 let th = step_to(t);
-                let e = rod.energy(load, &th);
+                let e = rod.energy_screened(load, &th, screen);
                 if armijo(t, e) {
-                    let sample = rod.sample(load, &th);
+                    let sample = rod.sample(load, &th, screen);
                     found = Some((th, sample, t));
                     break;
                 }
