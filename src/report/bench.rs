@@ -22,7 +22,7 @@ use crate::phantom::{Phantom, PhantomOverrides};
 use crate::plan::{Plan, PlanSettings, Progress, Strategy, plan};
 use crate::rig::Rig;
 use crate::rod::Robot;
-use crate::units::m_to_mm;
+use crate::units::{m_to_mm, n_to_mn};
 
 /// The `format` of `bench.json`.
 pub const BENCH_FORMAT: &str = "magplan.bench/1";
@@ -177,6 +177,12 @@ pub struct BenchRow {
     pub solver_failures: Option<usize>,
     /// Transitions between steps with an unconverged or unstable increment.
     pub transition_failures: Option<usize>,
+    /// Samples where the robot touches a wall (the walls push on it).
+    #[serde(default)]
+    pub touching_samples: Option<usize>,
+    /// The walls' largest total reaction on the robot, over samples and moves, mN.
+    #[serde(default, rename = "max_wall_force_mN")]
+    pub max_wall_force_mn: Option<f64>,
     /// Wall-clock planning time, s (jobs run in parallel, so they share the cores).
     pub planning_time_s: Option<f64>,
     /// Every step, in insertion order.
@@ -199,6 +205,8 @@ impl BenchRow {
             samples: None,
             solver_failures: None,
             transition_failures: None,
+            touching_samples: None,
+            max_wall_force_mn: None,
             planning_time_s: None,
             per_step: Vec::new(),
             error: Some(error),
@@ -222,6 +230,22 @@ impl BenchRow {
             .filter_map(|s| s.transition.as_ref())
             .filter(|t| !t.sound)
             .count();
+        let touching = p
+            .steps
+            .iter()
+            .flat_map(|s| &s.samples)
+            .filter(|s| s.wall_force > 0.0)
+            .count();
+        let max_force = p
+            .steps
+            .iter()
+            .flat_map(|s| {
+                s.samples
+                    .iter()
+                    .map(|x| x.wall_force)
+                    .chain(s.transition.as_ref().map(|t| t.max_wall_force))
+            })
+            .fold(0.0, f64::max);
         let per_step = p
             .steps
             .iter()
@@ -243,6 +267,8 @@ impl BenchRow {
             samples: Some(samples),
             solver_failures: Some(failures),
             transition_failures: Some(transition_failures),
+            touching_samples: Some(touching),
+            max_wall_force_mn: Some(n_to_mn(max_force)),
             planning_time_s: Some(p.planning_time_s),
             per_step,
             error: None,
@@ -296,8 +322,8 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | planning time (s) | error |\n\
-             |---|---|--:|--:|--:|--:|--:|--:|--:|---|\n",
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples | max wall force (mN) | planning time (s) | error |\n\
+             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
             |v: Option<f64>, digits: usize| v.map_or("–".into(), |x| format!("{x:.digits$}"));
@@ -314,8 +340,12 @@ impl BenchReport {
                 .unwrap_or("")
                 .replace('|', "\\|")
                 .replace('\n', " ");
+            let touching = match (r.touching_samples, r.samples) {
+                (Some(t), Some(n)) => format!("{t}/{n}"),
+                _ => "–".into(),
+            };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.phantom,
                 r.strategy,
                 r.steps.map_or("–".into(), |n| n.to_string()),
@@ -325,6 +355,8 @@ impl BenchReport {
                 r.share_of_ideal
                     .map_or("–".into(), |x| format!("{:.1}%", 100.0 * x)),
                 failures,
+                touching,
+                num(r.max_wall_force_mn, 3),
                 num(r.planning_time_s, 2),
                 error
             ));
@@ -679,6 +711,8 @@ mod tests {
             samples: Some(10),
             solver_failures: Some(1),
             transition_failures: Some(0),
+            touching_samples: Some(3),
+            max_wall_force_mn: Some(0.02),
             planning_time_s: Some(0.5),
             per_step: steps
                 .iter()
@@ -716,9 +750,9 @@ mod tests {
         let md = report().to_markdown();
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
-        assert!(
-            lines[2].starts_with("| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 0.50 |")
-        );
+        assert!(lines[2].starts_with(
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 | 0.020 | 0.50 |"
+        ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.
         let cells = |l: &str| l.matches('|').count() - l.matches("\\|").count();
