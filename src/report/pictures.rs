@@ -38,6 +38,8 @@ pub const PALETTE: [Rgb<u8>; 10] = [
 
 const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
+/// Shapes that rest on a wall.
+const CONTACT: Rgb<u8> = Rgb([220, 20, 20]);
 
 /// The map from the phantom frame (mm) to the picture's pixels: a window
 /// `[x_min, x_max] × [y_min, y_max]` drawn at `mm_per_px`.
@@ -412,12 +414,36 @@ pub fn step_picture(
             0.6 / view.mm_per_px as f32,
         );
     }
+    // Shapes that rest on a wall, over the others in the contact colour.
+    let touching: Vec<f64> = step
+        .samples
+        .iter()
+        .filter_map(|s| s.wall_force_mn)
+        .collect();
+    for s in step.samples.iter().filter(|s| s.wall_force_mn.is_some()) {
+        draw_polyline_mm(
+            &mut img,
+            &view,
+            &s.centerline_mm,
+            CONTACT,
+            0.3 / view.mm_per_px as f32,
+        );
+    }
     for m in &step.magnets {
         draw_magnet(&mut img, &view, m);
     }
     let b = step.em_field_mt;
+    let contact = if touching.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "  {} shapes on a wall (red, {:.3} mN)",
+            touching.len(),
+            touching.iter().copied().fold(0.0, f64::max)
+        )
+    };
     let title = format!(
-        "step {}  insertion {:.1}-{:.1} mm  EM ({:.1}, {:.1}) mT  min wall distance {:.2} mm",
+        "step {}  insertion {:.1}-{:.1} mm  EM ({:.1}, {:.1}) mT  min wall distance {:.2} mm{contact}",
         step.index,
         step.insertion_mm[0],
         step.insertion_mm[1],

@@ -212,6 +212,22 @@ pub fn run(args: Args) -> Result<(), Failure> {
             off.len()
         );
     }
+    // Contact, where no condition found avoids it.
+    let touching: Vec<(f64, f64)> = file
+        .steps
+        .iter()
+        .flat_map(|s| &s.samples)
+        .filter_map(|x| x.wall_force_mn.map(|f| (x.insertion_mm, f)))
+        .collect();
+    if let (Some(first), Some(last)) = (touching.first(), touching.last()) {
+        let most = touching.iter().map(|t| t.1).fold(0.0, f64::max);
+        eprintln!(
+            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {most:.3} mN; wall_force_mN in plan.json)",
+            touching.len(),
+            first.0,
+            last.0
+        );
+    }
     let tolerance_mm = settings.transition.gap_tolerance * 1e3;
     let close = file
         .steps
