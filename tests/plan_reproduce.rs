@@ -258,6 +258,11 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
     }
     assert!(moves >= 1, "no move was checked");
     eprintln!("{moves} moves, {touching} touching the walls");
+    // The wall force is checked where there is one (this plan's moves press on a wall).
+    assert!(
+        touching >= 1,
+        "no move touched a wall: the force check proves nothing"
+    );
     // The summary is the steps' own numbers.
     let mean = file
         .steps
