@@ -6,7 +6,10 @@
 //! elements) in the dipole field of the magnets (ten times cheaper than the exact
 //! cylinder), refinement a 1 mm rod in the exact field (with the dipole the refined
 //! conditions lost up to several mm of clearance when re-solved exactly), and the final
-//! pass the rod and exact field the plan is checked against (the defaults).
+//! pass the rod and exact field the plan is checked against (the defaults). Only the final
+//! pass (its moves, samples and bound) has the walls push back ([`crate::rod::Contact`]);
+//! the search and refinement let the rod pass through them, so that their clearance keeps
+//! its slope beyond contact.
 
 use std::time::Instant;
 
@@ -818,7 +821,8 @@ pub fn plan_with_seeder(
     // the previous condition is a candidate too.
     progress.stage("final pass", seg.steps.len() as u64);
     // What the plan reports is solved with the walls pushing back, as on the rig: the
-    // moves, which cross the bends' walls, and the samples that follow them.
+    // moves, which would otherwise carry the free part across the bends' walls, and the
+    // samples that follow them.
     fn walled(ev: Evaluator) -> Evaluator {
         Evaluator { walls: true, ..ev }
     }
