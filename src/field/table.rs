@@ -37,7 +37,7 @@ struct Level {
 /// The tabulated field of one magnet size (diameter and length), for a remanence of 1 T.
 ///
 /// Two levels: 0.125 mm spacing out to 24 mm from the centre (in both ρ and z), 0.5 mm out
-/// to 96 mm. Beyond them, and within [`EXACT_WITHIN`] of the magnet, the exact model is
+/// to 96 mm. Beyond them, and within 1 mm of the magnet (`EXACT_WITHIN`), the exact model is
 /// used. Interpolation error falls as the fourth power of the spacing (the tests below
 /// check that, and the table against the exact field in every direction).
 #[derive(Debug)]

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::units::{MU_0, m_to_mm, mm_to_m};
 
 /// Remanence per unit NdFeB volume fraction of an NdFeB/silicone composite, in tesla:
-/// B_r[G] = 1686.6·phi (seed 001), and 1 G = 1e-4 T.
+/// B_r = 1686.6·phi gauss (seed 001), and 1 G = 1e-4 T.
 pub const REMANENCE_PER_VOLUME_FRACTION_T: f64 = 1686.6e-4;
 
 /// How stiff a section is in bending: from Young's modulus and the circular cross-section,
@@ -28,7 +28,7 @@ pub enum Stiffness {
 pub enum Magnetization {
     /// Magnetisation M in kA/m.
     KiloAmperePerMetre(f64),
-    /// NdFeB volume fraction phi in [0, 1]; M = B_r/µ0 with B_r[G] = 1686.6·phi.
+    /// NdFeB volume fraction phi in [0, 1]; M = B_r/µ0 with B_r = 1686.6·phi gauss.
     NdfebVolumeFraction(f64),
 }
 
