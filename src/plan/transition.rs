@@ -695,17 +695,22 @@ mod tests {
         assert!(good.is_clean(&s) && !base(0.1e-3).is_clean(&s) && !jumpy.is_clean(&s));
     }
 
+    /// The default solver with elements of at most `h` (m).
+    fn solver_with_elements_of(h: f64) -> crate::rod::SolverSettings {
+        crate::rod::SolverSettings {
+            discretisation: crate::rod::Discretisation {
+                max_element_length_m: h,
+                min_elements: 4,
+            },
+            ..Default::default()
+        }
+    }
+
     #[test]
     fn replaying_the_recorded_legs_reproduces_every_kind_of_move() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let rig = &bench.rig;
-        let solver = crate::rod::SolverSettings {
-            discretisation: crate::rod::Discretisation {
-                max_element_length_m: 2e-3,
-                min_elements: 4,
-            },
-            ..Default::default()
-        };
+        let solver = solver_with_elements_of(2e-3);
         let ev = bench.evaluator(solver, crate::field::FieldModel::Dipole);
         let pose = ev.pose(0.05);
         let magnet = |arm: usize, x: f64, y: f64, angle: f64| PlacedMagnet {
@@ -768,13 +773,7 @@ mod tests {
     fn with_the_walls_a_move_that_would_cross_one_presses_on_it_instead() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let rig = &bench.rig;
-        let solver = crate::rod::SolverSettings {
-            discretisation: crate::rod::Discretisation {
-                max_element_length_m: 1e-3,
-                min_elements: 4,
-            },
-            ..Default::default()
-        };
+        let solver = solver_with_elements_of(1e-3);
         let free = bench.evaluator(solver, crate::field::FieldModel::Dipole);
         let walled = Evaluator {
             walls: true,

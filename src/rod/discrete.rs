@@ -106,6 +106,8 @@ pub struct Evaluation {
 struct Kinematics {
     tangent: Vec<Vector2<f64>>,
     midpoint: Vec<Point2<f64>>,
+    /// The nodes after the base (x_1 .. x_N), kept only when walls need them.
+    nodes: Vec<Point2<f64>>,
 }
 
 #[inline]
@@ -215,18 +217,25 @@ impl DiscreteRod {
         out
     }
 
-    fn kinematics(&self, base: &BasePose, theta: &[f64]) -> Kinematics {
+    /// Tangents and midpoints at `theta`, and the nodes after the base when `nodes`.
+    fn kinematics(&self, base: &BasePose, theta: &[f64], nodes: bool) -> Kinematics {
         let n = self.elements();
-        let mut tangent = Vec::with_capacity(n);
-        let mut midpoint = Vec::with_capacity(n);
+        let mut kin = Kinematics {
+            tangent: Vec::with_capacity(n),
+            midpoint: Vec::with_capacity(n),
+            nodes: Vec::with_capacity(if nodes { n } else { 0 }),
+        };
         let mut x = base.position;
         for (h, t) in self.h.iter().zip(theta) {
             let tv = Vector2::new(t.cos(), t.sin());
-            midpoint.push(x + 0.5 * h * tv);
+            kin.midpoint.push(x + 0.5 * h * tv);
             x += *h * tv;
-            tangent.push(tv);
+            kin.tangent.push(tv);
+            if nodes {
+                kin.nodes.push(x);
+            }
         }
-        Kinematics { tangent, midpoint }
+        kin
     }
 
     fn moment_vector(&self, j: usize, theta: f64) -> Vector2<f64> {
@@ -256,7 +265,7 @@ impl DiscreteRod {
         theta: &[f64],
         screen: Option<&Screen>,
     ) -> f64 {
-        let kin = self.kinematics(&load.base, theta);
+        let kin = self.kinematics(&load.base, theta, load.contact.is_some());
         let mut mag = 0.0;
         for (j, (t, p)) in theta.iter().zip(&kin.midpoint).enumerate() {
             if self.moment[j] != 0.0 {
@@ -265,9 +274,9 @@ impl DiscreteRod {
                 mag += m.x * b.x + m.y * b.y;
             }
         }
-        let walls = load.contact.map_or(0.0, |c| {
-            c.energy(&self.h, &self.centerline(&load.base, theta)[1..], screen)
-        });
+        let walls = load
+            .contact
+            .map_or(0.0, |c| c.energy(&self.h, &kin.nodes, screen));
         self.elastic_energy(load.base.heading_rad, theta) - load.load_scale * mag + walls
     }
 
@@ -299,7 +308,7 @@ impl DiscreteRod {
     pub(crate) fn sample(&self, load: &Loading, theta: &[f64], screen: Option<&Screen>) -> Sample {
         let n = self.elements();
         let lam = load.load_scale;
-        let kin = self.kinematics(&load.base, theta);
+        let kin = self.kinematics(&load.base, theta, load.contact.is_some());
         let mut grad = DVector::zeros(n);
 
         // Elastic part.
@@ -362,7 +371,7 @@ impl DiscreteRod {
         // Wall reactions at the nodes: node e + 1 (ending element e) moves with θ_k for
         // k ≤ e, so element k carries the suffix sum of reactions from its own end on.
         let mut contact = match load.contact {
-            Some(c) => c.terms(&self.h, &self.centerline(&load.base, theta)[1..], screen),
+            Some(c) => c.terms(&self.h, &kin.nodes, screen),
             None => ContactTerms::default(),
         };
         if load.contact.is_some() {
