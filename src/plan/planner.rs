@@ -19,7 +19,7 @@ use super::bound::{BoundSettings, DepthBound, depth_bounds, track};
 use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
-use super::refine::{RefineSettings, refine, step_score};
+use super::refine::{RefineSettings, refine, refine_from, step_score};
 use super::search::{
     SampledSeedSettings, SampledSeeder, Seeder, WindowSearchSettings, feasible, window_search,
 };
@@ -68,7 +68,8 @@ pub struct PlanSettings {
     /// How many of its best results are refined finely.
     pub fine_candidates: usize,
     /// How many of a step's candidates (best first) the final pass tries, besides holding
-    /// the previous step's condition.
+    /// the previous step's condition and that condition refined from the robot's state
+    /// (with [`PlanSettings::refine`]).
     pub final_candidates: usize,
     /// Refinement.
     pub refine: RefineSettings,
@@ -818,7 +819,8 @@ pub fn plan_with_seeder(
     // 6. The final pass: the robot's real branch through every step and transition. Each
     // step takes the candidate whose move from the step before and whose samples, followed
     // on from wherever that move leaves the robot, keep it furthest from the walls; holding
-    // the previous condition is a candidate too.
+    // the previous condition, and that condition refined from the robot's state, are
+    // candidates too.
     progress.stage("final pass", seg.steps.len() as u64);
     // What the plan reports is solved with the walls pushing back, as on the rig: the
     // moves, which would otherwise carry the free part across the bends' walls, and the
@@ -852,48 +854,67 @@ pub fn plan_with_seeder(
             options.push((prev.condition.clone(), None));
         }
         let prev = steps.last();
-        let tried: Vec<Tried> = options
-            .into_par_iter()
-            .map(|(condition, refined_score)| {
-                let (samples, transition) = match prev {
-                    None => (rank_ev.run_in_lumen(&condition, range, None), None),
-                    Some(prev) => {
-                        // The magnets move at the previous step's last depth (simulated
-                        // at the search's fidelity, for speed; previewed here, in full for
-                        // the one kept).
-                        let start = prev.samples.last().expect("a step has samples");
-                        let tr = simulate(
-                            &mover,
-                            &prev.condition,
-                            &condition,
-                            &range[0],
-                            start,
-                            &settings.transition.preview(),
-                        );
-                        let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
-                        (v, Some(tr))
-                    }
-                };
-                // A move that takes the robot into another branch is as bad as a step
-                // that does.
-                let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
-                Tried {
-                    step: if on_route {
-                        step_score(&samples, &condition, cands.allowed)
-                    } else {
-                        f64::NEG_INFINITY
-                    },
-                    clean: transition
-                        .as_ref()
-                        .is_none_or(|t| t.is_clean(&settings.transition)),
-                    move_min: transition
-                        .as_ref()
-                        .map_or(f64::INFINITY, |t| t.min_clearance),
-                    condition,
-                    refined_score,
+        // The previous condition refined over this step from the robot's state at its start
+        // (the refinement's candidates start centred): the branch the robot is really on,
+        // and a short move. Where a candidate's move leaves the robot pinned on a wall, this
+        // one can still hold it clear.
+        let continued = || {
+            let prev = prev?;
+            let start = prev.samples.last().expect("a step has samples");
+            let r = refine_from(
+                &fine_ev,
+                &prev.condition,
+                range,
+                Some(&start.eq),
+                cands.allowed,
+                &settings.refine,
+            );
+            (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
+        };
+        let made = |(condition, refined_score): (Condition, Option<f64>)| {
+            let (samples, transition) = match prev {
+                None => (rank_ev.run_in_lumen(&condition, range, None), None),
+                Some(prev) => {
+                    // The magnets move at the previous step's last depth (simulated
+                    // at the search's fidelity, for speed; previewed here, in full for
+                    // the one kept).
+                    let start = prev.samples.last().expect("a step has samples");
+                    let tr = simulate(
+                        &mover,
+                        &prev.condition,
+                        &condition,
+                        &range[0],
+                        start,
+                        &settings.transition.preview(),
+                    );
+                    let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                    (v, Some(tr))
                 }
-            })
-            .collect();
+            };
+            // A move that takes the robot into another branch is as bad as a step
+            // that does.
+            let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
+            Tried {
+                step: if on_route {
+                    step_score(&samples, &condition, cands.allowed)
+                } else {
+                    f64::NEG_INFINITY
+                },
+                clean: transition
+                    .as_ref()
+                    .is_none_or(|t| t.is_clean(&settings.transition)),
+                move_min: transition
+                    .as_ref()
+                    .map_or(f64::INFINITY, |t| t.min_clearance),
+                condition,
+                refined_score,
+            }
+        };
+        let (mut tried, continued): (Vec<Tried>, Option<Tried>) = rayon::join(
+            || options.into_par_iter().map(made).collect(),
+            || continued().map(made),
+        );
+        tried.extend(continued);
         let best = choose(&tried, settings.transition_tolerance);
         // The kept move in full (it was ranked on a preview): bisected and reordered where
         // it jumps. Where it is still not safe (it jumps, leaves the route or brings a magnet

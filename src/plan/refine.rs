@@ -10,6 +10,7 @@ use super::convex::{LinearConstraint, NormLimit, Subproblem, solve};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
 use super::search::feasible;
+use crate::rod::Equilibrium;
 
 /// Settings of [`refine`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,6 +103,19 @@ pub fn refine(
     em_allowed: bool,
     settings: &RefineSettings,
 ) -> Refined {
+    refine_from(ev, seed, poses, None, em_allowed, settings)
+}
+
+/// [`refine`] with the first sample continued from `first`, the robot's state, instead of
+/// from the centred shape: the refinement then follows the branch the robot is on.
+pub fn refine_from(
+    ev: &Evaluator,
+    seed: &Condition,
+    poses: &[SamplePose],
+    first: Option<&Equilibrium>,
+    em_allowed: bool,
+    settings: &RefineSettings,
+) -> Refined {
     let params = Parametrisation::for_condition(
         seed,
         ev.rig,
@@ -113,7 +127,7 @@ pub fn refine(
     if !params.em_free {
         cond.em = nalgebra::Vector2::zeros();
     }
-    let mut samples = ev.run(&cond, poses, None);
+    let mut samples = ev.run(&cond, poses, first);
     let mut best = step_score(&samples, &cond, em_allowed);
     let seed_min = best;
     let mut trust: Vec<f64> = scales.iter().map(|s| s.1).collect();
@@ -273,5 +287,50 @@ pub fn clamp_to_rig(ev: &Evaluator, cond: &mut Condition) {
     for m in &mut cond.magnets {
         m.angle = ev.rig.arms[m.arm].nearest_orientation(m.angle);
         m.center = ev.rig.magnet_center(Point2::new(m.center.x, m.center.y));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refining_from_the_robots_state_scores_the_branch_it_is_on() {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let solver = crate::plan::test_lumen::solver_with_elements_of(1e-3);
+        let free = bench.evaluator(solver, crate::field::FieldModel::Dipole);
+        let walled = Evaluator {
+            walls: true,
+            ..free
+        };
+        let poses = [free.pose(0.050), free.pose(0.051)];
+        // Pressed on the wall: the robot's state the refinement starts from.
+        let pull = crate::plan::test_lumen::pull_through_wall();
+        let pressed = walled.sample(
+            &pull,
+            &pull.sources(&bench.rig, free.model),
+            &poses[0],
+            None,
+        );
+        assert!(pressed.wall_force > 0.0, "the robot must start on the wall");
+        let settings = RefineSettings::default();
+        let r = refine_from(&free, &pull, &poses, Some(&pressed.eq), false, &settings);
+        // The seed, continued from the pressed state without walls, crosses the wall; the
+        // refined condition holds the robot clear of it.
+        assert!(r.seed_min_clearance < 0.0, "seed {}", r.seed_min_clearance);
+        assert!(
+            r.min_clearance > free.robot_radius(),
+            "refined {}",
+            r.min_clearance
+        );
+        // Its score is that of the samples continued from the robot's state (to the
+        // solver's tolerance: the refinement warm-starts each sample from its last iterate).
+        let again = free.run(&r.condition, &poses, Some(&pressed.eq));
+        let score = step_score(&again, &r.condition, false);
+        assert!(
+            (score - r.min_clearance).abs() < 1e-6,
+            "{score} vs {}",
+            r.min_clearance
+        );
     }
 }

@@ -54,3 +54,27 @@ impl ChannelBench {
         super::evaluate::Evaluator::new(&self.robot, &self.rig, &self.lumen, solver, model)
     }
 }
+
+/// The default solver with elements of at most `h` (m).
+pub(crate) fn solver_with_elements_of(h: f64) -> crate::rod::SolverSettings {
+    crate::rod::SolverSettings {
+        discretisation: crate::rod::Discretisation {
+            max_element_length_m: h,
+            min_elements: 4,
+        },
+        ..Default::default()
+    }
+}
+
+/// One magnet 10 mm below a [`Channel`]'s axis near the tip of a robot inserted 50 mm: it
+/// pulls the free part down through the wall (at y = −3 mm) unless the wall pushes back.
+pub(crate) fn pull_through_wall() -> super::condition::Condition {
+    super::condition::Condition {
+        magnets: vec![super::condition::PlacedMagnet {
+            arm: 0,
+            center: nalgebra::Point3::new(0.045, -0.010, 0.0),
+            angle: std::f64::consts::FRAC_PI_2,
+        }],
+        em: nalgebra::Vector2::zeros(),
+    }
+}

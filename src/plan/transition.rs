@@ -584,6 +584,7 @@ pub fn split_move(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::test_lumen::solver_with_elements_of;
     use nalgebra::Vector2;
 
     #[test]
@@ -695,17 +696,6 @@ mod tests {
         assert!(good.is_clean(&s) && !base(0.1e-3).is_clean(&s) && !jumpy.is_clean(&s));
     }
 
-    /// The default solver with elements of at most `h` (m).
-    fn solver_with_elements_of(h: f64) -> crate::rod::SolverSettings {
-        crate::rod::SolverSettings {
-            discretisation: crate::rod::Discretisation {
-                max_element_length_m: h,
-                min_elements: 4,
-            },
-            ..Default::default()
-        }
-    }
-
     #[test]
     fn replaying_the_recorded_legs_reproduces_every_kind_of_move() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
@@ -780,16 +770,7 @@ mod tests {
             ..free
         };
         let pose = free.pose(0.05);
-        // A magnet 10 mm below the channel's axis near the tip pulls it down through the
-        // wall (at y = −3 mm) unless the wall pushes back.
-        let pull = Condition {
-            magnets: vec![PlacedMagnet {
-                arm: 0,
-                center: Point3::new(0.045, -0.010, 0.0),
-                angle: std::f64::consts::FRAC_PI_2,
-            }],
-            em: Vector2::zeros(),
-        };
+        let pull = crate::plan::test_lumen::pull_through_wall();
         let none = Condition::none();
         let s = TransitionSettings::default();
         let run = |ev: &Evaluator| {
