@@ -848,19 +848,21 @@ pub fn plan_with_seeder(
             .take(settings.final_candidates.max(1))
             .map(|(c, score)| (c.clone(), Some(*score)))
             .collect();
-        if let Some(prev) = steps.last()
-            && !options.iter().any(|(c, _)| *c == prev.condition)
+        // The step before, and the robot's state at its end, where this step's move begins.
+        let prev = steps
+            .last()
+            .map(|p| (p, p.samples.last().expect("a step has samples")));
+        if let Some((p, _)) = prev
+            && !options.iter().any(|(c, _)| *c == p.condition)
         {
-            options.push((prev.condition.clone(), None));
+            options.push((p.condition.clone(), None));
         }
-        let prev = steps.last();
         // The previous condition refined over this step from the robot's state at its start
         // (the refinement's candidates start centred): the branch the robot is really on,
         // and a short move. Where a candidate's move leaves the robot pinned on a wall, this
         // one can still hold it clear.
         let continued = || {
-            let prev = prev?;
-            let start = prev.samples.last().expect("a step has samples");
+            let (prev, start) = prev?;
             let r = refine_from(
                 &fine_ev,
                 &prev.condition,
@@ -874,11 +876,10 @@ pub fn plan_with_seeder(
         let made = |(condition, refined_score): (Condition, Option<f64>)| {
             let (samples, transition) = match prev {
                 None => (rank_ev.run_in_lumen(&condition, range, None), None),
-                Some(prev) => {
+                Some((prev, start)) => {
                     // The magnets move at the previous step's last depth (simulated
                     // at the search's fidelity, for speed; previewed here, in full for
                     // the one kept).
-                    let start = prev.samples.last().expect("a step has samples");
                     let tr = simulate(
                         &mover,
                         &prev.condition,
@@ -921,8 +922,7 @@ pub fn plan_with_seeder(
         // inside the minimum gap), the best of it, the move split through a waypoint (one
         // of the pool's conditions that hold the robot best at this depth) and the move
         // lifted over the robot.
-        let full_move = |prev: &PlannedStep, cond: &Condition| {
-            let start = prev.samples.last().expect("a step has samples");
+        let full_move = |(prev, start): (&PlannedStep, &SampleState), cond: &Condition| {
             let run = |ts: &TransitionSettings| {
                 simulate(&mover, &prev.condition, cond, &range[0], start, ts)
             };
@@ -978,7 +978,7 @@ pub fn plan_with_seeder(
         // (limits first, then clearance).
         let attempt = |pick: usize| {
             let cond = &tried[pick].condition;
-            let transition = steps.last().map(|prev| full_move(prev, cond));
+            let transition = prev.map(|p| full_move(p, cond));
             let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
             Made {
                 pick,
@@ -1007,7 +1007,7 @@ pub fn plan_with_seeder(
                 break;
             }
             let a = attempt(i);
-            if steps.is_empty() {
+            if prev.is_none() {
                 fallback = Some(a);
                 break;
             }

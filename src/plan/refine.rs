@@ -297,12 +297,7 @@ mod tests {
     #[test]
     fn refining_from_the_robots_state_scores_the_branch_it_is_on() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
-        let solver = crate::plan::test_lumen::solver_with_elements_of(1e-3);
-        let free = bench.evaluator(solver, crate::field::FieldModel::Dipole);
-        let walled = Evaluator {
-            walls: true,
-            ..free
-        };
+        let (free, walled) = bench.free_and_walled(1e-3);
         let poses = [free.pose(0.050), free.pose(0.051)];
         // Pressed on the wall: the robot's state the refinement starts from.
         let pull = crate::plan::test_lumen::pull_through_wall();

@@ -53,6 +53,25 @@ impl ChannelBench {
     ) -> super::evaluate::Evaluator<'_> {
         super::evaluate::Evaluator::new(&self.robot, &self.rig, &self.lumen, solver, model)
     }
+
+    /// Dipole-field evaluators with elements of at most `h` (m): the rod passing through
+    /// the walls, and the rod the walls push back.
+    pub(crate) fn free_and_walled(
+        &self,
+        h: f64,
+    ) -> (
+        super::evaluate::Evaluator<'_>,
+        super::evaluate::Evaluator<'_>,
+    ) {
+        let free = self.evaluator(solver_with_elements_of(h), crate::field::FieldModel::Dipole);
+        (
+            free,
+            super::evaluate::Evaluator {
+                walls: true,
+                ..free
+            },
+        )
+    }
 }
 
 /// The default solver with elements of at most `h` (m).

@@ -763,12 +763,7 @@ mod tests {
     fn with_the_walls_a_move_that_would_cross_one_presses_on_it_instead() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let rig = &bench.rig;
-        let solver = solver_with_elements_of(1e-3);
-        let free = bench.evaluator(solver, crate::field::FieldModel::Dipole);
-        let walled = Evaluator {
-            walls: true,
-            ..free
-        };
+        let (free, walled) = bench.free_and_walled(1e-3);
         let pose = free.pose(0.05);
         let pull = crate::plan::test_lumen::pull_through_wall();
         let none = Condition::none();

@@ -370,21 +370,22 @@ impl DiscreteRod {
 
         // Wall reactions at the nodes: node e + 1 (ending element e) moves with θ_k for
         // k ≤ e, so element k carries the suffix sum of reactions from its own end on.
-        let mut contact = match load.contact {
-            Some(c) => c.terms(&self.h, &kin.nodes, screen),
+        let contact = match load.contact {
+            Some(c) => {
+                let mut t = c.terms(&self.h, &kin.nodes, screen);
+                energy += t.energy;
+                for e in (0..n.saturating_sub(1)).rev() {
+                    let (f_next, k_next) = (t.force[e + 1], t.stiffness[e + 1]);
+                    t.force[e] += f_next;
+                    t.stiffness[e] += k_next;
+                }
+                for j in 0..n {
+                    grad[j] -= self.h[j] * normal[j].dot(&t.force[j]);
+                }
+                t
+            }
             None => ContactTerms::default(),
         };
-        if load.contact.is_some() {
-            energy += contact.energy;
-            for e in (0..n.saturating_sub(1)).rev() {
-                let (f_next, k_next) = (contact.force[e + 1], contact.stiffness[e + 1]);
-                contact.force[e] += f_next;
-                contact.stiffness[e] += k_next;
-            }
-            for j in 0..n {
-                grad[j] -= self.h[j] * normal[j].dot(&contact.force[j]);
-            }
-        }
         Sample {
             contact,
             kin,
