@@ -873,7 +873,8 @@ pub fn plan_with_seeder(
             );
             (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
         };
-        let made = |(condition, refined_score): (Condition, Option<f64>)| {
+        // A candidate ranked: its move previewed, its samples followed on from there.
+        let preview = |(condition, refined_score): (Condition, Option<f64>)| {
             let (samples, transition) = match prev {
                 None => (rank_ev.run_in_lumen(&condition, range, None), None),
                 Some((prev, start)) => {
@@ -912,8 +913,8 @@ pub fn plan_with_seeder(
             }
         };
         let (mut tried, continued): (Vec<Tried>, Option<Tried>) = rayon::join(
-            || options.into_par_iter().map(made).collect(),
-            || continued().map(made),
+            || options.into_par_iter().map(preview).collect(),
+            || continued().map(preview),
         );
         tried.extend(continued);
         let best = choose(&tried, settings.transition_tolerance);
