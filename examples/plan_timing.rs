@@ -66,6 +66,9 @@ fn main() {
     for strategy in strategies {
         let settings = PlanSettings {
             strategy,
+            evolve: std::env::var("MAGPLAN_THOROUGH")
+                .is_ok()
+                .then(magplan::plan::evolve::EvolveSettings::default),
             ..PlanSettings::default()
         };
         let search = SampledSeeder {

@@ -79,12 +79,34 @@ fn quick(strategy: Strategy) -> PlanSettings {
 
 #[test]
 fn plan_json_alone_reproduces_shapes_and_wall_distances() {
+    reproduces(&quick(Strategy::Pm2));
+}
+
+/// The same with the evolutionary search on every step (`--thorough`), whose candidates
+/// are scored on previews of their moves.
+#[test]
+fn a_thorough_plan_reproduces_too() {
+    reproduces(&PlanSettings {
+        evolve: Some(magplan::plan::evolve::EvolveSettings {
+            population: 12,
+            generations: 25,
+            runs: 1,
+            below: f64::INFINITY,
+            ..Default::default()
+        }),
+        ..quick(Strategy::Pm2)
+    });
+}
+
+/// Plans the test phantom with `settings`, writes plan.json, and re-solves every sample,
+/// witness and move from plan.json alone.
+fn reproduces(settings: &PlanSettings) {
     let dir = tempfile::tempdir().unwrap();
     let image = write_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
     let robot = Robot::default();
     let rig = Rig::default();
-    let planned = plan(&phantom, &robot, &rig, &quick(Strategy::Pm2), &NoProgress).unwrap();
+    let planned = plan(&phantom, &robot, &rig, settings, &NoProgress).unwrap();
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let path = dir.path().join("plan.json");
     to_plan_file(&planned, &info, &robot, &rig)

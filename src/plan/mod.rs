@@ -5,6 +5,7 @@ pub mod condition;
 pub mod convex;
 pub mod database_seed;
 pub mod evaluate;
+pub mod evolve;
 pub mod export;
 pub mod insertion;
 pub mod planner;

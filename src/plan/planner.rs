@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use super::bound::{BoundSettings, DepthBound, depth_bounds, track};
 use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
+use super::evolve::{EvolveSettings, evolve};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
 use super::refine::{RefineSettings, refine, refine_from, step_score};
 use super::search::{
@@ -84,6 +85,9 @@ pub struct PlanSettings {
     pub step_window_search: WindowSearchSettings,
     /// Steps whose best pool condition holds less than this get that search, m.
     pub window_search_below: f64,
+    /// The evolutionary search over a step's conditions ([`super::evolve`]), whose best
+    /// joins the step's candidates: off by default (it takes minutes, not seconds).
+    pub evolve: Option<EvolveSettings>,
     /// Transitions.
     pub transition: TransitionSettings,
     /// Waypoints a transition may pass through when the direct move is not clean.
@@ -160,6 +164,7 @@ impl Default for PlanSettings {
             anchor_refine_half_window: 1,
             step_window_search: WindowSearchSettings::default(),
             window_search_below: 1.5e-3,
+            evolve: None,
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
             transition_tolerance: 0.15e-3,
@@ -912,11 +917,49 @@ pub fn plan_with_seeder(
                 refined_score,
             }
         };
-        let (mut tried, continued): (Vec<Tried>, Option<Tried>) = rayon::join(
+        // The evolutionary search (when on) for a step the refinement holds poorly,
+        // followed from the robot's state at the step's start: from the centred shape its
+        // optima are often branches the robot cannot reach (from where it is, it snaps
+        // towards a magnet instead). Its members are scored by this pass's own preview of
+        // the move and the step; its best joins the candidates as found and refined.
+        let evolved = || {
+            let es = settings.evolve.as_ref()?;
+            if cands.list.first().is_some_and(|c| c.1 >= es.below) {
+                return None;
+            }
+            let first = prev.map(|(_, s)| &s.eq);
+            let reached = |c: &Condition| preview((c.clone(), None)).step;
+            let found = evolve(
+                &sampler,
+                settings.strategy,
+                range,
+                cands.allowed,
+                first,
+                &reached,
+                es,
+            );
+            if found.best.score == f64::NEG_INFINITY {
+                return None;
+            }
+            let r = refine_from(
+                &fine_ev,
+                &found.best.condition,
+                range,
+                first,
+                cands.allowed,
+                &settings.refine,
+            );
+            Some([
+                (found.best.condition, Some(found.best.score)),
+                (r.condition, Some(r.min_clearance)),
+            ])
+        };
+        let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
             || options.into_par_iter().map(preview).collect(),
-            || continued().map(preview),
+            || (continued().map(preview), evolved().map(|e| e.map(preview))),
         );
         tried.extend(continued);
+        tried.extend(evolved.into_iter().flatten());
         let best = choose(&tried, settings.transition_tolerance);
         // The kept move in full (it was ranked on a preview): bisected and reordered where
         // it jumps. Where it is still not safe (it jumps, leaves the route or brings a magnet

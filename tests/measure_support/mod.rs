@@ -144,15 +144,11 @@ pub struct Scene {
     pub radius: f64,
 }
 
-struct Rng(u64);
+/// Uniform (0, 1) and Gaussian noise from the library's SplitMix64.
+struct Rng(magplan::phantom::synthetic::SplitMix);
 impl Rng {
     fn next(&mut self) -> f64 {
-        // SplitMix64 → uniform (0, 1).
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 1e-17
+        self.0.uniform()
     }
     fn gauss(&mut self) -> f64 {
         let (u, v) = (self.next(), self.next());
@@ -242,7 +238,9 @@ impl Scene {
         } else {
             img
         };
-        let mut rng = Rng(look.seed ^ u64::from(with_robot));
+        let mut rng = Rng(magplan::phantom::synthetic::SplitMix(
+            look.seed ^ u64::from(with_robot),
+        ));
         GrayImage::from_fn(self.width, self.height, |c, r| {
             let v = f64::from(img.get_pixel(c, r)[0]) + look.noise * rng.gauss();
             Luma([v.round().clamp(0.0, 255.0) as u8])

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::evolve::EvolveSettings;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
@@ -34,6 +35,10 @@ pub struct Args {
     /// Largest number of steps.
     #[arg(long, value_name = "N", default_value_t = 20)]
     max_steps: usize,
+    /// Search each weak step's conditions by differential evolution as well: clearer
+    /// plans, in minutes rather than seconds.
+    #[arg(long)]
+    thorough: bool,
     /// Image scale (overrides the sidecar).
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
@@ -93,6 +98,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let settings = PlanSettings {
         strategy: args.strategy,
         max_steps: args.max_steps,
+        evolve: args.thorough.then(EvolveSettings::default),
         ..PlanSettings::default()
     };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)

@@ -1,0 +1,432 @@
+//! The evolutionary search over one step: differential evolution over the condition space,
+//! for steps where the sampled searches find nothing that holds the robot well.
+//!
+//! A step's good conditions are rare and sit in narrow ridges of a rugged landscape (the
+//! equilibrium jumps between branches as a magnet moves), so sampling the space evenly
+//! ([`super::search`]) and refining locally ([`super::refine`]) misses most of them.
+//! Differential evolution follows the population's own spread along those ridges.
+//!
+//! Written here rather than taken from a crate because its genome mixes continuous
+//! coordinates with an arm's listed orientations (a gene read as an index), its fitness is
+//! the step's follow-on clearance with the rig's limits as −∞, and each generation's trials
+//! are solved in parallel (rayon) while the random sequence stays serial, so a plan is the
+//! same on any number of threads; the algorithm itself is a dozen lines (rand/1/bin). The
+//! sequence is the synthetic phantoms' SplitMix64, fixed on every platform and build.
+
+use nalgebra::{Point2, Vector2};
+use rayon::prelude::*;
+
+use super::condition::{Condition, PlacedMagnet, Strategy};
+use super::evaluate::Evaluator;
+use super::insertion::SamplePose;
+use super::search::{Candidate, feasible};
+use crate::phantom::synthetic::SplitMix;
+use crate::rig::{Orientations, Rig};
+use crate::rod::Equilibrium;
+
+/// Settings of [`evolve`] (lengths in m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvolveSettings {
+    /// Members of the population.
+    pub population: usize,
+    /// Largest number of generations.
+    pub generations: usize,
+    /// Stop after this many generations without the best improving by `improvement`.
+    pub stall_generations: usize,
+    /// What counts as an improvement, m.
+    pub improvement: f64,
+    /// Magnet centres range over a square of this half-width around the middle of the
+    /// centred free part at the step's middle sample, m.
+    pub half_width: f64,
+    /// Independent runs (each from its own random population).
+    pub runs: usize,
+    /// Seed of the random sequence (the search is deterministic).
+    pub seed: u64,
+    /// Only steps whose best candidate holds less than this get the search, m.
+    pub below: f64,
+}
+
+impl Default for EvolveSettings {
+    fn default() -> Self {
+        Self {
+            population: 60,
+            generations: 800,
+            stall_generations: 250,
+            improvement: 1e-6,
+            half_width: 0.035,
+            runs: 3,
+            seed: 0x6d61_6770_6c61_6e00,
+            below: 2.5e-3,
+        }
+    }
+}
+
+/// What [`evolve`] found and how the search ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evolved {
+    /// The best condition and its minimum clearance over the step, m (−∞ if no member
+    /// was feasible).
+    pub best: Candidate,
+    /// Generations run, over all runs.
+    pub generations: usize,
+    /// Conditions solved over the step.
+    pub evaluations: usize,
+    /// How many runs stopped because their best stalled (rather than at the limit).
+    pub stalled: usize,
+}
+
+/// Uniform over `0..n` from `rng`.
+fn index(rng: &mut SplitMix, n: usize) -> usize {
+    ((rng.uniform() * n as f64) as usize).min(n - 1)
+}
+
+/// One coordinate of the genome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Gene {
+    /// Magnet slot k's centre x or y, m.
+    X(usize),
+    Y(usize),
+    /// A continuous arm's angle, rad.
+    Angle(usize),
+    /// A listed arm's orientation, as an index into its list.
+    Listed(usize),
+    /// Which arm holds the one magnet (one-magnet strategy), as an index.
+    Holder,
+    /// Electromagnet field x, y, T.
+    Bx,
+    By,
+}
+
+/// The genes and their ranges for a strategy on a rig around a point.
+struct Genome<'a> {
+    rig: &'a Rig,
+    /// The arm of each magnet slot (the one-magnet strategy's is chosen by [`Gene::Holder`]).
+    arms: Vec<usize>,
+    genes: Vec<(Gene, f64, f64)>,
+}
+
+impl<'a> Genome<'a> {
+    fn new(rig: &'a Rig, strategy: Strategy, em_allowed: bool, mid: Point2<f64>, w: f64) -> Self {
+        let slots = strategy.magnets().min(rig.arms.len());
+        let arms: Vec<usize> = (0..slots).collect();
+        let mut genes = Vec::new();
+        if slots == 1 && rig.arms.len() > 1 {
+            genes.push((Gene::Holder, 0.0, 2.0));
+        }
+        for k in 0..slots {
+            genes.push((Gene::X(k), mid.x - w, mid.x + w));
+            genes.push((Gene::Y(k), mid.y - w, mid.y + w));
+            // With a holder gene the arm is chosen per member; the orientation gene is
+            // read against whichever arm it is.
+            match &rig.arms[k].orientations_deg {
+                Orientations::Continuous if slots > 1 || rig.arms.len() == 1 => {
+                    genes.push((Gene::Angle(k), -std::f64::consts::PI, std::f64::consts::PI))
+                }
+                _ => genes.push((Gene::Listed(k), 0.0, 1.0)),
+            }
+        }
+        if strategy.uses_em() && em_allowed && rig.electromagnet.max_field_mt > 0.0 {
+            let b = rig.electromagnet.max_field_mt * 1e-3;
+            genes.push((Gene::Bx, -b, b));
+            genes.push((Gene::By, -b, b));
+        }
+        Self { rig, arms, genes }
+    }
+
+    /// The condition a member stands for, or `None` where a magnet is out of its arm's
+    /// reach or inside the lumen.
+    fn decode(&self, x: &[f64], ev: &Evaluator) -> Option<Condition> {
+        let mut arms = self.arms.clone();
+        let mut em = Vector2::zeros();
+        let mut xy = vec![Point2::origin(); arms.len()];
+        let mut angle_gene = vec![0.0; arms.len()];
+        for (&(g, _, _), &v) in self.genes.iter().zip(x) {
+            match g {
+                Gene::Holder => arms[0] = (v as usize).min(1),
+                Gene::X(k) => xy[k].x = v,
+                Gene::Y(k) => xy[k].y = v,
+                Gene::Angle(k) | Gene::Listed(k) => angle_gene[k] = v,
+                Gene::Bx => em.x = v,
+                Gene::By => em.y = v,
+            }
+        }
+        let max = self.rig.electromagnet.max_field_mt * 1e-3;
+        if em.norm() > max {
+            em *= max / em.norm();
+        }
+        let mut magnets = Vec::with_capacity(arms.len());
+        for (k, &arm) in arms.iter().enumerate() {
+            let a = &self.rig.arms[arm];
+            let center = self.rig.magnet_center(xy[k]);
+            if !a.reaches(&center) || ev.lumen.wall_distance(&xy[k]) > -0.5 * a.magnet.length() {
+                return None;
+            }
+            let angle = match &a.orientations_deg {
+                Orientations::Continuous if self.genes.iter().any(|g| g.0 == Gene::Angle(k)) => {
+                    angle_gene[k]
+                }
+                Orientations::Continuous => std::f64::consts::TAU * angle_gene[k],
+                Orientations::Discrete(v) => {
+                    let j = ((angle_gene[k] * v.len() as f64) as usize).min(v.len() - 1);
+                    v[j].to_radians()
+                }
+            };
+            magnets.push(PlacedMagnet { arm, center, angle });
+        }
+        Some(Condition { magnets, em })
+    }
+}
+
+/// Differential evolution over the conditions of `strategy` for the step's samples
+/// (`poses`), each member followed over the step from `first` (the robot's state; `None`:
+/// the centred shape) and scored by its
+/// minimum clearance (as [`super::refine::step_score`]), in `settings.runs` independent
+/// runs from populations drawn uniformly over the ranges; the best member found is kept.
+///
+/// A member that holds at least what it would replace is scored again by `reached` (the
+/// step's clearance as the robot really arrives in it: after the move from the step before,
+/// with the walls; `|_| f64::INFINITY` to skip), and keeps the smaller: the instant switch
+/// from `first` alone lands on branches a gradual move cannot reach.
+///
+/// The runs are not started from the step's known candidates: those would pull the
+/// population into their own basin, and the point of this search is the others.
+pub fn evolve(
+    ev: &Evaluator,
+    strategy: Strategy,
+    poses: &[SamplePose],
+    em_allowed: bool,
+    first: Option<&Equilibrium>,
+    reached: &(dyn Fn(&Condition) -> f64 + Sync),
+    settings: &EvolveSettings,
+) -> Evolved {
+    let mut out = Evolved {
+        best: Candidate {
+            condition: Condition::none(),
+            score: f64::NEG_INFINITY,
+        },
+        generations: 0,
+        evaluations: 0,
+        stalled: 0,
+    };
+    let Some(mid) = poses.get(poses.len() / 2) else {
+        return out;
+    };
+    let centre = ev
+        .lumen
+        .centerline()
+        .point_at(mid.base_s + mid.free_length / 2.0);
+    let genome = Genome::new(ev.rig, strategy, em_allowed, centre, settings.half_width);
+    let dim = genome.genes.len();
+    let np = settings.population.max(4);
+    if dim == 0 {
+        return out;
+    }
+    // A member's minimum clearance over the step, followed along the insertion from
+    // `first`; the follow stops at the first sample that falls below `beat` (the
+    // member it would replace), since its minimum can then only lose: selection needs no
+    // more, and most trials lose within a sample or two.
+    let score = |x: &[f64], beat: f64| {
+        let Some(c) = genome.decode(x, ev) else {
+            return (f64::NEG_INFINITY, None);
+        };
+        let sources = c.sources(ev.rig, ev.model);
+        let mut min = f64::INFINITY;
+        let mut last: Option<Equilibrium> = None;
+        for pose in poses {
+            let s = ev.sample(&c, &sources, pose, last.as_ref().or(first));
+            if !feasible(&s, &c, em_allowed) {
+                return (f64::NEG_INFINITY, None);
+            }
+            min = min.min(s.clearance);
+            if min < beat {
+                return (min, None);
+            }
+            last = Some(s.eq);
+        }
+        // It would win: what it holds when really reached.
+        let r = reached(&c).min(min);
+        if r < beat || r == f64::NEG_INFINITY {
+            return (r, None);
+        }
+        (r, Some(c))
+    };
+    for run in 0..settings.runs.max(1) {
+        let mut rng = SplitMix(settings.seed.wrapping_add(run as u64));
+        let uniform = |rng: &mut SplitMix, j: usize| {
+            let (_, lo, hi) = genome.genes[j];
+            lo + rng.uniform() * (hi - lo)
+        };
+        let mut pop: Vec<Vec<f64>> = (0..np)
+            .map(|_| (0..dim).map(|j| uniform(&mut rng, j)).collect())
+            .collect();
+        let mut fit: Vec<(f64, Option<Condition>)> = pop
+            .par_iter()
+            .map(|x| score(x, f64::NEG_INFINITY))
+            .collect();
+        out.evaluations += np;
+        let best_of = |fit: &[(f64, Option<Condition>)]| {
+            fit.iter().map(|f| f.0).fold(f64::NEG_INFINITY, f64::max)
+        };
+        let mut best = best_of(&fit);
+        let mut since = 0;
+        for _ in 0..settings.generations {
+            // rand/1/bin with a dithered scale; a coordinate pushed out of its range is drawn
+            // again inside it.
+            let trials: Vec<Vec<f64>> = (0..np)
+                .map(|i| {
+                    let mut pick = |not: &[usize]| loop {
+                        let k = index(&mut rng, np);
+                        if !not.contains(&k) {
+                            break k;
+                        }
+                    };
+                    let a = pick(&[i]);
+                    let b = pick(&[i, a]);
+                    let c = pick(&[i, a, b]);
+                    let f = 0.5 + 0.3 * rng.uniform();
+                    let forced = index(&mut rng, dim);
+                    (0..dim)
+                        .map(|j| {
+                            if j == forced || rng.uniform() < 0.9 {
+                                let v = pop[a][j] + f * (pop[b][j] - pop[c][j]);
+                                let (_, lo, hi) = genome.genes[j];
+                                if (lo..=hi).contains(&v) {
+                                    v
+                                } else {
+                                    uniform(&mut rng, j)
+                                }
+                            } else {
+                                pop[i][j]
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let scored: Vec<(f64, Option<Condition>)> = trials
+                .par_iter()
+                .zip(&fit)
+                .map(|(x, f)| score(x, f.0))
+                .collect();
+            out.evaluations += np;
+            out.generations += 1;
+            for (i, (x, f)) in trials.into_iter().zip(scored).enumerate() {
+                if f.1.is_some() && f.0 >= fit[i].0 {
+                    pop[i] = x;
+                    fit[i] = f;
+                }
+            }
+            let now = best_of(&fit);
+            if now > best + settings.improvement {
+                best = now;
+                since = 0;
+            } else {
+                since += 1;
+                if since >= settings.stall_generations {
+                    out.stalled += 1;
+                    break;
+                }
+            }
+        }
+        if let Some((s, Some(c))) = fit
+            .into_iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .filter(|f| f.0 > out.best.score)
+        {
+            out.best = Candidate {
+                condition: c,
+                score: s,
+            };
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::FieldModel;
+    use crate::plan::refine::step_score;
+    use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
+    use nalgebra::Point3;
+
+    fn small() -> EvolveSettings {
+        EvolveSettings {
+            population: 16,
+            generations: 120,
+            stall_generations: 60,
+            runs: 1,
+            ..EvolveSettings::default()
+        }
+    }
+
+    #[test]
+    fn finds_a_known_optimum_and_reports_what_it_found() {
+        let bench = ChannelBench::new(-0.04);
+        let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
+        let poses: Vec<SamplePose> = (0..2).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
+        // An objective with a known answer: the distance of the one magnet from a point
+        // 12 mm beside the channel, as a (negative) clearance; the rod's own clearance (up
+        // to 3 mm) never binds below it.
+        let target = Point3::new(0.03, 0.012, 0.0);
+        let reached = |c: &Condition| -(c.magnets[0].center - target).norm();
+        let found = evolve(&ev, Strategy::Pm1, &poses, false, None, &reached, &small());
+        let m = &found.best.condition.magnets[0];
+        assert!(
+            (m.center - target).norm() < 0.3e-3,
+            "{:?} against {target:?}",
+            m.center
+        );
+        // The score is the objective at the condition returned.
+        assert!((found.best.score - reached(&found.best.condition)).abs() < 1e-15);
+        assert_eq!(found.evaluations, 16 * (found.generations + 1));
+        // Deterministic: the same settings give the same condition.
+        let again = evolve(&ev, Strategy::Pm1, &poses, false, None, &reached, &small());
+        assert_eq!(again.best, found.best);
+    }
+
+    #[test]
+    fn its_best_is_the_step_score_of_the_rod_it_follows() {
+        let bench = ChannelBench::new(-0.04);
+        let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
+        let poses: Vec<SamplePose> = (0..3).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
+        let found = evolve(
+            &ev,
+            Strategy::Pm2,
+            &poses,
+            false,
+            None,
+            &|_| f64::INFINITY,
+            &small(),
+        );
+        let c = &found.best.condition;
+        assert_eq!(c.magnets.len(), 2);
+        assert_eq!(
+            found.best.score,
+            step_score(&ev.run(c, &poses, None), c, false)
+        );
+        // In a straight channel the straight rod is best (3 mm); the magnets' best placing
+        // must come close to leaving it so.
+        assert!(found.best.score > 2.9e-3, "{}", found.best.score);
+    }
+
+    #[test]
+    fn nothing_reachable_is_reported_as_nothing_found() {
+        let bench = ChannelBench::new(-0.04);
+        let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
+        let poses = vec![ev.pose(0.05)];
+        let found = evolve(
+            &ev,
+            Strategy::Pm1,
+            &poses,
+            false,
+            None,
+            &|_| f64::NEG_INFINITY,
+            &EvolveSettings {
+                generations: 5,
+                ..small()
+            },
+        );
+        assert_eq!(found.best.score, f64::NEG_INFINITY);
+        assert_eq!(found.best.condition, Condition::none());
+    }
+}
