@@ -179,9 +179,9 @@ impl<'a> Genome<'a> {
 
 /// Differential evolution over the conditions of `strategy` for the step's samples
 /// (`poses`), each member followed over the step from `first` (the robot's state; `None`:
-/// the centred shape) and scored by its
-/// minimum clearance (as [`super::refine::step_score`]), in `settings.runs` independent
-/// runs from populations drawn uniformly over the ranges; the best member found is kept.
+/// the centred shape) and scored by its minimum clearance (as
+/// [`super::refine::step_score`]), in `settings.runs` independent runs from populations
+/// drawn uniformly over the ranges; the best member found is kept.
 ///
 /// A member that holds at least what it would replace is scored again by `reached` (the
 /// step's clearance as the robot really arrives in it: after the move from the step before,
