@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use super::condition::{Condition, PlacedMagnet, Strategy};
 use super::evaluate::Evaluator;
 use super::insertion::SamplePose;
-use super::search::{Candidate, feasible};
+use super::search::{Candidate, feasible, listed_angle, placeable};
 use crate::phantom::synthetic::SplitMix;
 use crate::rig::{Orientations, Rig};
 use crate::rod::Equilibrium;
@@ -158,7 +158,7 @@ impl<'a> Genome<'a> {
         for (k, &arm) in arms.iter().enumerate() {
             let a = &self.rig.arms[arm];
             let center = self.rig.magnet_center(xy[k]);
-            if !a.reaches(&center) || ev.lumen.wall_distance(&xy[k]) > -0.5 * a.magnet.length() {
+            if !placeable(ev, a, &center) {
                 return None;
             }
             let angle = match &a.orientations_deg {
@@ -166,10 +166,7 @@ impl<'a> Genome<'a> {
                     angle_gene[k]
                 }
                 Orientations::Continuous => std::f64::consts::TAU * angle_gene[k],
-                Orientations::Discrete(v) => {
-                    let j = ((angle_gene[k] * v.len() as f64) as usize).min(v.len() - 1);
-                    v[j].to_radians()
-                }
+                Orientations::Discrete(v) => listed_angle(angle_gene[k], v),
             };
             magnets.push(PlacedMagnet { arm, center, angle });
         }

@@ -6,13 +6,13 @@
 //! conditions ([`super::database_seed`]) adds to [`SampledSeeder`] without touching the
 //! planner.
 
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Point2, Point3, Vector2};
 
 use super::condition::{Condition, PlacedMagnet, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
 use super::refine::step_score;
-use crate::rig::Orientations;
+use crate::rig::{Arm, Orientations};
 
 /// Where a candidate came from, scored at the anchor sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,6 +93,19 @@ fn halton(mut i: u64, b: u64) -> f64 {
 /// The first primes, one Halton base per sampled coordinate.
 const BASES: [u64; 9] = [2, 3, 5, 7, 11, 13, 17, 19, 23];
 
+/// Whether arm `a` may hold its magnet at `center` in a search: within the arm's reach,
+/// and outside the lumen by at least half the magnet's length.
+pub(crate) fn placeable(ev: &Evaluator, a: &Arm, center: &Point3<f64>) -> bool {
+    a.reaches(center) && ev.lumen.wall_distance(&center.xy()) <= -0.5 * a.magnet.length()
+}
+
+/// The listed angle (rad) that a coordinate `u` in [0, 1) picks from `listed_deg`, each
+/// taking an equal share of the interval.
+pub(crate) fn listed_angle(u: f64, listed_deg: &[f64]) -> f64 {
+    let j = ((u * listed_deg.len() as f64) as usize).min(listed_deg.len() - 1);
+    listed_deg[j].to_radians()
+}
+
 impl SampledSeeder {
     /// The `i`-th sampled condition around `anchor`, or `None` where a magnet falls out
     /// of its arm's reach or inside the lumen.
@@ -129,16 +142,11 @@ impl SampledSeeder {
             let center =
                 rig.magnet_center(Point2::new(mid.x + r * phi.cos(), mid.y + r * phi.sin()));
             let a = &rig.arms[arm];
-            if !a.reaches(&center)
-                || ev.lumen.wall_distance(&center.xy()) > -0.5 * a.magnet.length()
-            {
+            if !placeable(ev, a, &center) {
                 return None;
             }
             let angle = match &a.orientations_deg {
-                Orientations::Discrete(v) => {
-                    let j = ((ua * v.len() as f64) as usize).min(v.len() - 1);
-                    v[j].to_radians()
-                }
+                Orientations::Discrete(v) => listed_angle(ua, v),
                 Orientations::Continuous => anchor.heading + std::f64::consts::TAU * ua,
             };
             magnets.push(PlacedMagnet { arm, center, angle });
