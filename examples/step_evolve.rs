@@ -50,15 +50,7 @@ fn main() {
         ..EvolveSettings::default()
     };
     let t = std::time::Instant::now();
-    let found = evolve(
-        &search,
-        Strategy::Hybrid,
-        &poses,
-        false,
-        None,
-        &|_| f64::INFINITY,
-        &es,
-    );
+    let found = evolve(&search, Strategy::Hybrid, &poses, false, None, &es);
     let search_s = t.elapsed().as_secs_f64();
     let refined = refine(
         &fine,

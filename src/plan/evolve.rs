@@ -44,6 +44,8 @@ pub struct EvolveSettings {
     pub seed: u64,
     /// Only steps whose best candidate holds less than this get the search, m.
     pub below: f64,
+    /// How many of each run's best distinct members are returned in [`Evolved::found`].
+    pub keep: usize,
 }
 
 impl Default for EvolveSettings {
@@ -57,6 +59,7 @@ impl Default for EvolveSettings {
             runs: 3,
             seed: 0x6d61_6770_6c61_6e00,
             below: 2.5e-3,
+            keep: 8,
         }
     }
 }
@@ -67,6 +70,9 @@ pub struct Evolved {
     /// The best condition and its minimum clearance over the step, m (−∞ if no member
     /// was feasible).
     pub best: Candidate,
+    /// Each run's best distinct members (at most [`EvolveSettings::keep`] a run), best
+    /// first: `best` heads them.
+    pub found: Vec<Candidate>,
     /// Generations run, over all runs.
     pub generations: usize,
     /// Conditions solved over the step.
@@ -178,12 +184,13 @@ impl<'a> Genome<'a> {
 /// (`poses`), each member followed over the step from `first` (the robot's state; `None`:
 /// the centred shape) and scored by its minimum clearance (as
 /// [`super::refine::step_score`]), in `settings.runs` independent runs from populations
-/// drawn uniformly over the ranges; the best member found is kept.
+/// drawn uniformly over the ranges; each run's best distinct members are kept
+/// ([`Evolved::found`]).
 ///
-/// A member that holds at least what it would replace is scored again by `reached` (the
-/// step's clearance as the robot really arrives in it: after the move from the step before,
-/// with the walls; `|_| f64::INFINITY` to skip), and keeps the smaller: the instant switch
-/// from `first` alone lands on branches a gradual move cannot reach.
+/// A member is switched on at once from `first`, without walls: a gradual move of the
+/// magnets may not reach its branch, so a caller ranks what it keeps on the move
+/// (the planner previews each on two routes, [`super::transition`]). Several are kept
+/// because the best switched-on branch is often not the best reached one.
 ///
 /// The runs are not started from the step's known candidates: those would pull the
 /// population into their own basin, and the point of this search is the others.
@@ -193,7 +200,6 @@ pub fn evolve(
     poses: &[SamplePose],
     em_allowed: bool,
     first: Option<&Equilibrium>,
-    reached: &(dyn Fn(&Condition) -> f64 + Sync),
     settings: &EvolveSettings,
 ) -> Evolved {
     let mut out = Evolved {
@@ -201,6 +207,7 @@ pub fn evolve(
             condition: Condition::none(),
             score: f64::NEG_INFINITY,
         },
+        found: Vec::new(),
         generations: 0,
         evaluations: 0,
         stalled: 0,
@@ -240,12 +247,7 @@ pub fn evolve(
             }
             last = Some(s.eq);
         }
-        // It would win: what it holds when really reached.
-        let r = reached(&c).min(min);
-        if r < beat || r == f64::NEG_INFINITY {
-            return (r, None);
-        }
-        (r, Some(c))
+        (min, Some(c))
     };
     for run in 0..settings.runs.max(1) {
         let mut rng = SplitMix(settings.seed.wrapping_add(run as u64));
@@ -324,16 +326,20 @@ pub fn evolve(
                 }
             }
         }
-        if let Some((s, Some(c))) = fit
+        // This run's best distinct members: runs end in different basins, and within one
+        // the population crowds round its best.
+        let mut mine: Vec<Candidate> = fit
             .into_iter()
-            .max_by(|a, b| a.0.total_cmp(&b.0))
-            .filter(|f| f.0 > out.best.score)
-        {
-            out.best = Candidate {
-                condition: c,
-                score: s,
-            };
-        }
+            .filter_map(|(score, c)| c.map(|condition| Candidate { condition, score }))
+            .collect();
+        mine.sort_by(|a, b| b.score.total_cmp(&a.score));
+        mine.dedup_by(|a, b| a.condition == b.condition);
+        mine.truncate(settings.keep);
+        out.found.extend(mine);
+    }
+    out.found.sort_by(|a, b| b.score.total_cmp(&a.score));
+    if let Some(b) = out.found.first() {
+        out.best = b.clone();
     }
     out
 }
@@ -344,7 +350,6 @@ mod tests {
     use crate::field::FieldModel;
     use crate::plan::refine::step_score;
     use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
-    use nalgebra::Point3;
 
     fn small() -> EvolveSettings {
         EvolveSettings {
@@ -357,44 +362,11 @@ mod tests {
     }
 
     #[test]
-    fn finds_a_known_optimum_and_reports_what_it_found() {
-        let bench = ChannelBench::new(-0.04);
-        let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
-        let poses: Vec<SamplePose> = (0..2).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
-        // An objective with a known answer: the distance of the one magnet from a point
-        // 12 mm beside the channel, as a (negative) clearance; the rod's own clearance (up
-        // to 3 mm) never binds below it.
-        let target = Point3::new(0.03, 0.012, 0.0);
-        let reached = |c: &Condition| -(c.magnets[0].center - target).norm();
-        let found = evolve(&ev, Strategy::Pm1, &poses, false, None, &reached, &small());
-        let m = &found.best.condition.magnets[0];
-        assert!(
-            (m.center - target).norm() < 0.3e-3,
-            "{:?} against {target:?}",
-            m.center
-        );
-        // The score is the objective at the condition returned.
-        assert!((found.best.score - reached(&found.best.condition)).abs() < 1e-15);
-        assert_eq!(found.evaluations, 16 * (found.generations + 1));
-        // Deterministic: the same settings give the same condition.
-        let again = evolve(&ev, Strategy::Pm1, &poses, false, None, &reached, &small());
-        assert_eq!(again.best, found.best);
-    }
-
-    #[test]
     fn its_best_is_the_step_score_of_the_rod_it_follows() {
         let bench = ChannelBench::new(-0.04);
         let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
         let poses: Vec<SamplePose> = (0..3).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
-        let found = evolve(
-            &ev,
-            Strategy::Pm2,
-            &poses,
-            false,
-            None,
-            &|_| f64::INFINITY,
-            &small(),
-        );
+        let found = evolve(&ev, Strategy::Pm2, &poses, false, None, &small());
         let c = &found.best.condition;
         assert_eq!(c.magnets.len(), 2);
         assert_eq!(
@@ -404,26 +376,62 @@ mod tests {
         // In a straight channel the straight rod is best (3 mm); the magnets' best placing
         // must come close to leaving it so.
         assert!(found.best.score > 2.9e-3, "{}", found.best.score);
+        // The initial population and one trial per member each generation.
+        assert_eq!(found.evaluations, 16 * (found.generations + 1));
+        // Deterministic: the same settings give the same members.
+        let again = evolve(&ev, Strategy::Pm2, &poses, false, None, &small());
+        assert_eq!(again.found, found.found);
     }
 
     #[test]
-    fn nothing_reachable_is_reported_as_nothing_found() {
+    fn it_keeps_each_runs_best_distinct_members_best_first() {
+        let bench = ChannelBench::new(-0.04);
+        let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
+        let poses: Vec<SamplePose> = (0..2).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
+        let settings = EvolveSettings {
+            runs: 2,
+            keep: 3,
+            generations: 20,
+            ..small()
+        };
+        let found = evolve(&ev, Strategy::Pm1, &poses, false, None, &settings);
+        assert!(
+            found.found.len() > 3 && found.found.len() <= 6,
+            "{}",
+            found.found.len()
+        );
+        assert_eq!(found.found[0], found.best);
+        for w in found.found.windows(2) {
+            assert!(w[0].score >= w[1].score);
+        }
+        for (i, a) in found.found.iter().enumerate() {
+            // Each is scored as the step it stands for, and none is listed twice.
+            let c = &a.condition;
+            assert_eq!(a.score, step_score(&ev.run(c, &poses, None), c, false));
+            assert!(found.found[i + 1..].iter().all(|b| b.condition != *c));
+        }
+    }
+
+    #[test]
+    fn nowhere_to_place_a_magnet_is_reported_as_nothing_found() {
         let bench = ChannelBench::new(-0.04);
         let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
         let poses = vec![ev.pose(0.05)];
+        // A square of no width around the free part: every magnet would sit over the lumen.
         let found = evolve(
             &ev,
             Strategy::Pm1,
             &poses,
             false,
             None,
-            &|_| f64::NEG_INFINITY,
             &EvolveSettings {
+                half_width: 0.0,
                 generations: 5,
                 ..small()
             },
         );
         assert_eq!(found.best.score, f64::NEG_INFINITY);
         assert_eq!(found.best.condition, Condition::none());
+        assert!(found.found.is_empty());
     }
 }

@@ -85,8 +85,10 @@ pub struct PlanSettings {
     pub step_window_search: WindowSearchSettings,
     /// Steps whose best pool condition holds less than this get that search, m.
     pub window_search_below: f64,
-    /// The evolutionary search over a step's conditions ([`super::evolve`]), whose best
-    /// joins the step's candidates: off by default (it takes minutes, not seconds).
+    /// The evolutionary search over a step's conditions ([`super::evolve`]), whose kept
+    /// members join the step's candidates, and with it every candidate's move ranked both
+    /// straight in and lifted: off by default (about 2 minutes on the serpentine, not
+    /// seconds).
     pub evolve: Option<EvolveSettings>,
     /// Transitions.
     pub transition: TransitionSettings,
@@ -445,6 +447,8 @@ struct Tried {
     move_min: f64,
     condition: Condition,
     refined_score: Option<f64>,
+    /// Whether the move into it is ranked, and made first, lifted over the robot.
+    lifted: bool,
 }
 
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
@@ -879,7 +883,7 @@ pub fn plan_with_seeder(
             (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
         };
         // A candidate ranked: its move previewed, its samples followed on from there.
-        let preview = |(condition, refined_score): (Condition, Option<f64>)| {
+        let preview_by = |(condition, refined_score): (Condition, Option<f64>), lifted: bool| {
             let (samples, transition) = match prev {
                 None => (rank_ev.run_in_lumen(&condition, range, None), None),
                 Some((prev, start)) => {
@@ -892,7 +896,11 @@ pub fn plan_with_seeder(
                         &condition,
                         &range[0],
                         start,
-                        &settings.transition.preview(),
+                        &if lifted {
+                            settings.transition.lifted().preview()
+                        } else {
+                            settings.transition.preview()
+                        },
                     );
                     let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
                     (v, Some(tr))
@@ -915,103 +923,127 @@ pub fn plan_with_seeder(
                     .map_or(f64::INFINITY, |t| t.min_clearance),
                 condition,
                 refined_score,
+                lifted,
             }
         };
+        let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
         // The evolutionary search (when on) for a step the refinement holds poorly,
         // followed from the robot's state at the step's start: from the centred shape its
         // optima are often branches the robot cannot reach (from where it is, it snaps
-        // towards a magnet instead). Its members are scored by this pass's own preview of
-        // the move and the step; its best joins the candidates as found and refined.
-        let evolved = || {
+        // towards a magnet instead). Even switched on at once from there, the best often
+        // cannot be reached by moving the magnets, so each run's best few join the
+        // candidates, each ranked on its move straight in and lifted over the robot, and
+        // the best of those refined from the robot's state as well.
+        let evolved = || -> Option<Vec<Tried>> {
             let es = settings.evolve.as_ref()?;
             if cands.list.first().is_some_and(|c| c.1 >= es.below) {
                 return None;
             }
             let first = prev.map(|(_, s)| &s.eq);
-            let reached = |c: &Condition| preview((c.clone(), None)).step;
-            let found = evolve(
-                &sampler,
-                settings.strategy,
-                range,
-                cands.allowed,
-                first,
-                &reached,
-                es,
-            );
-            if found.best.score == f64::NEG_INFINITY {
+            let found = evolve(&sampler, settings.strategy, range, cands.allowed, first, es);
+            let mut ranked: Vec<Tried> = found
+                .found
+                .par_iter()
+                .flat_map_iter(|c| {
+                    [false, true]
+                        .map(|lifted| preview_by((c.condition.clone(), Some(c.score)), lifted))
+                })
+                .collect();
+            let top =
+                (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
+            if ranked[top].step == f64::NEG_INFINITY {
                 return None;
             }
             let r = refine_from(
                 &fine_ev,
-                &found.best.condition,
+                &ranked[top].condition,
                 range,
                 first,
                 cands.allowed,
                 &settings.refine,
             );
-            Some([
-                (found.best.condition, Some(found.best.score)),
-                (r.condition, Some(r.min_clearance)),
-            ])
+            let lifted = ranked[top].lifted;
+            ranked.push(preview_by((r.condition, Some(r.min_clearance)), lifted));
+            Some(ranked)
         };
         let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
-            || options.into_par_iter().map(preview).collect(),
-            || (continued().map(preview), evolved().map(|e| e.map(preview))),
+            || {
+                // With the evolution on, every candidate is ranked on both routes: straight
+                // in and lifted over the robot (by default only the straight move, for
+                // speed; the lifted one is made where that is not safe).
+                let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
+                    &[false, true]
+                } else {
+                    &[false]
+                };
+                options
+                    .into_par_iter()
+                    .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
+                    .collect()
+            },
+            || (continued().map(preview), evolved()),
         );
         tried.extend(continued);
         tried.extend(evolved.into_iter().flatten());
         let best = choose(&tried, settings.transition_tolerance);
-        // The kept move in full (it was ranked on a preview): bisected and reordered where
-        // it jumps. Where it is still not safe (it jumps, leaves the route or brings a magnet
-        // inside the minimum gap), the best of it, the move split through a waypoint (one
-        // of the pool's conditions that hold the robot best at this depth) and the move
-        // lifted over the robot.
-        let full_move = |(prev, start): (&PlannedStep, &SampleState), cond: &Condition| {
-            let run = |ts: &TransitionSettings| {
-                simulate(&mover, &prev.condition, cond, &range[0], start, ts)
+        // The kept move in full on the route it was ranked on (straight, or lifted over the
+        // robot): bisected and reordered where it jumps. Where it is still not safe (it
+        // jumps, leaves the route or brings a magnet inside the minimum gap), the best of
+        // it, the move split through a waypoint (one of the pool's conditions that hold the
+        // robot best at this depth) and the move on the other route.
+        let full_move =
+            |(prev, start): (&PlannedStep, &SampleState), cond: &Condition, lifted: bool| {
+                let run = |ts: &TransitionSettings| {
+                    simulate(&mover, &prev.condition, cond, &range[0], start, ts)
+                };
+                let (straight, over) = (settings.transition, settings.transition.lifted());
+                let (first, other) = if lifted {
+                    (over, straight)
+                } else {
+                    (straight, over)
+                };
+                let ranked = run(&first);
+                if ranked.is_safe(&settings.transition) {
+                    return ranked;
+                }
+                let k = iv.start;
+                let mut via: Vec<(f64, usize)> = rows
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                    .map(|(ci, row)| (row[k], ci))
+                    .collect();
+                via.sort_by(|a, b| b.0.total_cmp(&a.0));
+                let via: Vec<Condition> = via
+                    .iter()
+                    .take(settings.transition_waypoints)
+                    .map(|&(_, ci)| scores.pool[ci].clone())
+                    .collect();
+                let (split, other) = rayon::join(
+                    || {
+                        split_move(
+                            &mover,
+                            &prev.condition,
+                            cond,
+                            &via,
+                            &range[0],
+                            start,
+                            &settings.transition,
+                        )
+                    },
+                    || run(&other),
+                );
+                [split, Some(other)]
+                    .into_iter()
+                    .flatten()
+                    .fold(ranked, |best, m| {
+                        if m.is_better_than(&best, &settings.transition) {
+                            m
+                        } else {
+                            best
+                        }
+                    })
             };
-            let direct = run(&settings.transition);
-            if direct.is_safe(&settings.transition) {
-                return direct;
-            }
-            let k = iv.start;
-            let mut via: Vec<(f64, usize)> = rows
-                .iter()
-                .enumerate()
-                .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-                .map(|(ci, row)| (row[k], ci))
-                .collect();
-            via.sort_by(|a, b| b.0.total_cmp(&a.0));
-            let via: Vec<Condition> = via
-                .iter()
-                .take(settings.transition_waypoints)
-                .map(|&(_, ci)| scores.pool[ci].clone())
-                .collect();
-            let (split, lifted) = rayon::join(
-                || {
-                    split_move(
-                        &mover,
-                        &prev.condition,
-                        cond,
-                        &via,
-                        &range[0],
-                        start,
-                        &settings.transition,
-                    )
-                },
-                || run(&settings.transition.lifted()),
-            );
-            [split, Some(lifted)]
-                .into_iter()
-                .flatten()
-                .fold(direct, |best, m| {
-                    if m.is_better_than(&best, &settings.transition) {
-                        m
-                    } else {
-                        best
-                    }
-                })
-        };
         // The kept candidate, made for real: its move in full, then its samples with the
         // plan's own solver from wherever that move leaves the robot (candidates were ranked
         // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
@@ -1022,7 +1054,7 @@ pub fn plan_with_seeder(
         // (limits first, then clearance).
         let attempt = |pick: usize| {
             let cond = &tried[pick].condition;
-            let transition = prev.map(|p| full_move(p, cond));
+            let transition = prev.map(|p| full_move(p, cond, tried[pick].lifted));
             let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
             Made {
                 pick,
@@ -1143,6 +1175,7 @@ mod tests {
             move_min,
             condition: Condition::none(),
             refined_score: Some(step),
+            lifted: false,
         }
     }
 

@@ -35,8 +35,9 @@ pub struct Args {
     /// Largest number of steps.
     #[arg(long, value_name = "N", default_value_t = 20)]
     max_steps: usize,
-    /// Search each weak step's conditions by differential evolution as well: clearer
-    /// plans, in minutes rather than seconds.
+    /// Search each weak step's conditions by differential evolution as well, and rank
+    /// every move both straight and lifted: clearer plans, in about 2 minutes rather
+    /// than seconds.
     #[arg(long)]
     thorough: bool,
     /// Image scale (overrides the sidecar).
