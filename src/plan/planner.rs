@@ -927,13 +927,21 @@ pub fn plan_with_seeder(
             }
         };
         let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
+        // The routes a candidate's move is ranked on (whether lifted over the robot). With
+        // the evolution on, both; by default only straight in, for speed (the lifted move
+        // is still made where the straight one is not safe).
+        let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
+            &[false, true]
+        } else {
+            &[false]
+        };
         // The evolutionary search (when on) for a step the refinement holds poorly,
         // followed from the robot's state at the step's start: from the centred shape its
         // optima are often branches the robot cannot reach (from where it is, it snaps
         // towards a magnet instead). Even switched on at once from there, the best often
         // cannot be reached by moving the magnets, so each run's best few join the
-        // candidates, each ranked on its move straight in and lifted over the robot, and
-        // the best of those refined from the robot's state as well.
+        // candidates, each ranked on both routes, and the best of those refined from the
+        // robot's state as well.
         let evolved = || -> Option<Vec<Tried>> {
             let es = settings.evolve.as_ref()?;
             if cands.list.first().is_some_and(|c| c.1 >= es.below) {
@@ -945,8 +953,9 @@ pub fn plan_with_seeder(
                 .found
                 .par_iter()
                 .flat_map_iter(|c| {
-                    [false, true]
-                        .map(|lifted| preview_by((c.condition.clone(), Some(c.score)), lifted))
+                    routes
+                        .iter()
+                        .map(|&lifted| preview_by((c.condition.clone(), Some(c.score)), lifted))
                 })
                 .collect();
             let top =
@@ -968,14 +977,6 @@ pub fn plan_with_seeder(
         };
         let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
             || {
-                // With the evolution on, every candidate is ranked on both routes: straight
-                // in and lifted over the robot (by default only the straight move, for
-                // speed; the lifted one is made where that is not safe).
-                let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
-                    &[false, true]
-                } else {
-                    &[false]
-                };
                 options
                     .into_par_iter()
                     .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
