@@ -183,6 +183,16 @@ pub struct BenchRow {
     /// The walls' largest total reaction on the robot, over samples and moves, mN.
     #[serde(default, rename = "max_wall_force_mN")]
     pub max_wall_force_mn: Option<f64>,
+    /// Moves of the magnets between steps.
+    #[serde(default)]
+    pub moves: Option<usize>,
+    /// Of those, how many snap through: some point of the robot jumps further than the
+    /// planner's limit (`TransitionSettings::max_jump`, 1 mm) between two increments.
+    #[serde(default)]
+    pub snap_throughs: Option<usize>,
+    /// The largest jump of any robot point between increments, over all moves, mm.
+    #[serde(default)]
+    pub largest_jump_mm: Option<f64>,
     /// Wall-clock planning time, s (jobs run in parallel, so they share the cores).
     pub planning_time_s: Option<f64>,
     /// Every step, in insertion order.
@@ -207,14 +217,17 @@ impl BenchRow {
             transition_failures: None,
             touching_samples: None,
             max_wall_force_mn: None,
+            moves: None,
+            snap_throughs: None,
+            largest_jump_mm: None,
             planning_time_s: None,
             per_step: Vec::new(),
             error: Some(error),
         }
     }
 
-    /// The row of a finished plan.
-    pub fn of_plan(phantom: &str, image: &str, p: &Plan) -> Self {
+    /// The row of a finished plan, whose moves snap through beyond `max_jump` (m).
+    pub fn of_plan(phantom: &str, image: &str, p: &Plan, max_jump: f64) -> Self {
         let mean = m_to_mm(p.mean_min_clearance());
         let ideal = m_to_mm(p.ideal_mean_min_clearance());
         let samples = p.steps.iter().map(|s| s.samples.len()).sum();
@@ -246,6 +259,11 @@ impl BenchRow {
                     .chain(s.transition.as_ref().map(|t| t.max_wall_force))
             })
             .fold(0.0, f64::max);
+        let jumps: Vec<f64> = p
+            .steps
+            .iter()
+            .filter_map(|s| s.transition.as_ref().map(|t| t.max_jump))
+            .collect();
         let per_step = p
             .steps
             .iter()
@@ -269,6 +287,9 @@ impl BenchRow {
             transition_failures: Some(transition_failures),
             touching_samples: Some(touching),
             max_wall_force_mn: Some(n_to_mn(max_force)),
+            moves: Some(jumps.len()),
+            snap_throughs: Some(jumps.iter().filter(|&&j| j > max_jump).count()),
+            largest_jump_mm: Some(m_to_mm(jumps.iter().copied().fold(0.0, f64::max))),
             planning_time_s: Some(p.planning_time_s),
             per_step,
             error: None,
@@ -322,8 +343,8 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples | max wall force (mN) | planning time (s) | error |\n\
-             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
+             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
             |v: Option<f64>, digits: usize| v.map_or("–".into(), |x| format!("{x:.digits$}"));
@@ -344,8 +365,12 @@ impl BenchReport {
                 (Some(t), Some(n)) => format!("{t}/{n}"),
                 _ => "–".into(),
             };
+            let snaps = match (r.snap_throughs, r.moves, r.largest_jump_mm) {
+                (Some(k), Some(n), Some(j)) => format!("{k}/{n} ({j:.2})"),
+                _ => "–".into(),
+            };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.phantom,
                 r.strategy,
                 r.steps.map_or("–".into(), |n| n.to_string()),
@@ -357,6 +382,7 @@ impl BenchReport {
                 failures,
                 touching,
                 num(r.max_wall_force_mn, 3),
+                snaps,
                 num(r.planning_time_s, 2),
                 error
             ));
@@ -442,7 +468,9 @@ fn bench_phantom(
                 plan(&phantom, robot, rig, &plan_settings, &stages)
             }));
             let row = match outcome {
-                Ok(Ok(p)) => BenchRow::of_plan(&name, &shown, &p),
+                Ok(Ok(p)) => {
+                    BenchRow::of_plan(&name, &shown, &p, plan_settings.transition.max_jump)
+                }
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
                 Err(panic) => {
                     let what = panic
@@ -713,6 +741,9 @@ mod tests {
             transition_failures: Some(0),
             touching_samples: Some(3),
             max_wall_force_mn: Some(0.02),
+            moves: Some(1),
+            snap_throughs: Some(0),
+            largest_jump_mm: Some(0.4),
             planning_time_s: Some(0.5),
             per_step: steps
                 .iter()
@@ -751,7 +782,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(lines[2].starts_with(
-            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 | 0.020 | 0.50 |"
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 | 0.020 | 0/1 (0.40) | 0.50 |"
         ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.
