@@ -513,6 +513,8 @@ struct Made {
     limits: bool,
     /// Whether the move is safe (also sound and without a jump).
     safe: bool,
+    /// Whether the move snaps through: a jump beyond the limit.
+    snaps: bool,
 }
 
 /// The order in which candidates' moves are made in full until one keeps the rig's limits:
@@ -525,6 +527,53 @@ fn fallback_order(tried: &[Tried], chosen: usize) -> Vec<usize> {
     order.sort_by(|&a, &b| tried[b].step.total_cmp(&tried[a].step));
     order.insert(0, chosen);
     order
+}
+
+/// Makes candidates (`attempt`) in [`fallback_order`] until one passes, and returns the
+/// one to keep. Passing: the move keeps the rig's limits, does not snap through, and the
+/// step comes within `final_tolerance` of its ranking. A move whose increment failed to
+/// converge is traded for another candidate's safe one only within
+/// `safe_move_tolerance` of the chosen candidate's ranking. One that snaps through is
+/// taken only where none passes (the first such that keeps its ranking); failing all, the
+/// best made (limits, then no snap, then clearance). The first step has no move: its
+/// chosen candidate is kept.
+fn make_first_passing(
+    tried: &[Tried],
+    best: usize,
+    first_step: bool,
+    settings: &PlanSettings,
+    attempt: impl Fn(usize) -> Made,
+) -> Made {
+    let floor = tried[best].step - settings.safe_move_tolerance;
+    let mut fallback: Option<Made> = None;
+    let mut passed: Option<Made> = None;
+    let mut snapping: Option<Made> = None;
+    for i in fallback_order(tried, best) {
+        if passed.is_some() && tried[i].step < floor {
+            break;
+        }
+        let a = attempt(i);
+        if first_step {
+            return a;
+        }
+        let ranked = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
+        let passes = ranked && !a.snaps;
+        if passes && a.safe && a.min_clearance >= floor {
+            return a;
+        }
+        let key = |m: &Made| (m.limits, !m.snaps, m.min_clearance);
+        if passes && passed.is_none() {
+            passed = Some(a);
+        } else if ranked && a.snaps && snapping.is_none() {
+            snapping = Some(a);
+        } else if fallback.as_ref().is_none_or(|m| key(&a) > key(m)) {
+            fallback = Some(a);
+        }
+    }
+    passed
+        .or(snapping)
+        .or(fallback)
+        .expect("the chosen candidate is made")
 }
 
 /// Coarse scores of every candidate step, with the condition that achieves each.
@@ -1069,46 +1118,21 @@ pub fn plan_with_seeder(
                 safe: transition
                     .as_ref()
                     .is_none_or(|t| t.is_safe(&settings.transition)),
+                snaps: transition
+                    .as_ref()
+                    .is_some_and(|t| t.max_jump > settings.transition.max_jump),
                 transition,
                 samples,
             }
         };
-        // Passing: keeps the limits and its ranking. A move that still jumps or fails to
-        // converge is worth trading for another candidate's safe one only within
-        // `safe_move_tolerance` of the chosen candidate's ranking.
-        let floor = tried[best].step - settings.safe_move_tolerance;
-        let mut fallback: Option<Made> = None;
-        let mut passed: Option<Made> = None;
-        for i in fallback_order(&tried, best) {
-            if passed.is_some() && tried[i].step < floor {
-                break;
-            }
-            let a = attempt(i);
-            if prev.is_none() {
-                fallback = Some(a);
-                break;
-            }
-            let passes = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
-            if passes && a.safe && a.min_clearance >= floor {
-                passed = Some(a);
-                break;
-            }
-            if passes && passed.is_none() {
-                passed = Some(a);
-            } else if fallback
-                .as_ref()
-                .is_none_or(|m| (a.limits, a.min_clearance) > (m.limits, m.min_clearance))
-            {
-                fallback = Some(a);
-            }
-        }
+        let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
         let Made {
             pick,
             transition: tr,
             samples,
             min_clearance,
             ..
-        } = passed.or(fallback).expect("the chosen candidate is made");
+        } = made;
         let Tried {
             condition: cond,
             refined_score,
@@ -1217,5 +1241,68 @@ mod tests {
             tried(f64::NEG_INFINITY, true, 2e-3),
         ];
         assert_eq!(choose(&e, tol), 0);
+    }
+
+    /// A candidate made: its step's clearance (mm) and how its move went.
+    fn made(pick: usize, clearance_mm: f64, safe: bool, snaps: bool) -> Made {
+        Made {
+            pick,
+            transition: None,
+            samples: Vec::new(),
+            min_clearance: clearance_mm * 1e-3,
+            limits: true,
+            safe,
+            snaps,
+        }
+    }
+
+    /// Which candidate [`make_first_passing`] keeps when candidate i is made as `made[i]`,
+    /// and the candidates it made, in order.
+    fn kept(steps_mm: &[f64], made_as: &[(f64, bool, bool)]) -> (usize, Vec<usize>) {
+        let t: Vec<Tried> = steps_mm
+            .iter()
+            .map(|&s| tried(s * 1e-3, false, 0.0))
+            .collect();
+        let order = std::cell::RefCell::new(Vec::new());
+        let m = make_first_passing(&t, 0, false, &PlanSettings::default(), |i| {
+            order.borrow_mut().push(i);
+            let (c, safe, snaps) = made_as[i];
+            made(i, c, safe, snaps)
+        });
+        (m.pick, order.into_inner())
+    }
+
+    #[test]
+    fn a_move_that_snaps_through_is_kept_only_where_no_candidate_passes() {
+        // The best candidate snaps through; one 1 mm worse does not, and is kept, though
+        // it is far outside the safe-move tolerance (0.3 mm).
+        let (pick, order) = kept(&[2.0, 1.0], &[(2.0, false, true), (1.0, true, false)]);
+        assert_eq!((pick, order), (1, vec![0, 1]));
+        // Every candidate snaps through: the first that keeps its ranking.
+        let (pick, _) = kept(
+            &[2.0, 1.9, 1.8],
+            &[(1.0, false, true), (1.9, false, true), (1.8, false, true)],
+        );
+        assert_eq!(pick, 1);
+    }
+
+    #[test]
+    fn an_unconverged_move_gives_way_only_within_the_tolerance() {
+        // Unsafe without a jump (an increment did not converge), then a safe one 0.2 mm
+        // worse: the safe one. 0.5 mm worse: the first, without making the others (their
+        // rankings are below the tolerance already).
+        let (pick, _) = kept(&[2.0, 1.8], &[(2.0, false, false), (1.8, true, false)]);
+        assert_eq!(pick, 1);
+        let (pick, order) = kept(
+            &[2.0, 1.5, 1.4],
+            &[(2.0, false, false), (1.5, true, false), (1.4, true, false)],
+        );
+        assert_eq!((pick, order), (0, vec![0]));
+        // A safe first one is kept at once.
+        let (pick, order) = kept(&[2.0, 1.9], &[(2.0, true, false), (1.9, true, false)]);
+        assert_eq!((pick, order), (0, vec![0]));
+        // Made far below its ranking (over 0.3 mm): the next.
+        let (pick, _) = kept(&[2.0, 1.9], &[(1.5, true, false), (1.9, true, false)]);
+        assert_eq!(pick, 1);
     }
 }
