@@ -100,8 +100,9 @@ pub struct PlanSettings {
     /// A kept candidate whose step, made for real after its move, falls further than this
     /// below its ranking gives way to the next candidate, m.
     pub final_tolerance: f64,
-    /// A kept candidate whose move still jumps gives way to one with a safe move that
-    /// ranks at most this much lower, m.
+    /// A kept candidate whose move has an increment that did not converge gives way to one
+    /// with a safe move that ranks at most this much lower, m. (One whose move snaps
+    /// through gives way to any candidate that passes.)
     pub safe_move_tolerance: f64,
     /// The per-depth bound ([`super::bound`]).
     pub bound: BoundSettings,
@@ -1120,7 +1121,7 @@ pub fn plan_with_seeder(
                     .is_none_or(|t| t.is_safe(&settings.transition)),
                 snaps: transition
                     .as_ref()
-                    .is_some_and(|t| t.max_jump > settings.transition.max_jump),
+                    .is_some_and(|t| t.snaps_through(&settings.transition)),
                 transition,
                 samples,
             }

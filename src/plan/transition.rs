@@ -159,6 +159,12 @@ impl TransitionResult {
         m[0] && m[1]
     }
 
+    /// Whether the move snaps through: some robot point jumps further than the limit
+    /// between two increments (the last merit).
+    pub fn snaps_through(&self, s: &TransitionSettings) -> bool {
+        !self.merits(s)[3]
+    }
+
     /// Whether the move has every merit: on the route, clear of the magnets, sound, no jump.
     pub fn is_safe(&self, s: &TransitionSettings) -> bool {
         self.merits(s).iter().all(|&m| m)

@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
 use super::{WriteError, write_atomic, write_atomic_bytes, write_png};
 use crate::phantom::{Phantom, PhantomOverrides};
+use crate::plan::transition::{TransitionResult, TransitionSettings};
 use crate::plan::{Plan, PlanSettings, Progress, Strategy, plan};
 use crate::rig::Rig;
 use crate::rod::Robot;
@@ -226,8 +227,9 @@ impl BenchRow {
         }
     }
 
-    /// The row of a finished plan, whose moves snap through beyond `max_jump` (m).
-    pub fn of_plan(phantom: &str, image: &str, p: &Plan, max_jump: f64) -> Self {
+    /// The row of a finished plan, made with the move settings `moves` (which say what
+    /// snaps through).
+    pub fn of_plan(phantom: &str, image: &str, p: &Plan, moves: &TransitionSettings) -> Self {
         let mean = m_to_mm(p.mean_min_clearance());
         let ideal = m_to_mm(p.ideal_mean_min_clearance());
         let samples = p.steps.iter().map(|s| s.samples.len()).sum();
@@ -259,10 +261,10 @@ impl BenchRow {
                     .chain(s.transition.as_ref().map(|t| t.max_wall_force))
             })
             .fold(0.0, f64::max);
-        let jumps: Vec<f64> = p
+        let made: Vec<&TransitionResult> = p
             .steps
             .iter()
-            .filter_map(|s| s.transition.as_ref().map(|t| t.max_jump))
+            .filter_map(|s| s.transition.as_ref())
             .collect();
         let per_step = p
             .steps
@@ -287,9 +289,9 @@ impl BenchRow {
             transition_failures: Some(transition_failures),
             touching_samples: Some(touching),
             max_wall_force_mn: Some(n_to_mn(max_force)),
-            moves: Some(jumps.len()),
-            snap_throughs: Some(jumps.iter().filter(|&&j| j > max_jump).count()),
-            largest_jump_mm: Some(m_to_mm(jumps.iter().copied().fold(0.0, f64::max))),
+            moves: Some(made.len()),
+            snap_throughs: Some(made.iter().filter(|t| t.snaps_through(moves)).count()),
+            largest_jump_mm: Some(m_to_mm(made.iter().map(|t| t.max_jump).fold(0.0, f64::max))),
             planning_time_s: Some(p.planning_time_s),
             per_step,
             error: None,
@@ -468,9 +470,7 @@ fn bench_phantom(
                 plan(&phantom, robot, rig, &plan_settings, &stages)
             }));
             let row = match outcome {
-                Ok(Ok(p)) => {
-                    BenchRow::of_plan(&name, &shown, &p, plan_settings.transition.max_jump)
-                }
+                Ok(Ok(p)) => BenchRow::of_plan(&name, &shown, &p, &plan_settings.transition),
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
                 Err(panic) => {
                     let what = panic
