@@ -247,6 +247,21 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "warning: {close} move(s) bring a magnet inside the rig's minimum gap, where the robot may snap to it (min_gap_margin_mm < 0 in plan.json)"
         );
     }
+    let limit_mm = settings.transition.max_jump * 1e3;
+    let snaps: Vec<f64> = file
+        .steps
+        .iter()
+        .filter_map(|s| s.transition.as_ref())
+        .map(|t| t.max_jump_mm)
+        .filter(|&j| j > limit_mm)
+        .collect();
+    if !snaps.is_empty() {
+        let most = snaps.iter().copied().fold(0.0, f64::max);
+        eprintln!(
+            "warning: {} move(s) snap through: a point of the robot jumps up to {most:.2} mm between increments (max_jump_mm > {limit_mm:.1} in plan.json); no candidate found avoids it",
+            snaps.len()
+        );
+    }
     let sm = &file.summary;
     println!(
         "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
