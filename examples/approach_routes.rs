@@ -84,14 +84,18 @@ fn main() {
             Some(&start.eq),
             &EvolveSettings::default(),
         );
-        let target = found.best.condition.clone();
+        let Some(best) = found.best() else {
+            println!("step {k}: the evolution found no feasible condition");
+            continue;
+        };
+        let target = best.condition.clone();
         let at_once = fin.run_in_lumen(&target, &range, Some(&start.eq));
         println!(
             "step {k}, {:.1}-{:.1} mm: plan {:.2} mm; evolution {:.2} mm ({:.0} s), switched on at once {:.2} mm",
             p.depths[step.range.0] * 1e3,
             p.depths[step.range.1] * 1e3,
             step.min_clearance * 1e3,
-            found.best.score * 1e3,
+            best.score * 1e3,
             t.elapsed().as_secs_f64(),
             mm(&at_once)
         );

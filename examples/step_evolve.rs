@@ -52,9 +52,13 @@ fn main() {
     let t = std::time::Instant::now();
     let found = evolve(&search, Strategy::Hybrid, &poses, false, None, &es);
     let search_s = t.elapsed().as_secs_f64();
+    let Some(best) = found.best() else {
+        println!("{from_mm}-{to_mm} mm: no feasible condition found ({search_s:.1} s)");
+        return;
+    };
     let refined = refine(
         &fine,
-        &found.best.condition,
+        &best.condition,
         &poses,
         false,
         &RefineSettings {
@@ -64,7 +68,7 @@ fn main() {
     );
     println!(
         "{from_mm}-{to_mm} mm: search {:.3} mm ({} generations, {} solves, {} of {} runs stalled, {search_s:.1} s), refined {:.3} mm",
-        found.best.score * 1e3,
+        best.score * 1e3,
         found.generations,
         found.evaluations,
         found.stalled,

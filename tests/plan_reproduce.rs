@@ -83,7 +83,7 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
-/// are scored on previews of their moves.
+/// are ranked on their moves both straight and lifted, so lifted legs are replayed too.
 #[test]
 fn a_thorough_plan_reproduces_too() {
     reproduces(&PlanSettings {

@@ -67,11 +67,9 @@ impl Default for EvolveSettings {
 /// What [`evolve`] found and how the search ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evolved {
-    /// The best condition and its minimum clearance over the step, m (−∞ if no member
-    /// was feasible).
-    pub best: Candidate,
     /// Each run's best distinct members (at most [`EvolveSettings::keep`] a run), best
-    /// first: `best` heads them.
+    /// first, each with its minimum clearance over the step, m; empty if no member was
+    /// feasible.
     pub found: Vec<Candidate>,
     /// Generations run, over all runs.
     pub generations: usize,
@@ -79,6 +77,13 @@ pub struct Evolved {
     pub evaluations: usize,
     /// How many runs stopped because their best stalled (rather than at the limit).
     pub stalled: usize,
+}
+
+impl Evolved {
+    /// The best member found, if any was feasible.
+    pub fn best(&self) -> Option<&Candidate> {
+        self.found.first()
+    }
 }
 
 /// Uniform over `0..n` from `rng`.
@@ -203,10 +208,6 @@ pub fn evolve(
     settings: &EvolveSettings,
 ) -> Evolved {
     let mut out = Evolved {
-        best: Candidate {
-            condition: Condition::none(),
-            score: f64::NEG_INFINITY,
-        },
         found: Vec::new(),
         generations: 0,
         evaluations: 0,
@@ -338,9 +339,6 @@ pub fn evolve(
         out.found.extend(mine);
     }
     out.found.sort_by(|a, b| b.score.total_cmp(&a.score));
-    if let Some(b) = out.found.first() {
-        out.best = b.clone();
-    }
     out
 }
 
@@ -367,15 +365,13 @@ mod tests {
         let ev = bench.evaluator(solver_with_elements_of(2e-3), FieldModel::Dipole);
         let poses: Vec<SamplePose> = (0..3).map(|k| ev.pose(0.05 + k as f64 * 1e-3)).collect();
         let found = evolve(&ev, Strategy::Pm2, &poses, false, None, &small());
-        let c = &found.best.condition;
+        let best = found.best().expect("a feasible member");
+        let c = &best.condition;
         assert_eq!(c.magnets.len(), 2);
-        assert_eq!(
-            found.best.score,
-            step_score(&ev.run(c, &poses, None), c, false)
-        );
+        assert_eq!(best.score, step_score(&ev.run(c, &poses, None), c, false));
         // In a straight channel the straight rod is best (3 mm); the magnets' best placing
         // must come close to leaving it so.
-        assert!(found.best.score > 2.9e-3, "{}", found.best.score);
+        assert!(best.score > 2.9e-3, "{}", best.score);
         // The initial population and one trial per member each generation.
         assert_eq!(found.evaluations, 16 * (found.generations + 1));
         // Deterministic: the same settings give the same members.
@@ -400,7 +396,7 @@ mod tests {
             "{}",
             found.found.len()
         );
-        assert_eq!(found.found[0], found.best);
+        assert_eq!(Some(&found.found[0]), found.best());
         for w in found.found.windows(2) {
             assert!(w[0].score >= w[1].score);
         }
@@ -430,8 +426,7 @@ mod tests {
                 ..small()
             },
         );
-        assert_eq!(found.best.score, f64::NEG_INFINITY);
-        assert_eq!(found.best.condition, Condition::none());
+        assert_eq!(found.best(), None);
         assert!(found.found.is_empty());
     }
 }

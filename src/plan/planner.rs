@@ -211,8 +211,10 @@ pub struct PlannedStep {
     pub ideal_min_clearance: f64,
     /// The segmentation's (coarse) score and the refined one, m.
     pub coarse_score: f64,
-    /// Refined score (before the final pass), m; `None` when the step holds the previous
-    /// step's condition, which was not refined for it.
+    /// Refined score (before the final pass), m; `None` when the step's condition was not
+    /// refined for it: the previous step's condition held, or a member of the evolution
+    /// kept as found (its search score is in another model: dipole field, coarse rod, no
+    /// walls).
     pub refined_score: Option<f64>,
     /// Whether the electromagnet was allowed.
     pub em_allowed: bool,
@@ -1005,7 +1007,7 @@ pub fn plan_with_seeder(
                 .flat_map_iter(|c| {
                     routes
                         .iter()
-                        .map(|&lifted| preview_by((c.condition.clone(), Some(c.score)), lifted))
+                        .map(|&lifted| preview_by((c.condition.clone(), None), lifted))
                 })
                 .collect();
             let top =

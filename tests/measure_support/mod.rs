@@ -144,18 +144,6 @@ pub struct Scene {
     pub radius: f64,
 }
 
-/// Uniform (0, 1) and Gaussian noise from the library's SplitMix64.
-struct Rng(magplan::phantom::synthetic::SplitMix);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0.uniform()
-    }
-    fn gauss(&mut self) -> f64 {
-        let (u, v) = (self.next(), self.next());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 impl Scene {
     pub fn to_m(&self, col: f64, row: f64) -> Point2<f64> {
         let s = self.mm_per_px * MM;
@@ -238,11 +226,10 @@ impl Scene {
         } else {
             img
         };
-        let mut rng = Rng(magplan::phantom::synthetic::SplitMix(
-            look.seed ^ u64::from(with_robot),
-        ));
+        // Gaussian noise from the library's SplitMix64.
+        let mut rng = magplan::phantom::synthetic::SplitMix(look.seed ^ u64::from(with_robot));
         GrayImage::from_fn(self.width, self.height, |c, r| {
-            let v = f64::from(img.get_pixel(c, r)[0]) + look.noise * rng.gauss();
+            let v = f64::from(img.get_pixel(c, r)[0]) + look.noise * rng.gaussian();
             Luma([v.round().clamp(0.0, 255.0) as u8])
         })
     }
