@@ -4,16 +4,22 @@
 //! step by step rather than depth by depth (a step holds one condition while the robot
 //! advances, which is what the bends punish).
 //!
-//! `cargo run --release --example step_ceiling [IMAGE] [SAMPLES] [MAX_STEP_MM]`
+//! `cargo run --release --example step_ceiling [IMAGE] [SAMPLES] [MAX_STEP_MM] [SEARCH]`
 //!
 //! For every candidate step (the planner's breakpoints, every 2 mm, steps up to
-//! MAX_STEP_MM long, default 12, and the planner's own steps whatever their length):
-//! SAMPLES conditions of the hybrid strategy (default 30 000) are ranked by the proxy of
-//! [`window_search`], the best 300 followed over the step, the best 16 of those refined
-//! briefly in the search's field, and the best 4 refined for the step alone in the exact
-//! field (1 mm rod, 15 iterations). The best result is the step's ceiling. The
-//! segmentation of [`magplan::plan::segment`] then picks the best plan over the ceilings,
-//! with the planner's step limit.
+//! MAX_STEP_MM long, default 12, and the planner's own steps whatever their length), two
+//! independent searches (SEARCH: `window`, `evolve` or `both`, the default):
+//! - `window`: SAMPLES conditions of the hybrid strategy (default 30 000) are ranked by the
+//!   proxy of [`window_search`], the best 300 followed over the step, the best 16 of those
+//!   refined briefly in the search's field;
+//! - `evolve`: the differential evolution of [`evolve`] (3 runs of 60 members) from the
+//!   centred shape, its members ranked by their score.
+//!
+//! The window search's best 4 and the evolution's best 6 are refined for the step alone in the exact field (1 mm rod, 15
+//! iterations); the best result of either is the step's ceiling. The segmentation of
+//! [`magplan::plan::segment`] then picks the best plan over the ceilings, with the
+//! planner's step limit; and [`best_plain_mean`] the layout with the highest plain mean
+//! of step minima, the mean target, whatever its worst step.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -22,6 +28,7 @@ use std::time::Instant;
 use magplan::field::FieldModel;
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::Evaluator;
+use magplan::plan::evolve::{EvolveSettings, evolve};
 use magplan::plan::refine::{RefineSettings, refine};
 use magplan::plan::search::{SampledSeeder, WindowSearchSettings, window_search};
 use magplan::plan::segment::{Interval, SegmentSettings, StepScores, segment};
@@ -43,11 +50,72 @@ impl StepScores for Ceilings {
     }
 }
 
+/// The layout of at most `max_steps` searched steps between `breakpoints` with the highest
+/// plain mean of their ceilings (the mean target) among those whose every step
+/// holds at least `floor`: the steps and their ceilings, or `None` if no layout holds the
+/// floor. Written here because the planner's segmentation weights steps by length on
+/// purpose (see [`magplan::plan::segment`]); only the searched steps count, since a longer
+/// step's ceiling is not known.
+fn best_plain_mean(
+    ceilings: &Ceilings,
+    breakpoints: &[usize],
+    max_steps: usize,
+    floor: f64,
+) -> Option<(Vec<Interval>, Vec<f64>)> {
+    let b = breakpoints.len();
+    let iv = |i: usize, j: usize| Interval {
+        start: breakpoints[i],
+        end: breakpoints[j],
+    };
+    let ceiling = |i: usize, j: usize| {
+        ceilings
+            .score(iv(i, j))
+            .filter(|v| v.is_finite() && *v >= floor)
+    };
+    // sum[k][j]: the highest sum of k step scores covering breakpoints 0..=j.
+    let kmax = max_steps.min(b - 1);
+    let mut sum = vec![vec![f64::NEG_INFINITY; b]; kmax + 1];
+    let mut from = vec![vec![usize::MAX; b]; kmax + 1];
+    sum[0][0] = 0.0;
+    for k in 1..=kmax {
+        for j in 1..b {
+            for i in 0..j {
+                let Some(c) = ceiling(i, j) else { continue };
+                let v = sum[k - 1][i] + c;
+                if v > sum[k][j] {
+                    sum[k][j] = v;
+                    from[k][j] = i;
+                }
+            }
+        }
+    }
+    let k = (1..=kmax)
+        .filter(|&k| sum[k][b - 1].is_finite())
+        .max_by(|&x, &y| (sum[x][b - 1] / x as f64).total_cmp(&(sum[y][b - 1] / y as f64)))?;
+    let (mut steps, mut scores, mut j) = (Vec::new(), Vec::new(), b - 1);
+    for k in (1..=k).rev() {
+        let i = from[k][j];
+        steps.push(iv(i, j));
+        scores.push(ceiling(i, j).expect("a chosen step has a ceiling"));
+        j = i;
+    }
+    steps.reverse();
+    scores.reverse();
+    Some((steps, scores))
+}
+
 fn main() {
     let mut args = Args::new();
     let path = args.image();
     let samples = args.number(30000.0) as usize;
     let max_step_mm = args.number(12.0);
+    let search_name = args.word("both");
+    let (use_window, use_evolve) = match search_name.as_str() {
+        "window" => (true, false),
+        "evolve" => (false, true),
+        "both" => (true, true),
+        other => panic!("SEARCH is window, evolve or both, not {other:?}"),
+    };
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
@@ -113,6 +181,7 @@ fn main() {
         max_iterations: 15,
         ..RefineSettings::default()
     };
+    let evolve_settings = EvolveSettings::default();
     let done = AtomicUsize::new(0);
     let t = Instant::now();
     let ceilings: HashMap<Interval, f64> = steps
@@ -120,16 +189,31 @@ fn main() {
         .map(|iv| {
             let range = &poses[iv.start..=iv.end];
             let allowed = em_ok(iv);
-            let found = window_search(&sampler, &seeder, Strategy::Hybrid, range, allowed, &search);
-            let mut screened: Vec<_> = found
+            let mut finalists: Vec<_> = Vec::new();
+            if use_window {
+                let found =
+                    window_search(&sampler, &seeder, Strategy::Hybrid, range, allowed, &search);
+                let mut screened: Vec<_> = found
+                    .iter()
+                    .map(|c| refine(&sampler, &c.condition, range, allowed, &screen))
+                    .collect();
+                screened.sort_by(|a, b| b.min_clearance.total_cmp(&a.min_clearance));
+                finalists.extend(screened.into_iter().take(4).map(|r| r.condition));
+            }
+            if use_evolve {
+                let found = evolve(
+                    &sampler,
+                    Strategy::Hybrid,
+                    range,
+                    allowed,
+                    None,
+                    &evolve_settings,
+                );
+                finalists.extend(found.found.into_iter().take(6).map(|c| c.condition));
+            }
+            let best = finalists
                 .iter()
-                .map(|c| refine(&sampler, &c.condition, range, allowed, &screen))
-                .collect();
-            screened.sort_by(|a, b| b.min_clearance.total_cmp(&a.min_clearance));
-            let best = screened
-                .iter()
-                .take(4)
-                .map(|r| refine(&fine, &r.condition, range, allowed, &deep).min_clearance)
+                .map(|c| refine(&fine, c, range, allowed, &deep).min_clearance)
                 .fold(f64::NEG_INFINITY, f64::max);
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             if k % 25 == 0 {
@@ -213,6 +297,39 @@ fn main() {
         worst(&scores),
         best.mean
     );
+    // The plain mean (the target's) can be raised by cutting the straight lead-in into
+    // short steps; against a floor on the worst step it says what a plan at least as good
+    // as the planner's, or the best the ceilings allow, could reach.
+    println!(
+        "\n## The highest plain mean over the ceilings ({} steps at most)\n",
+        settings.max_steps
+    );
+    println!("| worst step at least, mm | steps | mean mm | worst mm | layout, insertion mm |");
+    println!("|---|---|---|---|---|");
+    let floors = [
+        ("none", f64::NEG_INFINITY),
+        ("the plan's", worst(&plan_scores)),
+        ("the best over the ceilings", worst(&scores)),
+    ];
+    for (name, floor) in floors {
+        let Some((steps, scores)) =
+            best_plain_mean(&ceilings, &breakpoints, settings.max_steps, floor)
+        else {
+            println!("| {name} ({floor:.2}) | none | | | |");
+            continue;
+        };
+        let layout: Vec<String> = steps
+            .iter()
+            .map(|iv| format!("{:.0}-{:.0}", mm(iv.start), mm(iv.end)))
+            .collect();
+        println!(
+            "| {name} ({floor:.2}) | {} | {:.2} | {:.2} | {} |",
+            scores.len(),
+            mean(&scores),
+            worst(&scores),
+            layout.join(", ")
+        );
+    }
     println!(
         "lowest 2 mm step: {:.0}-{:.0} mm insertion, {:.2} mm",
         mm(shortest.0.start),
@@ -220,7 +337,7 @@ fn main() {
         shortest.1
     );
     println!(
-        "{} candidate steps searched with {samples} samples each in {search_s:.0} s",
+        "{} candidate steps searched ({search_name}) in {search_s:.0} s",
         ceilings.0.len()
     );
 }

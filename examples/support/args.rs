@@ -1,4 +1,4 @@
-//! The ceiling examples' command line: an image, then numbers with defaults.
+//! The ceiling examples' command line: an image, then numbers (or words) with defaults.
 
 /// `[IMAGE] [NUMBER...]`, read in order.
 pub struct Args(std::iter::Skip<std::env::Args>);
@@ -14,6 +14,12 @@ impl Args {
         self.0
             .next()
             .unwrap_or_else(|| "phantoms/serpentine.png".into())
+    }
+
+    /// The next word, or `default` when there are no more arguments.
+    #[allow(dead_code)] // only some of the examples that share this file take a word
+    pub fn word(&mut self, default: &str) -> String {
+        self.0.next().unwrap_or_else(|| default.into())
     }
 
     /// The next number, or `default` when there are no more arguments.

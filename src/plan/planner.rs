@@ -448,6 +448,8 @@ struct Tried {
     clean: bool,
     /// The move's minimum clearance (+∞ for the first step), m.
     move_min: f64,
+    /// Samples of the step that rest on a wall (the walls push back).
+    touching: usize,
     condition: Condition,
     refined_score: Option<f64>,
     /// Whether the move into it is ranked, and made first, lifted over the robot.
@@ -455,8 +457,10 @@ struct Tried {
 }
 
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
-/// of it with a clean move, or failing that a better move, is preferred; the first (best
-/// refined) among equals.
+/// of it with fewer samples on a wall, then with a clean move, or failing that a better
+/// move, is preferred; the first (best refined) among equals. Where the best step must
+/// touch somewhere its minimum says nothing about the rest of it, and a robot that rests
+/// on the wall at fewer depths is the one a lab wants.
 fn choose(tried: &[Tried], tolerance: f64) -> usize {
     let top = tried
         .iter()
@@ -466,13 +470,15 @@ fn choose(tried: &[Tried], tolerance: f64) -> usize {
         let near = t.step > f64::NEG_INFINITY && t.step >= top - tolerance;
         (
             near,
+            if near { usize::MAX - t.touching } else { 0 },
             near && t.clean,
             if near { t.move_min } else { t.step },
         )
     };
     let better = |a: &Tried, b: &Tried| {
         let (ra, rb) = (rank(a), rank(b));
-        (ra.0, ra.1) > (rb.0, rb.1) || ((ra.0, ra.1) == (rb.0, rb.1) && ra.2 > rb.2)
+        (ra.0, ra.1, ra.2) > (rb.0, rb.1, rb.2)
+            || ((ra.0, ra.1, ra.2) == (rb.0, rb.1, rb.2) && ra.3 > rb.3)
     };
     (1..tried.len()).fold(0, |b, i| if better(&tried[i], &tried[b]) { i } else { b })
 }
@@ -973,6 +979,7 @@ pub fn plan_with_seeder(
                 move_min: transition
                     .as_ref()
                     .map_or(f64::INFINITY, |t| t.min_clearance),
+                touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
                 condition,
                 refined_score,
                 lifted,
@@ -1201,6 +1208,7 @@ mod tests {
             step,
             clean,
             move_min,
+            touching: 0,
             condition: Condition::none(),
             refined_score: Some(step),
             lifted: false,
@@ -1244,6 +1252,25 @@ mod tests {
             tried(f64::NEG_INFINITY, true, 2e-3),
         ];
         assert_eq!(choose(&e, tol), 0);
+    }
+
+    #[test]
+    fn fewer_samples_on_a_wall_win_within_the_tolerance() {
+        let tol = 0.15e-3;
+        let on_wall = |step: f64, touching: usize, clean: bool| Tried {
+            touching,
+            ..tried(step, clean, 0.0)
+        };
+        // Both touch somewhere; the one resting on the wall at fewer depths wins, even
+        // against a clean move and a slightly better minimum.
+        let a = [on_wall(0.30e-3, 7, true), on_wall(0.29e-3, 2, false)];
+        assert_eq!(choose(&a, tol), 1);
+        // Not beyond the tolerance: a clearer step wins however many samples touch.
+        let b = [on_wall(0.60e-3, 3, false), on_wall(0.30e-3, 1, true)];
+        assert_eq!(choose(&b, tol), 0);
+        // Equal contact: the clean move, as before.
+        let c = [on_wall(0.30e-3, 2, false), on_wall(0.29e-3, 2, true)];
+        assert_eq!(choose(&c, tol), 1);
     }
 
     /// A candidate made: its step's clearance (mm) and how its move went.
