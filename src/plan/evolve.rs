@@ -40,7 +40,8 @@ pub struct EvolveSettings {
     pub half_width: f64,
     /// Independent runs (each from its own random population).
     pub runs: usize,
-    /// Seed of the random sequence (the search is deterministic).
+    /// Seed of the random sequence (the search is deterministic). Each run draws from its
+    /// own stream of it, and two seeds share no run.
     pub seed: u64,
     /// Only steps whose best candidate holds less than this get the search, m.
     pub below: f64,
@@ -84,6 +85,13 @@ impl Evolved {
     pub fn best(&self) -> Option<&Candidate> {
         self.found.first()
     }
+}
+
+/// The random stream of run `run` of a search seeded with `seed`: the seed is scrambled
+/// before the run is added, so that neighbouring seeds (as a user trying "another seed"
+/// passes) share no run, which `seed + run` did.
+fn run_stream(seed: u64, run: usize) -> SplitMix {
+    SplitMix(SplitMix(seed).next_u64().wrapping_add(run as u64))
 }
 
 /// Uniform over `0..n` from `rng`.
@@ -251,7 +259,7 @@ pub fn evolve(
         (min, Some(c))
     };
     for run in 0..settings.runs.max(1) {
-        let mut rng = SplitMix(settings.seed.wrapping_add(run as u64));
+        let mut rng = run_stream(settings.seed, run);
         let uniform = |rng: &mut SplitMix, j: usize| {
             let (_, lo, hi) = genome.genes[j];
             lo + rng.uniform() * (hi - lo)
@@ -345,6 +353,16 @@ pub fn evolve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn neighbouring_seeds_share_no_run() {
+        let mut first: Vec<u64> = (0..8u64)
+            .flat_map(|seed| (0..4).map(move |run| run_stream(seed, run).next_u64()))
+            .collect();
+        first.sort_unstable();
+        first.dedup();
+        assert_eq!(first.len(), 32);
+    }
     use crate::field::FieldModel;
     use crate::plan::refine::step_score;
     use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
