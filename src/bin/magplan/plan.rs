@@ -18,6 +18,10 @@ use magplan::rig::Rig;
 use crate::exit::{Failure, bad_input, internal};
 use crate::inputs::{RobotRigArgs, parse_point_mm};
 
+/// A touching sample counts as avoidable at its depth when the per-depth bound there is
+/// at least this much further from the wall, mm.
+const AVOIDABLE_MM: f64 = 0.05;
+
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -219,17 +223,25 @@ pub fn run(args: Args) -> Result<(), Failure> {
             off.len()
         );
     }
-    // Contact, where no condition found avoids it.
-    let touching: Vec<(f64, f64)> = file
+    // Contact: where the step's condition rests the robot on a wall, and how much of it
+    // another condition found would keep clear at that depth alone (a step holds one
+    // condition; the per-depth bound has one per depth).
+    let touching: Vec<(f64, f64, bool)> = file
         .steps
         .iter()
         .flat_map(|s| &s.samples)
-        .filter_map(|x| x.wall_force_mn.map(|f| (x.insertion_mm, f)))
+        .filter_map(|x| {
+            let clear_alone = x
+                .best_possible_min_wall_distance_mm
+                .is_some_and(|b| b >= x.min_wall_distance_mm + AVOIDABLE_MM);
+            x.wall_force_mn.map(|f| (x.insertion_mm, f, clear_alone))
+        })
         .collect();
     if let (Some(first), Some(last)) = (touching.first(), touching.last()) {
         let most = touching.iter().map(|t| t.1).fold(0.0, f64::max);
+        let alone = touching.iter().filter(|t| t.2).count();
         eprintln!(
-            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {most:.3} mN; wall_force_mN in plan.json)",
+            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {most:.3} mN; wall_force_mN in plan.json); at {alone} of them a condition found for that depth alone holds it at least {AVOIDABLE_MM} mm further out (best_possible_min_wall_distance_mm), though not over the whole step",
             touching.len(),
             first.0,
             last.0
