@@ -4,7 +4,10 @@
 //! step by step rather than depth by depth (a step holds one condition while the robot
 //! advances, which is what the bends punish).
 //!
-//! `cargo run --release --example step_ceiling [IMAGE] [SAMPLES] [MAX_STEP_MM] [SEARCH]`
+//! `cargo run --release --example step_ceiling [IMAGE] [SAMPLES] [MAX_STEP_MM] [SEARCH] [CSV]`
+//!
+//! CSV, if given, receives every searched step's ceiling (`from_mm,to_mm,ceiling_mm`), so
+//! that other layouts can be weighed without searching again.
 //!
 //! For every candidate step (the planner's breakpoints, every 2 mm, steps up to
 //! MAX_STEP_MM long, default 12, and the planner's own steps whatever their length), two
@@ -116,6 +119,7 @@ fn main() {
         "both" => (true, true),
         other => panic!("SEARCH is window, evolve or both, not {other:?}"),
     };
+    let csv = args.word("");
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
@@ -227,6 +231,17 @@ fn main() {
         })
         .collect();
     let search_s = t.elapsed().as_secs_f64();
+    if !csv.is_empty() {
+        let mut rows: Vec<(&Interval, &f64)> = ceilings.iter().collect();
+        rows.sort_by_key(|(iv, _)| (iv.start, iv.end));
+        let mut text = String::from("from_mm,to_mm,ceiling_mm\n");
+        for (iv, c) in rows {
+            let (a, b) = (planned.depths[iv.start] * 1e3, planned.depths[iv.end] * 1e3);
+            text.push_str(&format!("{a:.3},{b:.3},{c:.4}\n"));
+        }
+        magplan::report::write_atomic_bytes(std::path::Path::new(&csv), text.as_bytes())
+            .expect("the CSV is writable");
+    }
 
     let mm = |k: usize| planned.depths[k] * 1e3;
     println!("## The plan's steps against their ceilings\n");

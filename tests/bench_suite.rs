@@ -133,6 +133,8 @@ fn a_small_suite_is_planned_reported_and_deterministic() {
             .fold(f64::INFINITY, f64::min);
         assert_eq!(worst, per_step_min);
         assert!(r.solver_failures.unwrap() <= r.samples.unwrap());
+        assert!(r.touching_clear_alone.unwrap() <= r.touching_samples.unwrap());
+        assert!(r.touching_samples.unwrap() <= r.samples.unwrap());
         // One move between each two steps; it snaps through when it jumps over 1 mm.
         let (moves, snaps) = (r.moves.unwrap(), r.snap_throughs.unwrap());
         let jump = r.largest_jump_mm.unwrap();

@@ -181,6 +181,11 @@ pub struct BenchRow {
     /// Samples where the robot touches a wall (the walls push on it).
     #[serde(default)]
     pub touching_samples: Option<usize>,
+    /// Of those, how many lie where the per-depth bound (a condition for that depth
+    /// alone) is at least [`super::CLEAR_ALONE_MARGIN_MM`] further from the wall: contact
+    /// that the step's one condition costs, rather than the bend.
+    #[serde(default)]
+    pub touching_clear_alone: Option<usize>,
     /// The walls' largest total reaction on the robot, over samples and moves, mN.
     #[serde(default, rename = "max_wall_force_mN")]
     pub max_wall_force_mn: Option<f64>,
@@ -217,6 +222,7 @@ impl BenchRow {
             solver_failures: None,
             transition_failures: None,
             touching_samples: None,
+            touching_clear_alone: None,
             max_wall_force_mn: None,
             moves: None,
             snap_throughs: None,
@@ -250,6 +256,17 @@ impl BenchRow {
             .iter()
             .flat_map(|s| &s.samples)
             .filter(|s| s.wall_force > 0.0)
+            .count();
+        let margin = super::CLEAR_ALONE_MARGIN_MM * 1e-3;
+        let clear_alone = p
+            .steps
+            .iter()
+            .flat_map(|s| s.samples.iter().zip(&s.bound))
+            .filter(|(s, b)| {
+                s.wall_force > 0.0
+                    && b.as_ref()
+                        .is_some_and(|b| b.clearance >= s.clearance + margin)
+            })
             .count();
         let max_force = p
             .steps
@@ -288,6 +305,7 @@ impl BenchRow {
             solver_failures: Some(failures),
             transition_failures: Some(transition_failures),
             touching_samples: Some(touching),
+            touching_clear_alone: Some(clear_alone),
             max_wall_force_mn: Some(n_to_mn(max_force)),
             moves: Some(made.len()),
             snap_throughs: Some(made.iter().filter(|t| t.snaps_through(moves)).count()),
@@ -345,7 +363,7 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone) | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
              |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
@@ -363,8 +381,9 @@ impl BenchReport {
                 .unwrap_or("")
                 .replace('|', "\\|")
                 .replace('\n', " ");
-            let touching = match (r.touching_samples, r.samples) {
-                (Some(t), Some(n)) => format!("{t}/{n}"),
+            let touching = match (r.touching_samples, r.samples, r.touching_clear_alone) {
+                (Some(t), Some(n), Some(a)) => format!("{t}/{n} ({a})"),
+                (Some(t), Some(n), None) => format!("{t}/{n}"),
                 _ => "–".into(),
             };
             let snaps = match (r.snap_throughs, r.moves, r.largest_jump_mm) {
@@ -740,6 +759,7 @@ mod tests {
             solver_failures: Some(1),
             transition_failures: Some(0),
             touching_samples: Some(3),
+            touching_clear_alone: Some(1),
             max_wall_force_mn: Some(0.02),
             moves: Some(1),
             snap_throughs: Some(0),
@@ -782,7 +802,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(lines[2].starts_with(
-            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 | 0.020 | 0/1 (0.40) | 0.50 |"
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1) | 0.020 | 0/1 (0.40) | 0.50 |"
         ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.

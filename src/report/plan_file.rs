@@ -250,7 +250,57 @@ pub enum PlanFileError {
     },
 }
 
+/// A touching sample counts as clear at its depth alone when the per-depth bound there
+/// lies at least this much further from the wall, mm (well above the contact solver's
+/// spread about the contact distance, about 3 µm).
+pub const CLEAR_ALONE_MARGIN_MM: f64 = 0.05;
+
+/// Where a plan's robot rests on a wall: what `magplan plan` warns of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanContact {
+    /// Samples with a wall force.
+    pub samples: usize,
+    /// Insertion depth of the first and the last of them, mm.
+    pub first_mm: f64,
+    pub last_mm: f64,
+    /// The largest wall force among them, mN.
+    pub max_force_mn: f64,
+    /// Of them, those where the per-depth bound (a condition for that depth alone) is at
+    /// least the given margin further from the wall: contact the step's one condition
+    /// costs, not the bend.
+    pub clear_alone: usize,
+}
+
 impl PlanFile {
+    /// Where the robot touches a wall, counting as `clear_alone` the samples whose
+    /// per-depth bound lies at least `margin_mm` further out; `None` where it touches
+    /// nowhere.
+    pub fn contact(&self, margin_mm: f64) -> Option<PlanContact> {
+        let touching: Vec<&PlanSample> = self
+            .steps
+            .iter()
+            .flat_map(|s| &s.samples)
+            .filter(|x| x.wall_force_mn.is_some())
+            .collect();
+        let (first, last) = (touching.first()?, touching.last()?);
+        Some(PlanContact {
+            samples: touching.len(),
+            first_mm: first.insertion_mm,
+            last_mm: last.insertion_mm,
+            max_force_mn: touching
+                .iter()
+                .filter_map(|x| x.wall_force_mn)
+                .fold(0.0, f64::max),
+            clear_alone: touching
+                .iter()
+                .filter(|x| {
+                    x.best_possible_min_wall_distance_mm
+                        .is_some_and(|b| b >= x.min_wall_distance_mm + margin_mm)
+                })
+                .count(),
+        })
+    }
+
     /// The plan as pretty JSON (every number at full precision).
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plan values serialise")
@@ -374,6 +424,26 @@ pub(crate) mod tests {
                 planning_time_s: 1.9,
             },
         }
+    }
+
+    #[test]
+    fn contact_counts_touching_samples_and_those_clear_at_their_depth_alone() {
+        let mut plan = example();
+        // The example's two samples touch (0.25 mN) at 2.71 mm; their bound is 2.9 mm.
+        let c = plan.contact(0.05).expect("it touches");
+        assert_eq!((c.samples, c.clear_alone), (2, 2));
+        assert_eq!((c.first_mm, c.last_mm, c.max_force_mn), (25.0, 25.0, 0.25));
+        // A margin beyond the bound's lead counts none; a bound at the sample's own
+        // distance is not clear.
+        assert_eq!(plan.contact(0.2).map(|c| c.clear_alone), Some(0));
+        plan.steps[1].samples[0].best_possible_min_wall_distance_mm = Some(2.71);
+        plan.steps[1].samples[0].wall_force_mn = Some(0.5);
+        let c = plan.contact(0.05).expect("it touches");
+        assert_eq!((c.clear_alone, c.max_force_mn), (1, 0.5));
+        for s in &mut plan.steps {
+            s.samples[0].wall_force_mn = None;
+        }
+        assert_eq!(plan.contact(0.05), None);
     }
 
     #[test]

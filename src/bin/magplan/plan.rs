@@ -12,15 +12,13 @@ use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
     Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
 };
-use magplan::report::{ArmFrame, PlanStep, write_atomic_bytes, write_plan_csv};
+use magplan::report::{
+    ArmFrame, CLEAR_ALONE_MARGIN_MM, PlanStep, write_atomic_bytes, write_plan_csv,
+};
 use magplan::rig::Rig;
 
 use crate::exit::{Failure, bad_input, internal};
 use crate::inputs::{RobotRigArgs, parse_point_mm};
-
-/// A touching sample counts as avoidable at its depth when the per-depth bound there is
-/// at least this much further from the wall, mm.
-const AVOIDABLE_MM: f64 = 0.05;
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
@@ -223,28 +221,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
             off.len()
         );
     }
-    // Contact: where the step's condition rests the robot on a wall, and how much of it
-    // another condition found would keep clear at that depth alone (a step holds one
-    // condition; the per-depth bound has one per depth).
-    let touching: Vec<(f64, f64, bool)> = file
-        .steps
-        .iter()
-        .flat_map(|s| &s.samples)
-        .filter_map(|x| {
-            let clear_alone = x
-                .best_possible_min_wall_distance_mm
-                .is_some_and(|b| b >= x.min_wall_distance_mm + AVOIDABLE_MM);
-            x.wall_force_mn.map(|f| (x.insertion_mm, f, clear_alone))
-        })
-        .collect();
-    if let (Some(first), Some(last)) = (touching.first(), touching.last()) {
-        let most = touching.iter().map(|t| t.1).fold(0.0, f64::max);
-        let alone = touching.iter().filter(|t| t.2).count();
+    // Contact, and how much of it another condition found would keep clear at that depth
+    // alone (a step holds one condition; the per-depth bound has one per depth).
+    if let Some(c) = file.contact(CLEAR_ALONE_MARGIN_MM) {
         eprintln!(
-            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {most:.3} mN; wall_force_mN in plan.json); at {alone} of them a condition found for that depth alone holds it at least {AVOIDABLE_MM} mm further out (best_possible_min_wall_distance_mm), though not over the whole step",
-            touching.len(),
-            first.0,
-            last.0
+            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {:.3} mN; wall_force_mN in plan.json); at {} of them a condition found for that depth alone holds it at least {CLEAR_ALONE_MARGIN_MM} mm further out (best_possible_min_wall_distance_mm), though not over the whole step",
+            c.samples, c.first_mm, c.last_mm, c.max_force_mn, c.clear_alone
         );
     }
     let tolerance_mm = settings.transition.gap_tolerance * 1e3;
