@@ -459,7 +459,7 @@ struct Tried {
 /// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
 /// of it with fewer samples on a wall, then with a clean move, or failing that a better
 /// move, is preferred; the first (best refined) among equals. Where the best step must
-/// touch somewhere its minimum says nothing about the rest of it, and a robot that rests
+/// touch somewhere, its minimum says nothing about the rest of it, and a robot that rests
 /// on the wall at fewer depths is the one a lab wants.
 fn choose(tried: &[Tried], tolerance: f64) -> usize {
     let top = tried
@@ -470,7 +470,7 @@ fn choose(tried: &[Tried], tolerance: f64) -> usize {
         let near = t.step > f64::NEG_INFINITY && t.step >= top - tolerance;
         (
             near,
-            if near { usize::MAX - t.touching } else { 0 },
+            std::cmp::Reverse(if near { t.touching } else { 0 }),
             near && t.clean,
             if near { t.move_min } else { t.step },
         )
