@@ -353,6 +353,9 @@ pub fn evolve(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::field::FieldModel;
+    use crate::plan::refine::step_score;
+    use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
 
     #[test]
     fn neighbouring_seeds_share_no_run() {
@@ -363,9 +366,6 @@ mod tests {
         first.dedup();
         assert_eq!(first.len(), 32);
     }
-    use crate::field::FieldModel;
-    use crate::plan::refine::step_score;
-    use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
 
     fn small() -> EvolveSettings {
         EvolveSettings {

@@ -17,8 +17,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
-use super::{WriteError, write_atomic, write_atomic_bytes, write_png};
+use super::{
+    CLEAR_ALONE_MARGIN_MM, PlanContact, WriteError, write_atomic, write_atomic_bytes, write_png,
+};
 use crate::phantom::{Phantom, PhantomOverrides};
+use crate::plan::export::{PhantomInfo, to_plan_file};
 use crate::plan::transition::{TransitionResult, TransitionSettings};
 use crate::plan::{Plan, PlanSettings, Progress, Strategy, plan};
 use crate::rig::Rig;
@@ -182,7 +185,7 @@ pub struct BenchRow {
     #[serde(default)]
     pub touching_samples: Option<usize>,
     /// Of those, how many lie where the per-depth bound (a condition for that depth
-    /// alone) is at least [`super::CLEAR_ALONE_MARGIN_MM`] further from the wall: contact
+    /// alone) is at least [`CLEAR_ALONE_MARGIN_MM`] further from the wall: contact
     /// that the step's one condition costs, rather than the bend.
     #[serde(default)]
     pub touching_clear_alone: Option<usize>,
@@ -234,8 +237,15 @@ impl BenchRow {
     }
 
     /// The row of a finished plan, made with the move settings `moves` (which say what
-    /// snaps through).
-    pub fn of_plan(phantom: &str, image: &str, p: &Plan, moves: &TransitionSettings) -> Self {
+    /// snaps through); `contact` is its plan file's ([`super::PlanFile::contact`] with
+    /// [`CLEAR_ALONE_MARGIN_MM`], as `magplan plan` warns of it).
+    pub fn of_plan(
+        phantom: &str,
+        image: &str,
+        p: &Plan,
+        contact: Option<PlanContact>,
+        moves: &TransitionSettings,
+    ) -> Self {
         let mean = m_to_mm(p.mean_min_clearance());
         let ideal = m_to_mm(p.ideal_mean_min_clearance());
         let samples = p.steps.iter().map(|s| s.samples.len()).sum();
@@ -250,23 +260,6 @@ impl BenchRow {
             .iter()
             .filter_map(|s| s.transition.as_ref())
             .filter(|t| !t.sound)
-            .count();
-        let touching = p
-            .steps
-            .iter()
-            .flat_map(|s| &s.samples)
-            .filter(|s| s.wall_force > 0.0)
-            .count();
-        let margin = super::CLEAR_ALONE_MARGIN_MM * 1e-3;
-        let clear_alone = p
-            .steps
-            .iter()
-            .flat_map(|s| s.samples.iter().zip(&s.bound))
-            .filter(|(s, b)| {
-                s.wall_force > 0.0
-                    && b.as_ref()
-                        .is_some_and(|b| b.clearance >= s.clearance + margin)
-            })
             .count();
         let max_force = p
             .steps
@@ -304,8 +297,8 @@ impl BenchRow {
             samples: Some(samples),
             solver_failures: Some(failures),
             transition_failures: Some(transition_failures),
-            touching_samples: Some(touching),
-            touching_clear_alone: Some(clear_alone),
+            touching_samples: Some(contact.map_or(0, |c| c.samples)),
+            touching_clear_alone: Some(contact.map_or(0, |c| c.clear_alone)),
             max_wall_force_mn: Some(n_to_mn(max_force)),
             moves: Some(made.len()),
             snap_throughs: Some(made.iter().filter(|t| t.snaps_through(moves)).count()),
@@ -489,7 +482,11 @@ fn bench_phantom(
                 plan(&phantom, robot, rig, &plan_settings, &stages)
             }));
             let row = match outcome {
-                Ok(Ok(p)) => BenchRow::of_plan(&name, &shown, &p, &plan_settings.transition),
+                Ok(Ok(p)) => {
+                    let file = to_plan_file(&p, &PhantomInfo::of(&phantom, &shown), robot, rig);
+                    let contact = file.contact(CLEAR_ALONE_MARGIN_MM);
+                    BenchRow::of_plan(&name, &shown, &p, contact, &plan_settings.transition)
+                }
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
                 Err(panic) => {
                     let what = panic
