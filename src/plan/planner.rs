@@ -97,6 +97,15 @@ pub struct PlanSettings {
     /// A step's candidate this close to the best step clearance may be taken for a
     /// cleaner move into it, m.
     pub transition_tolerance: f64,
+    /// Of the refinement's best candidates for a step, this many are also refined from the
+    /// robot's state at the step's start in the final pass (as the previous step's
+    /// condition always is): the refinement starts from the centred shape, the robot does
+    /// not.
+    pub continued_candidates: usize,
+    /// Partial plans the final pass carries from step to step (1: greedy, each step
+    /// takes its best candidate; more: runners-up are made too and the best plans by the
+    /// sum of step minima kept, at about this many times the pass's cost).
+    pub final_beam: usize,
     /// A kept candidate whose step, made for real after its move, falls further than this
     /// below its ranking gives way to the next candidate, m.
     pub final_tolerance: f64,
@@ -171,6 +180,8 @@ impl Default for PlanSettings {
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
             transition_tolerance: 0.15e-3,
+            continued_candidates: 1,
+            final_beam: 1,
             final_tolerance: 0.3e-3,
             safe_move_tolerance: 0.3e-3,
             bound: BoundSettings::default(),
@@ -585,6 +596,49 @@ fn make_first_passing(
         .expect("the chosen candidate is made")
 }
 
+/// A step made in the final pass for one partial plan: the move into it and the step.
+struct Child {
+    /// Whether the move keeps the rig's limits and does not snap through.
+    ok: bool,
+    into: Option<TransitionResult>,
+    step: PlannedStep,
+}
+
+/// A partial plan in the final pass's beam.
+#[derive(Default, Clone)]
+struct Partial {
+    steps: Vec<PlannedStep>,
+    /// Moves that break a rig limit or snap through.
+    broken: usize,
+    /// The sum of the steps' minimum clearances, m.
+    sum: f64,
+}
+
+impl Partial {
+    /// The `width` best partial plans that `children` (each of the parent it extends) make:
+    /// fewest broken moves, then the largest sum of step minima (the plan's mean); the
+    /// parent's order breaks ties, so a beam of one is the greedy pass.
+    fn select(parents: &[Partial], children: Vec<(usize, Child)>, width: usize) -> Vec<Partial> {
+        let mut made: Vec<Partial> = children
+            .into_iter()
+            .map(|(b, c)| {
+                let mut p = parents[b].clone();
+                if let Some(last) = p.steps.last_mut() {
+                    last.transition = c.into;
+                }
+                p.broken += usize::from(!c.ok);
+                p.sum += c.step.min_clearance;
+                p.steps.push(c.step);
+                p
+            })
+            .collect();
+        // Stable: among equals the earlier parent and the earlier child stay first.
+        made.sort_by(|a, b| a.broken.cmp(&b.broken).then(b.sum.total_cmp(&a.sum)));
+        made.truncate(width);
+        made
+    }
+}
+
 /// Coarse scores of every candidate step, with the condition that achieves each.
 struct PoolScores {
     breakpoints: Vec<usize>,
@@ -906,268 +960,308 @@ pub fn plan_with_seeder(
         settings.refine_model,
         0.0,
     ));
-    let mut steps: Vec<PlannedStep> = Vec::with_capacity(seg.steps.len());
-    for (iv, cands) in seg.steps.iter().zip(refined) {
+    let mut beam: Vec<Partial> = vec![Partial::default()];
+    for (iv, cands) in seg.steps.iter().zip(&refined) {
         let range = &poses[iv.start..=iv.end];
-        let mut options: Vec<(Condition, Option<f64>)> = cands
-            .list
-            .iter()
-            .take(settings.final_candidates.max(1))
-            .map(|(c, score)| (c.clone(), Some(*score)))
-            .collect();
-        // The step before, and the robot's state at its end, where this step's move begins.
-        let prev = steps
-            .last()
-            .map(|p| (p, p.samples.last().expect("a step has samples")));
-        if let Some((p, _)) = prev
-            && !options.iter().any(|(c, _)| *c == p.condition)
-        {
-            options.push((p.condition.clone(), None));
-        }
-        // The previous condition refined over this step from the robot's state at its start
-        // (the refinement's candidates start centred): the branch the robot is really on,
-        // and a short move. Where a candidate's move leaves the robot pinned on a wall, this
-        // one can still hold it clear.
-        let continued = || {
-            let (prev, start) = prev?;
-            let r = refine_from(
-                &fine_ev,
-                &prev.condition,
-                range,
-                Some(&start.eq),
-                cands.allowed,
-                &settings.refine,
-            );
-            (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
-        };
-        // A candidate ranked: its move previewed, its samples followed on from there.
-        let preview_by = |(condition, refined_score): (Condition, Option<f64>), lifted: bool| {
-            let (samples, transition) = match prev {
-                None => (rank_ev.run_in_lumen(&condition, range, None), None),
-                Some((prev, start)) => {
-                    // The magnets move at the previous step's last depth (simulated
-                    // at the search's fidelity, for speed; previewed here, in full for
-                    // the one kept).
-                    let tr = simulate(
-                        &mover,
-                        &prev.condition,
-                        &condition,
-                        &range[0],
-                        start,
-                        &if lifted {
-                            settings.transition.lifted().preview()
-                        } else {
-                            settings.transition.preview()
-                        },
-                    );
-                    let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
-                    (v, Some(tr))
-                }
-            };
-            // A move that takes the robot into another branch is as bad as a step
-            // that does.
-            let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
-            Tried {
-                step: if on_route {
-                    step_score(&samples, &condition, cands.allowed)
-                } else {
-                    f64::NEG_INFINITY
-                },
-                clean: transition
-                    .as_ref()
-                    .is_none_or(|t| t.is_clean(&settings.transition)),
-                move_min: transition
-                    .as_ref()
-                    .map_or(f64::INFINITY, |t| t.min_clearance),
-                touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
-                condition,
-                refined_score,
-                lifted,
-            }
-        };
-        let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
-        // The routes a candidate's move is ranked on (whether lifted over the robot). With
-        // the evolution on, both; by default only straight in, for speed (the lifted move
-        // is still made where the straight one is not safe).
-        let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
-            &[false, true]
-        } else {
-            &[false]
-        };
-        // The evolutionary search (when on) for a step the refinement holds poorly,
-        // followed from the robot's state at the step's start: from the centred shape its
-        // optima are often branches the robot cannot reach (from where it is, it snaps
-        // towards a magnet instead). Even switched on at once from there, the best often
-        // cannot be reached by moving the magnets, so each run's best few join the
-        // candidates, each ranked on both routes, and the best of those refined from the
-        // robot's state as well.
-        let evolved = || -> Option<Vec<Tried>> {
-            let es = settings.evolve.as_ref()?;
-            if cands.list.first().is_some_and(|c| c.1 >= es.below) {
-                return None;
-            }
-            let first = prev.map(|(_, s)| &s.eq);
-            let found = evolve(&sampler, settings.strategy, range, cands.allowed, first, es);
-            let mut ranked: Vec<Tried> = found
-                .found
-                .par_iter()
-                .flat_map_iter(|c| {
-                    routes
-                        .iter()
-                        .map(|&lifted| preview_by((c.condition.clone(), None), lifted))
-                })
+        // One partial plan extended by this step: the candidates it keeps, each made.
+        let expand = |steps: &[PlannedStep]| -> Vec<Child> {
+            let mut options: Vec<(Condition, Option<f64>)> = cands
+                .list
+                .iter()
+                .take(settings.final_candidates.max(1))
+                .map(|(c, score)| (c.clone(), Some(*score)))
                 .collect();
-            let top =
-                (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
-            if ranked[top].step == f64::NEG_INFINITY {
-                return None;
+            // The step before, and the robot's state at its end, where this step's move begins.
+            let prev = steps
+                .last()
+                .map(|p| (p, p.samples.last().expect("a step has samples")));
+            if let Some((p, _)) = prev
+                && !options.iter().any(|(c, _)| *c == p.condition)
+            {
+                options.push((p.condition.clone(), None));
             }
-            let r = refine_from(
-                &fine_ev,
-                &ranked[top].condition,
-                range,
-                first,
-                cands.allowed,
-                &settings.refine,
-            );
-            let lifted = ranked[top].lifted;
-            ranked.push(preview_by((r.condition, Some(r.min_clearance)), lifted));
-            Some(ranked)
-        };
-        let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
-            || {
-                options
-                    .into_par_iter()
-                    .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
-                    .collect()
-            },
-            || (continued().map(preview), evolved()),
-        );
-        tried.extend(continued);
-        tried.extend(evolved.into_iter().flatten());
-        let best = choose(&tried, settings.transition_tolerance);
-        // The kept move in full on the route it was ranked on (straight, or lifted over the
-        // robot): bisected and reordered where it jumps. Where it is still not safe (it
-        // jumps, leaves the route or brings a magnet inside the minimum gap), the best of
-        // it, the move split through a waypoint (one of the pool's conditions that hold the
-        // robot best at this depth) and the move on the other route.
-        let full_move =
-            |(prev, start): (&PlannedStep, &SampleState), cond: &Condition, lifted: bool| {
-                let run = |ts: &TransitionSettings| {
-                    simulate(&mover, &prev.condition, cond, &range[0], start, ts)
-                };
-                let (straight, over) = (settings.transition, settings.transition.lifted());
-                let (first, other) = if lifted {
-                    (over, straight)
-                } else {
-                    (straight, over)
-                };
-                let ranked = run(&first);
-                if ranked.is_safe(&settings.transition) {
-                    return ranked;
-                }
-                let k = iv.start;
-                let mut via: Vec<(f64, usize)> = rows
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-                    .map(|(ci, row)| (row[k], ci))
-                    .collect();
-                via.sort_by(|a, b| b.0.total_cmp(&a.0));
-                let via: Vec<Condition> = via
-                    .iter()
-                    .take(settings.transition_waypoints)
-                    .map(|&(_, ci)| scores.pool[ci].clone())
-                    .collect();
-                let (split, other) = rayon::join(
-                    || {
-                        split_move(
+            // The previous condition, and the refinement's best `continued_candidates`, each
+            // refined over this step from the robot's state at its start (the refinement's
+            // candidates start centred): the branch the robot is really on. The previous
+            // condition's move is short; where a candidate's move leaves the robot pinned on
+            // a wall, these can still hold it clear.
+            let continued_from: Vec<&Condition> = prev
+                .map(|(p, _)| {
+                    let best = cands
+                        .list
+                        .iter()
+                        .map(|(c, _)| c)
+                        .filter(|c| **c != p.condition);
+                    std::iter::once(&p.condition)
+                        .chain(best.take(settings.continued_candidates))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let continue_from = |c: &Condition| {
+                let (_, start) = prev?;
+                let r = refine_from(
+                    &fine_ev,
+                    c,
+                    range,
+                    Some(&start.eq),
+                    cands.allowed,
+                    &settings.refine,
+                );
+                (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
+            };
+            // A candidate ranked: its move previewed, its samples followed on from there.
+            let preview_by = |(condition, refined_score): (Condition, Option<f64>),
+                              lifted: bool| {
+                let (samples, transition) = match prev {
+                    None => (rank_ev.run_in_lumen(&condition, range, None), None),
+                    Some((prev, start)) => {
+                        // The magnets move at the previous step's last depth (simulated
+                        // at the search's fidelity, for speed; previewed here, in full for
+                        // the one kept).
+                        let tr = simulate(
                             &mover,
                             &prev.condition,
-                            cond,
-                            &via,
+                            &condition,
                             &range[0],
                             start,
-                            &settings.transition,
-                        )
+                            &if lifted {
+                                settings.transition.lifted().preview()
+                            } else {
+                                settings.transition.preview()
+                            },
+                        );
+                        let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                        (v, Some(tr))
+                    }
+                };
+                // A move that takes the robot into another branch is as bad as a step
+                // that does.
+                let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
+                Tried {
+                    step: if on_route {
+                        step_score(&samples, &condition, cands.allowed)
+                    } else {
+                        f64::NEG_INFINITY
                     },
-                    || run(&other),
-                );
-                [split, Some(other)]
-                    .into_iter()
-                    .flatten()
-                    .fold(ranked, |best, m| {
-                        if m.is_better_than(&best, &settings.transition) {
-                            m
-                        } else {
-                            best
-                        }
-                    })
+                    clean: transition
+                        .as_ref()
+                        .is_none_or(|t| t.is_clean(&settings.transition)),
+                    move_min: transition
+                        .as_ref()
+                        .map_or(f64::INFINITY, |t| t.min_clearance),
+                    touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
+                    condition,
+                    refined_score,
+                    lifted,
+                }
             };
-        // The kept candidate, made for real: its move in full, then its samples with the
-        // plan's own solver from wherever that move leaves the robot (candidates were ranked
-        // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
-        // keeps the rig's limits (the route, the minimum gap) and the step comes within
-        // `final_tolerance` of its ranking; otherwise the other candidates are made in turn,
-        // by their step clearance (holding the previous condition, which needs no move,
-        // among them), and the first that passes is taken, or failing all, the best of them
-        // (limits first, then clearance).
-        let attempt = |pick: usize| {
-            let cond = &tried[pick].condition;
-            let transition = prev.map(|p| full_move(p, cond, tried[pick].lifted));
-            let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
-            Made {
-                pick,
-                min_clearance: samples
-                    .iter()
-                    .map(|s| s.clearance)
-                    .fold(f64::INFINITY, f64::min),
-                limits: transition
-                    .as_ref()
-                    .is_none_or(|t| t.keeps_rig_limits(&settings.transition)),
-                safe: transition
-                    .as_ref()
-                    .is_none_or(|t| t.is_safe(&settings.transition)),
-                snaps: transition
-                    .as_ref()
-                    .is_some_and(|t| t.snaps_through(&settings.transition)),
-                transition,
-                samples,
-            }
+            let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
+            // The routes a candidate's move is ranked on (whether lifted over the robot). With
+            // the evolution on, both; by default only straight in, for speed (the lifted move
+            // is still made where the straight one is not safe).
+            let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
+                &[false, true]
+            } else {
+                &[false]
+            };
+            // The evolutionary search (when on) for a step the refinement holds poorly,
+            // followed from the robot's state at the step's start: from the centred shape its
+            // optima are often branches the robot cannot reach (from where it is, it snaps
+            // towards a magnet instead). Even switched on at once from there, the best often
+            // cannot be reached by moving the magnets, so each run's best few join the
+            // candidates, each ranked on both routes, and the best of those refined from the
+            // robot's state as well.
+            let evolved = || -> Option<Vec<Tried>> {
+                let es = settings.evolve.as_ref()?;
+                if cands.list.first().is_some_and(|c| c.1 >= es.below) {
+                    return None;
+                }
+                let first = prev.map(|(_, s)| &s.eq);
+                let found = evolve(&sampler, settings.strategy, range, cands.allowed, first, es);
+                let mut ranked: Vec<Tried> = found
+                    .found
+                    .par_iter()
+                    .flat_map_iter(|c| {
+                        routes
+                            .iter()
+                            .map(|&lifted| preview_by((c.condition.clone(), None), lifted))
+                    })
+                    .collect();
+                let top =
+                    (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
+                if ranked[top].step == f64::NEG_INFINITY {
+                    return None;
+                }
+                let r = refine_from(
+                    &fine_ev,
+                    &ranked[top].condition,
+                    range,
+                    first,
+                    cands.allowed,
+                    &settings.refine,
+                );
+                let lifted = ranked[top].lifted;
+                ranked.push(preview_by((r.condition, Some(r.min_clearance)), lifted));
+                Some(ranked)
+            };
+            let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
+                || {
+                    options
+                        .into_par_iter()
+                        .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
+                        .collect()
+                },
+                || {
+                    let continued: Vec<Tried> = continued_from
+                        .par_iter()
+                        .filter_map(|c| continue_from(c).map(preview))
+                        .collect();
+                    (continued, evolved())
+                },
+            );
+            tried.extend(continued);
+            tried.extend(evolved.into_iter().flatten());
+            let best = choose(&tried, settings.transition_tolerance);
+            // The kept move in full on the route it was ranked on (straight, or lifted over the
+            // robot): bisected and reordered where it jumps. Where it is still not safe (it
+            // jumps, leaves the route or brings a magnet inside the minimum gap), the best of
+            // it, the move split through a waypoint (one of the pool's conditions that hold the
+            // robot best at this depth) and the move on the other route.
+            let full_move =
+                |(prev, start): (&PlannedStep, &SampleState), cond: &Condition, lifted: bool| {
+                    let run = |ts: &TransitionSettings| {
+                        simulate(&mover, &prev.condition, cond, &range[0], start, ts)
+                    };
+                    let (straight, over) = (settings.transition, settings.transition.lifted());
+                    let (first, other) = if lifted {
+                        (over, straight)
+                    } else {
+                        (straight, over)
+                    };
+                    let ranked = run(&first);
+                    if ranked.is_safe(&settings.transition) {
+                        return ranked;
+                    }
+                    let k = iv.start;
+                    let mut via: Vec<(f64, usize)> = rows
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                        .map(|(ci, row)| (row[k], ci))
+                        .collect();
+                    via.sort_by(|a, b| b.0.total_cmp(&a.0));
+                    let via: Vec<Condition> = via
+                        .iter()
+                        .take(settings.transition_waypoints)
+                        .map(|&(_, ci)| scores.pool[ci].clone())
+                        .collect();
+                    let (split, other) = rayon::join(
+                        || {
+                            split_move(
+                                &mover,
+                                &prev.condition,
+                                cond,
+                                &via,
+                                &range[0],
+                                start,
+                                &settings.transition,
+                            )
+                        },
+                        || run(&other),
+                    );
+                    [split, Some(other)]
+                        .into_iter()
+                        .flatten()
+                        .fold(ranked, |best, m| {
+                            if m.is_better_than(&best, &settings.transition) {
+                                m
+                            } else {
+                                best
+                            }
+                        })
+                };
+            // The kept candidate, made for real: its move in full, then its samples with the
+            // plan's own solver from wherever that move leaves the robot (candidates were ranked
+            // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
+            // keeps the rig's limits (the route, the minimum gap) and the step comes within
+            // `final_tolerance` of its ranking; otherwise the other candidates are made in turn,
+            // by their step clearance (holding the previous condition, which needs no move,
+            // among them), and the first that passes is taken, or failing all, the best of them
+            // (limits first, then clearance).
+            let attempt = |pick: usize| {
+                let cond = &tried[pick].condition;
+                let transition = prev.map(|p| full_move(p, cond, tried[pick].lifted));
+                let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
+                Made {
+                    pick,
+                    min_clearance: samples
+                        .iter()
+                        .map(|s| s.clearance)
+                        .fold(f64::INFINITY, f64::min),
+                    limits: transition
+                        .as_ref()
+                        .is_none_or(|t| t.keeps_rig_limits(&settings.transition)),
+                    safe: transition
+                        .as_ref()
+                        .is_none_or(|t| t.is_safe(&settings.transition)),
+                    snaps: transition
+                        .as_ref()
+                        .is_some_and(|t| t.snaps_through(&settings.transition)),
+                    transition,
+                    samples,
+                }
+            };
+            let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
+            // With a beam, runners-up too: the next candidates by step clearance, each made,
+            // kept where it passes as the chosen one must.
+            let runners: Vec<usize> = fallback_order(&tried, made.pick)
+                .into_iter()
+                .skip(1)
+                .filter(|&i| !tried[..i].iter().any(|t| t.condition == tried[i].condition))
+                .filter(|&i| tried[i].condition != tried[made.pick].condition)
+                .take(settings.final_beam.saturating_sub(1))
+                .collect();
+            let runners: Vec<Made> = runners
+                .into_par_iter()
+                .map(attempt)
+                .filter(|a| {
+                    a.limits
+                        && !a.snaps
+                        && a.min_clearance >= tried[a.pick].step - settings.final_tolerance
+                })
+                .collect();
+            std::iter::once(made)
+                .chain(runners)
+                .map(|m| Child {
+                    ok: m.limits && !m.snaps,
+                    into: m.transition,
+                    step: PlannedStep {
+                        range: (iv.start, iv.end),
+                        condition: tried[m.pick].condition.clone(),
+                        samples: m.samples,
+                        min_clearance: m.min_clearance,
+                        ideal_min_clearance: ideal[iv.start..=iv.end]
+                            .iter()
+                            .copied()
+                            .fold(f64::INFINITY, f64::min),
+                        coarse_score: cands.coarse_score,
+                        refined_score: tried[m.pick].refined_score,
+                        em_allowed: cands.allowed,
+                        transition: None,
+                        bound: Vec::new(),
+                    },
+                })
+                .collect()
         };
-        let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
-        let Made {
-            pick,
-            transition: tr,
-            samples,
-            min_clearance,
-            ..
-        } = made;
-        let Tried {
-            condition: cond,
-            refined_score,
-            ..
-        } = tried.into_iter().nth(pick).expect("a step has candidates");
-        if let Some(prev) = steps.last_mut() {
-            prev.transition = tr;
-        }
-        steps.push(PlannedStep {
-            range: (iv.start, iv.end),
-            condition: cond,
-            samples,
-            min_clearance,
-            ideal_min_clearance: ideal[iv.start..=iv.end]
-                .iter()
-                .copied()
-                .fold(f64::INFINITY, f64::min),
-            coarse_score: cands.coarse_score,
-            refined_score,
-            em_allowed: cands.allowed,
-            transition: None,
-            bound: Vec::new(),
-        });
+        let children: Vec<(usize, Child)> = beam
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(b, p)| expand(&p.steps).into_iter().map(move |c| (b, c)))
+            .collect();
+        beam = Partial::select(&beam, children, settings.final_beam.max(1));
         progress.tick();
     }
+    let mut steps = beam.swap_remove(0).steps;
     mark("final pass");
     // 7. The per-depth bound: each depth's tracked optimum re-solved as the plan's samples
     // are, or the plan's own sample where that is better.
@@ -1334,5 +1428,78 @@ mod tests {
         // Made far below its ranking (over 0.3 mm): the next.
         let (pick, _) = kept(&[2.0, 1.9], &[(1.5, true, false), (1.9, true, false)]);
         assert_eq!(pick, 1);
+    }
+
+    /// A child step of `min_mm` whose move is `ok` (keeps the limits, no snap-through).
+    fn child(min_mm: f64, ok: bool) -> Child {
+        Child {
+            ok,
+            into: None,
+            step: PlannedStep {
+                range: (0, 1),
+                condition: Condition::none(),
+                samples: Vec::new(),
+                min_clearance: min_mm * 1e-3,
+                ideal_min_clearance: 3e-3,
+                coarse_score: 0.0,
+                refined_score: None,
+                em_allowed: false,
+                transition: None,
+                bound: Vec::new(),
+            },
+        }
+    }
+
+    fn sums_mm(beam: &[Partial]) -> Vec<(usize, f64)> {
+        beam.iter()
+            .map(|p| (p.broken, (p.sum * 1e6).round() / 1e3))
+            .collect()
+    }
+
+    #[test]
+    fn the_beam_keeps_the_plans_with_fewest_broken_moves_then_the_largest_sum() {
+        let parents = Partial::select(
+            &[Partial::default()],
+            vec![(0, child(1.0, true)), (0, child(2.0, true))],
+            2,
+        );
+        assert_eq!(sums_mm(&parents), [(0, 2.0), (0, 1.0)]);
+        // The weaker parent's child wins on the sum; a broken move ranks last however
+        // clear its step.
+        let next = Partial::select(
+            &parents,
+            vec![
+                (0, child(0.5, true)),
+                (0, child(3.0, false)),
+                (1, child(2.0, true)),
+            ],
+            2,
+        );
+        assert_eq!(sums_mm(&next), [(0, 3.0), (0, 2.5)]);
+        assert_eq!(next[0].steps.len(), 2);
+        assert_eq!(
+            next[0].steps[0].min_clearance, 1e-3,
+            "the plan of the weaker parent"
+        );
+        // With nothing better, the broken one is kept over an empty beam.
+        let only = Partial::select(&parents, vec![(1, child(3.0, false))], 2);
+        assert_eq!(sums_mm(&only), [(1, 4.0)]);
+    }
+
+    #[test]
+    fn a_beam_of_one_is_the_greedy_choice_first_among_equals() {
+        let parents = [Partial::default()];
+        let mut kids = vec![
+            (0, child(1.5, true)),
+            (0, child(1.5, true)),
+            (0, child(1.0, true)),
+        ];
+        kids[1].1.step.coarse_score = 1.0; // a tag: the second of the equals
+        let kept = Partial::select(&parents, kids, 1);
+        assert_eq!(sums_mm(&kept), [(0, 1.5)]);
+        assert_eq!(
+            kept[0].steps[0].coarse_score, 0.0,
+            "the first of the equals"
+        );
     }
 }

@@ -42,6 +42,11 @@ pub struct Args {
     /// than seconds.
     #[arg(long)]
     thorough: bool,
+    /// Partial plans carried through the final pass: 1 takes each step's best candidate;
+    /// N also makes runners-up and keeps the N plans with the largest sum of step minima,
+    /// at about N times the final pass's time (2: about 2 s more on the serpentine).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    beam: usize,
     /// Image scale (overrides the sidecar).
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
@@ -82,6 +87,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
     if args.max_steps == 0 {
         return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
     }
+    if args.beam == 0 {
+        return Err(bad_input(anyhow!(
+            "--beam is 0; give at least 1 (1: each step takes its best candidate)"
+        )));
+    }
     if let Some(x) = args.mm_per_px {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad_input(anyhow!(
@@ -102,6 +112,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         strategy: args.strategy,
         max_steps: args.max_steps,
         evolve: args.thorough.then(EvolveSettings::default),
+        final_beam: args.beam,
         ..PlanSettings::default()
     };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
