@@ -7,6 +7,7 @@ pub mod database_seed;
 pub mod evaluate;
 pub mod evolve;
 pub mod export;
+mod final_pass;
 pub mod insertion;
 pub mod planner;
 pub mod refine;

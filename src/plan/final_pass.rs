@@ -1,0 +1,752 @@
+//! The final pass: the robot's real branch through every step and transition, in order.
+//! Each step takes the candidate whose move from the step before, and whose samples
+//! followed on from wherever that move leaves the robot, keep it furthest from the walls
+//! (holding the previous condition, and conditions refined from the robot's own state,
+//! among the candidates); with a beam, the few best partial plans go on instead of one.
+//! What it makes is what the plan reports, solved with the walls pushing back.
+
+use rayon::prelude::*;
+
+use super::condition::Condition;
+use super::evaluate::{Evaluator, SampleState};
+use super::evolve::evolve;
+use super::insertion::SamplePose;
+use super::planner::{PlanSettings, PlannedStep, Progress};
+use super::refine::{refine_from, step_score};
+use super::segment::Interval;
+use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
+
+/// What the final pass works with: the plan's settings and samples, the pool the
+/// segmentation scored, and the evaluators of each fidelity.
+pub(super) struct FinalPass<'a> {
+    pub(super) settings: &'a PlanSettings,
+    /// Every sample's pose, in insertion order.
+    pub(super) poses: &'a [SamplePose],
+    /// Every sample's clearance with the robot on the centerline, m.
+    pub(super) ideal: &'a [f64],
+    /// Each pool condition's clearance at every sample (the segmentation's rows), m.
+    pub(super) rows: &'a [Vec<f64>],
+    /// The pool's conditions, in the order of `rows`.
+    pub(super) pool: &'a [Condition],
+    /// The global search's evaluator (for the evolution, when on).
+    pub(super) sampler: &'a Evaluator<'a>,
+    /// The fine refinement's evaluator (no walls).
+    pub(super) fine_ev: &'a Evaluator<'a>,
+    /// The plan's own: exact field, default rod, walls.
+    pub(super) fin: &'a Evaluator<'a>,
+    /// The moves': the search's rod, with walls.
+    pub(super) mover: &'a Evaluator<'a>,
+    /// The candidates' ranking: the refinement's rod, with walls.
+    pub(super) rank_ev: &'a Evaluator<'a>,
+}
+
+impl FinalPass<'_> {
+    /// The plan's steps over `steps` (the segmentation's), each from its `refined`
+    /// candidates.
+    pub(super) fn run(
+        &self,
+        steps: &[Interval],
+        refined: &[StepCandidates],
+        progress: &dyn Progress,
+    ) -> Vec<PlannedStep> {
+        let mut beam: Vec<Partial> = vec![Partial::default()];
+        for (iv, cands) in steps.iter().zip(refined) {
+            let children: Vec<(usize, Child)> = beam
+                .par_iter()
+                .enumerate()
+                .flat_map_iter(|(b, p)| {
+                    self.expand(&p.steps, iv, cands)
+                        .into_iter()
+                        .map(move |c| (b, c))
+                })
+                .collect();
+            beam = Partial::select(&beam, children, self.settings.final_beam.max(1));
+            progress.tick();
+        }
+        beam.swap_remove(0).steps
+    }
+
+    /// One partial plan (`steps`) extended by the step `iv`: the candidates it keeps, each
+    /// made (the chosen one first; runners-up with a beam).
+    fn expand(&self, steps: &[PlannedStep], iv: &Interval, cands: &StepCandidates) -> Vec<Child> {
+        let FinalPass {
+            settings,
+            poses,
+            ideal,
+            rows,
+            pool,
+            sampler,
+            fine_ev,
+            fin,
+            mover,
+            rank_ev,
+        } = self;
+        let range = &poses[iv.start..=iv.end];
+        let mut options: Vec<(Condition, Option<f64>)> = cands
+            .list
+            .iter()
+            .take(settings.final_candidates.max(1))
+            .map(|(c, score)| (c.clone(), Some(*score)))
+            .collect();
+        // The step before, and the robot's state at its end, where this step's move begins.
+        let prev = steps
+            .last()
+            .map(|p| (p, p.samples.last().expect("a step has samples")));
+        if let Some((p, _)) = prev
+            && !options.iter().any(|(c, _)| *c == p.condition)
+        {
+            options.push((p.condition.clone(), None));
+        }
+        // The previous condition, and the refinement's best `continued_candidates`, each
+        // refined over this step from the robot's state at its start (the refinement's
+        // candidates start centred): the branch the robot is really on. The previous
+        // condition's move is short; where a candidate's move leaves the robot pinned on
+        // a wall, these can still hold it clear.
+        let continued_from: Vec<&Condition> = prev
+            .map(|(p, _)| {
+                let best = cands
+                    .list
+                    .iter()
+                    .map(|(c, _)| c)
+                    .filter(|c| **c != p.condition);
+                std::iter::once(&p.condition)
+                    .chain(best.take(settings.continued_candidates))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let continue_from = |c: &Condition| {
+            let (_, start) = prev?;
+            let r = refine_from(
+                fine_ev,
+                c,
+                range,
+                Some(&start.eq),
+                cands.allowed,
+                &settings.refine,
+            );
+            (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
+        };
+        // A candidate ranked: its move previewed, its samples followed on from there.
+        let preview_by = |(condition, refined_score): (Condition, Option<f64>), lifted: bool| {
+            let (samples, transition) = match prev {
+                None => (rank_ev.run_in_lumen(&condition, range, None), None),
+                Some((prev, start)) => {
+                    // The magnets move at the previous step's last depth (simulated
+                    // at the search's fidelity, for speed; previewed here, in full for
+                    // the one kept).
+                    let tr = simulate(
+                        mover,
+                        &prev.condition,
+                        &condition,
+                        &range[0],
+                        start,
+                        &if lifted {
+                            settings.transition.lifted().preview()
+                        } else {
+                            settings.transition.preview()
+                        },
+                    );
+                    let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                    (v, Some(tr))
+                }
+            };
+            // A move that takes the robot into another branch is as bad as a step
+            // that does.
+            let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
+            Tried {
+                step: if on_route {
+                    step_score(&samples, &condition, cands.allowed)
+                } else {
+                    f64::NEG_INFINITY
+                },
+                clean: transition
+                    .as_ref()
+                    .is_none_or(|t| t.is_clean(&settings.transition)),
+                move_min: transition
+                    .as_ref()
+                    .map_or(f64::INFINITY, |t| t.min_clearance),
+                touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
+                condition,
+                refined_score,
+                lifted,
+            }
+        };
+        let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
+        // The routes a candidate's move is ranked on (whether lifted over the robot). With
+        // the evolution on, both; by default only straight in, for speed (the lifted move
+        // is still made where the straight one is not safe).
+        let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        // The evolutionary search (when on) for a step the refinement holds poorly,
+        // followed from the robot's state at the step's start: from the centred shape its
+        // optima are often branches the robot cannot reach (from where it is, it snaps
+        // towards a magnet instead). Even switched on at once from there, the best often
+        // cannot be reached by moving the magnets, so each run's best few join the
+        // candidates, each ranked on both routes, and the best of those refined from the
+        // robot's state as well.
+        let evolved = || -> Option<Vec<Tried>> {
+            let es = settings.evolve.as_ref()?;
+            if cands.list.first().is_some_and(|c| c.1 >= es.below) {
+                return None;
+            }
+            let first = prev.map(|(_, s)| &s.eq);
+            let found = evolve(sampler, settings.strategy, range, cands.allowed, first, es);
+            let mut ranked: Vec<Tried> = found
+                .found
+                .par_iter()
+                .flat_map_iter(|c| {
+                    routes
+                        .iter()
+                        .map(|&lifted| preview_by((c.condition.clone(), None), lifted))
+                })
+                .collect();
+            let top =
+                (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
+            if ranked[top].step == f64::NEG_INFINITY {
+                return None;
+            }
+            let r = refine_from(
+                fine_ev,
+                &ranked[top].condition,
+                range,
+                first,
+                cands.allowed,
+                &settings.refine,
+            );
+            let lifted = ranked[top].lifted;
+            ranked.push(preview_by((r.condition, Some(r.min_clearance)), lifted));
+            Some(ranked)
+        };
+        let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
+            || {
+                options
+                    .into_par_iter()
+                    .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
+                    .collect()
+            },
+            || {
+                let continued: Vec<Tried> = continued_from
+                    .par_iter()
+                    .filter_map(|c| continue_from(c).map(preview))
+                    .collect();
+                (continued, evolved())
+            },
+        );
+        tried.extend(continued);
+        tried.extend(evolved.into_iter().flatten());
+        let best = choose(&tried, settings.transition_tolerance);
+        // The kept move in full on the route it was ranked on (straight, or lifted over the
+        // robot): bisected and reordered where it jumps. Where it is still not safe (it
+        // jumps, leaves the route or brings a magnet inside the minimum gap), the best of
+        // it, the move split through a waypoint (one of the pool's conditions that hold the
+        // robot best at this depth) and the move on the other route.
+        let full_move =
+            |(prev, start): (&PlannedStep, &SampleState), cond: &Condition, lifted: bool| {
+                let run = |ts: &TransitionSettings| {
+                    simulate(mover, &prev.condition, cond, &range[0], start, ts)
+                };
+                let (straight, over) = (settings.transition, settings.transition.lifted());
+                let (first, other) = if lifted {
+                    (over, straight)
+                } else {
+                    (straight, over)
+                };
+                let ranked = run(&first);
+                if ranked.is_safe(&settings.transition) {
+                    return ranked;
+                }
+                let k = iv.start;
+                let mut via: Vec<(f64, usize)> = rows
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+                    .map(|(ci, row)| (row[k], ci))
+                    .collect();
+                via.sort_by(|a, b| b.0.total_cmp(&a.0));
+                let via: Vec<Condition> = via
+                    .iter()
+                    .take(settings.transition_waypoints)
+                    .map(|&(_, ci)| pool[ci].clone())
+                    .collect();
+                let (split, other) = rayon::join(
+                    || {
+                        split_move(
+                            mover,
+                            &prev.condition,
+                            cond,
+                            &via,
+                            &range[0],
+                            start,
+                            &settings.transition,
+                        )
+                    },
+                    || run(&other),
+                );
+                [split, Some(other)]
+                    .into_iter()
+                    .flatten()
+                    .fold(ranked, |best, m| {
+                        if m.is_better_than(&best, &settings.transition) {
+                            m
+                        } else {
+                            best
+                        }
+                    })
+            };
+        // The kept candidate, made for real: its move in full, then its samples with the
+        // plan's own solver from wherever that move leaves the robot (candidates were ranked
+        // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
+        // keeps the rig's limits (the route, the minimum gap) and the step comes within
+        // `final_tolerance` of its ranking; otherwise the other candidates are made in turn,
+        // by their step clearance (holding the previous condition, which needs no move,
+        // among them), and the first that passes is taken, or failing all, the best of them
+        // (limits first, then clearance).
+        let attempt = |pick: usize| {
+            let cond = &tried[pick].condition;
+            let transition = prev.map(|p| full_move(p, cond, tried[pick].lifted));
+            let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
+            Made {
+                pick,
+                min_clearance: samples
+                    .iter()
+                    .map(|s| s.clearance)
+                    .fold(f64::INFINITY, f64::min),
+                limits: transition
+                    .as_ref()
+                    .is_none_or(|t| t.keeps_rig_limits(&settings.transition)),
+                safe: transition
+                    .as_ref()
+                    .is_none_or(|t| t.is_safe(&settings.transition)),
+                snaps: transition
+                    .as_ref()
+                    .is_some_and(|t| t.snaps_through(&settings.transition)),
+                transition,
+                samples,
+            }
+        };
+        let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
+        // With a beam, runners-up too: the next candidates by step clearance, each made,
+        // kept where it passes as the chosen one must.
+        let runners: Vec<usize> = fallback_order(&tried, made.pick)
+            .into_iter()
+            .skip(1)
+            .filter(|&i| !tried[..i].iter().any(|t| t.condition == tried[i].condition))
+            .filter(|&i| tried[i].condition != tried[made.pick].condition)
+            .take(settings.final_beam.saturating_sub(1))
+            .collect();
+        let runners: Vec<Made> = runners
+            .into_par_iter()
+            .map(attempt)
+            .filter(|a| {
+                a.limits
+                    && !a.snaps
+                    && a.min_clearance >= tried[a.pick].step - settings.final_tolerance
+            })
+            .collect();
+        std::iter::once(made)
+            .chain(runners)
+            .map(|m| Child {
+                ok: m.limits && !m.snaps,
+                into: m.transition,
+                step: PlannedStep {
+                    range: (iv.start, iv.end),
+                    condition: tried[m.pick].condition.clone(),
+                    samples: m.samples,
+                    min_clearance: m.min_clearance,
+                    ideal_min_clearance: ideal[iv.start..=iv.end]
+                        .iter()
+                        .copied()
+                        .fold(f64::INFINITY, f64::min),
+                    coarse_score: cands.coarse_score,
+                    refined_score: tried[m.pick].refined_score,
+                    em_allowed: cands.allowed,
+                    transition: None,
+                    bound: Vec::new(),
+                },
+            })
+            .collect()
+    }
+}
+
+/// One step's refined candidate conditions, best first, with their refined scores (m).
+pub(super) struct StepCandidates {
+    pub(super) list: Vec<(Condition, f64)>,
+    pub(super) coarse_score: f64,
+    pub(super) allowed: bool,
+}
+
+/// One candidate condition for a step in the final pass, scored after the move into it
+/// (its samples at the refinement's rod).
+struct Tried {
+    /// The step's minimum clearance (−∞ where a rig limit is broken), m.
+    step: f64,
+    /// Whether the move into it is clean (no jump, no wall contact; true for the first).
+    clean: bool,
+    /// The move's minimum clearance (+∞ for the first step), m.
+    move_min: f64,
+    /// Samples of the step that rest on a wall (the walls push back).
+    touching: usize,
+    condition: Condition,
+    refined_score: Option<f64>,
+    /// Whether the move into it is ranked, and made first, lifted over the robot.
+    lifted: bool,
+}
+
+/// The candidate to keep: the best step clearance, except that one within `tolerance` (m)
+/// of it with fewer samples on a wall, then with a clean move, or failing that a better
+/// move, is preferred; the first (best refined) among equals. Where the best step must
+/// touch somewhere, its minimum says nothing about the rest of it, and a robot that rests
+/// on the wall at fewer depths is the one a lab wants.
+fn choose(tried: &[Tried], tolerance: f64) -> usize {
+    let top = tried
+        .iter()
+        .map(|t| t.step)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let rank = |t: &Tried| {
+        let near = t.step > f64::NEG_INFINITY && t.step >= top - tolerance;
+        (
+            near,
+            std::cmp::Reverse(if near { t.touching } else { 0 }),
+            near && t.clean,
+            if near { t.move_min } else { t.step },
+        )
+    };
+    let better = |a: &Tried, b: &Tried| {
+        let (ra, rb) = (rank(a), rank(b));
+        (ra.0, ra.1, ra.2) > (rb.0, rb.1, rb.2)
+            || ((ra.0, ra.1, ra.2) == (rb.0, rb.1, rb.2) && ra.3 > rb.3)
+    };
+    (1..tried.len()).fold(0, |b, i| if better(&tried[i], &tried[b]) { i } else { b })
+}
+
+/// A step's candidate made for real in the final pass: its move in full, then its samples.
+struct Made {
+    /// Index of the candidate.
+    pick: usize,
+    transition: Option<TransitionResult>,
+    samples: Vec<SampleState>,
+    /// The samples' minimum clearance, m.
+    min_clearance: f64,
+    /// Whether the move keeps the rig's limits (route, gap).
+    limits: bool,
+    /// Whether the move is safe (also sound and without a jump).
+    safe: bool,
+    /// Whether the move snaps through: a jump beyond the limit.
+    snaps: bool,
+}
+
+/// The order in which candidates' moves are made in full until one keeps the rig's limits:
+/// the chosen one first, then the others that keep the limits over the step, best step
+/// clearance first.
+fn fallback_order(tried: &[Tried], chosen: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..tried.len())
+        .filter(|&i| i != chosen && tried[i].step > f64::NEG_INFINITY)
+        .collect();
+    order.sort_by(|&a, &b| tried[b].step.total_cmp(&tried[a].step));
+    order.insert(0, chosen);
+    order
+}
+
+/// Makes candidates (`attempt`) in [`fallback_order`] until one passes, and returns the
+/// one to keep. Passing: the move keeps the rig's limits, does not snap through, and the
+/// step comes within `final_tolerance` of its ranking. A move whose increment failed to
+/// converge is traded for another candidate's safe one only within
+/// `safe_move_tolerance` of the chosen candidate's ranking. One that snaps through is
+/// taken only where none passes (the first such that keeps its ranking); failing all, the
+/// best made (limits, then no snap, then clearance). The first step has no move: its
+/// chosen candidate is kept.
+fn make_first_passing(
+    tried: &[Tried],
+    best: usize,
+    first_step: bool,
+    settings: &PlanSettings,
+    attempt: impl Fn(usize) -> Made,
+) -> Made {
+    let floor = tried[best].step - settings.safe_move_tolerance;
+    let mut fallback: Option<Made> = None;
+    let mut passed: Option<Made> = None;
+    let mut snapping: Option<Made> = None;
+    for i in fallback_order(tried, best) {
+        if passed.is_some() && tried[i].step < floor {
+            break;
+        }
+        let a = attempt(i);
+        if first_step {
+            return a;
+        }
+        let ranked = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
+        let passes = ranked && !a.snaps;
+        if passes && a.safe && a.min_clearance >= floor {
+            return a;
+        }
+        let key = |m: &Made| (m.limits, !m.snaps, m.min_clearance);
+        if passes && passed.is_none() {
+            passed = Some(a);
+        } else if ranked && a.snaps && snapping.is_none() {
+            snapping = Some(a);
+        } else if fallback.as_ref().is_none_or(|m| key(&a) > key(m)) {
+            fallback = Some(a);
+        }
+    }
+    passed
+        .or(snapping)
+        .or(fallback)
+        .expect("the chosen candidate is made")
+}
+
+/// A step made in the final pass for one partial plan: the move into it and the step.
+struct Child {
+    /// Whether the move keeps the rig's limits and does not snap through.
+    ok: bool,
+    into: Option<TransitionResult>,
+    step: PlannedStep,
+}
+
+/// A partial plan in the final pass's beam.
+#[derive(Default, Clone)]
+struct Partial {
+    steps: Vec<PlannedStep>,
+    /// Moves that break a rig limit or snap through.
+    broken: usize,
+    /// The sum of the steps' minimum clearances, m.
+    sum: f64,
+}
+
+impl Partial {
+    /// The `width` best partial plans that `children` (each of the parent it extends) make:
+    /// fewest broken moves, then the largest sum of step minima (the plan's mean); the
+    /// parent's order breaks ties, so a beam of one is the greedy pass.
+    fn select(parents: &[Partial], children: Vec<(usize, Child)>, width: usize) -> Vec<Partial> {
+        let mut made: Vec<Partial> = children
+            .into_iter()
+            .map(|(b, c)| {
+                let mut p = parents[b].clone();
+                if let Some(last) = p.steps.last_mut() {
+                    last.transition = c.into;
+                }
+                p.broken += usize::from(!c.ok);
+                p.sum += c.step.min_clearance;
+                p.steps.push(c.step);
+                p
+            })
+            .collect();
+        // Stable: among equals the earlier parent and the earlier child stay first.
+        made.sort_by(|a, b| a.broken.cmp(&b.broken).then(b.sum.total_cmp(&a.sum)));
+        made.truncate(width);
+        made
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tried(step: f64, clean: bool, move_min: f64) -> Tried {
+        Tried {
+            step,
+            clean,
+            move_min,
+            touching: 0,
+            condition: Condition::none(),
+            refined_score: Some(step),
+            lifted: false,
+        }
+    }
+
+    #[test]
+    fn moves_are_made_in_full_chosen_first_then_by_step_clearance() {
+        let t = [
+            tried(1.0e-3, false, 0.0),
+            tried(f64::NEG_INFINITY, true, 1.0),
+            tried(2.0e-3, false, 0.0),
+            tried(1.5e-3, true, 0.0),
+        ];
+        // The chosen one first even if others score better; infeasible ones never.
+        assert_eq!(fallback_order(&t, 3), [3, 2, 0]);
+        assert_eq!(fallback_order(&t, 0), [0, 2, 3]);
+    }
+
+    #[test]
+    fn a_clean_move_wins_only_within_the_tolerance() {
+        let tol = 0.15e-3;
+        // The best step has a dirty move; one 0.1 mm worse has a clean one: that one.
+        let a = [tried(2.0e-3, false, -5e-3), tried(1.9e-3, true, 0.5e-3)];
+        assert_eq!(choose(&a, tol), 1);
+        // 0.5 mm worse is too much to give for the move.
+        let b = [tried(2.0e-3, false, -5e-3), tried(1.5e-3, true, 0.5e-3)];
+        assert_eq!(choose(&b, tol), 0);
+        // Both dirty and near: the better move; neither near the top: the better step.
+        let c = [
+            tried(2.0e-3, false, -5e-3),
+            tried(1.95e-3, false, -1e-3),
+            tried(1.0e-3, true, 1e-3),
+        ];
+        assert_eq!(choose(&c, tol), 1);
+        // Equal: the first; nothing usable: the first.
+        let d = [tried(1e-3, true, 1e-3), tried(1e-3, true, 1e-3)];
+        assert_eq!(choose(&d, tol), 0);
+        let e = [
+            tried(f64::NEG_INFINITY, true, 1e-3),
+            tried(f64::NEG_INFINITY, true, 2e-3),
+        ];
+        assert_eq!(choose(&e, tol), 0);
+    }
+
+    #[test]
+    fn fewer_samples_on_a_wall_win_within_the_tolerance() {
+        let tol = 0.15e-3;
+        let on_wall = |step: f64, touching: usize, clean: bool| Tried {
+            touching,
+            ..tried(step, clean, 0.0)
+        };
+        // Both touch somewhere; the one resting on the wall at fewer depths wins, even
+        // against a clean move and a slightly better minimum.
+        let a = [on_wall(0.30e-3, 7, true), on_wall(0.29e-3, 2, false)];
+        assert_eq!(choose(&a, tol), 1);
+        // Not beyond the tolerance: a clearer step wins however many samples touch.
+        let b = [on_wall(0.60e-3, 3, false), on_wall(0.30e-3, 1, true)];
+        assert_eq!(choose(&b, tol), 0);
+        // Equal contact: the clean move, as before.
+        let c = [on_wall(0.30e-3, 2, false), on_wall(0.29e-3, 2, true)];
+        assert_eq!(choose(&c, tol), 1);
+    }
+
+    /// A candidate made: its step's clearance (mm) and how its move went.
+    fn made(pick: usize, clearance_mm: f64, safe: bool, snaps: bool) -> Made {
+        Made {
+            pick,
+            transition: None,
+            samples: Vec::new(),
+            min_clearance: clearance_mm * 1e-3,
+            limits: true,
+            safe,
+            snaps,
+        }
+    }
+
+    /// Which candidate [`make_first_passing`] keeps when candidate i is made as `made[i]`,
+    /// and the candidates it made, in order.
+    fn kept(steps_mm: &[f64], made_as: &[(f64, bool, bool)]) -> (usize, Vec<usize>) {
+        let t: Vec<Tried> = steps_mm
+            .iter()
+            .map(|&s| tried(s * 1e-3, false, 0.0))
+            .collect();
+        let order = std::cell::RefCell::new(Vec::new());
+        let m = make_first_passing(&t, 0, false, &PlanSettings::default(), |i| {
+            order.borrow_mut().push(i);
+            let (c, safe, snaps) = made_as[i];
+            made(i, c, safe, snaps)
+        });
+        (m.pick, order.into_inner())
+    }
+
+    #[test]
+    fn a_move_that_snaps_through_is_kept_only_where_no_candidate_passes() {
+        // The best candidate snaps through; one 1 mm worse does not, and is kept, though
+        // it is far outside the safe-move tolerance (0.3 mm).
+        let (pick, order) = kept(&[2.0, 1.0], &[(2.0, false, true), (1.0, true, false)]);
+        assert_eq!((pick, order), (1, vec![0, 1]));
+        // Every candidate snaps through: the first that keeps its ranking.
+        let (pick, _) = kept(
+            &[2.0, 1.9, 1.8],
+            &[(1.0, false, true), (1.9, false, true), (1.8, false, true)],
+        );
+        assert_eq!(pick, 1);
+    }
+
+    #[test]
+    fn an_unconverged_move_gives_way_only_within_the_tolerance() {
+        // Unsafe without a jump (an increment did not converge), then a safe one 0.2 mm
+        // worse: the safe one. 0.5 mm worse: the first, without making the others (their
+        // rankings are below the tolerance already).
+        let (pick, _) = kept(&[2.0, 1.8], &[(2.0, false, false), (1.8, true, false)]);
+        assert_eq!(pick, 1);
+        let (pick, order) = kept(
+            &[2.0, 1.5, 1.4],
+            &[(2.0, false, false), (1.5, true, false), (1.4, true, false)],
+        );
+        assert_eq!((pick, order), (0, vec![0]));
+        // A safe first one is kept at once.
+        let (pick, order) = kept(&[2.0, 1.9], &[(2.0, true, false), (1.9, true, false)]);
+        assert_eq!((pick, order), (0, vec![0]));
+        // Made far below its ranking (over 0.3 mm): the next.
+        let (pick, _) = kept(&[2.0, 1.9], &[(1.5, true, false), (1.9, true, false)]);
+        assert_eq!(pick, 1);
+    }
+
+    /// A child step of `min_mm` whose move is `ok` (keeps the limits, no snap-through).
+    fn child(min_mm: f64, ok: bool) -> Child {
+        Child {
+            ok,
+            into: None,
+            step: PlannedStep {
+                range: (0, 1),
+                condition: Condition::none(),
+                samples: Vec::new(),
+                min_clearance: min_mm * 1e-3,
+                ideal_min_clearance: 3e-3,
+                coarse_score: 0.0,
+                refined_score: None,
+                em_allowed: false,
+                transition: None,
+                bound: Vec::new(),
+            },
+        }
+    }
+
+    fn sums_mm(beam: &[Partial]) -> Vec<(usize, f64)> {
+        beam.iter()
+            .map(|p| (p.broken, (p.sum * 1e6).round() / 1e3))
+            .collect()
+    }
+
+    #[test]
+    fn the_beam_keeps_the_plans_with_fewest_broken_moves_then_the_largest_sum() {
+        let parents = Partial::select(
+            &[Partial::default()],
+            vec![(0, child(1.0, true)), (0, child(2.0, true))],
+            2,
+        );
+        assert_eq!(sums_mm(&parents), [(0, 2.0), (0, 1.0)]);
+        // The weaker parent's child wins on the sum; a broken move ranks last however
+        // clear its step.
+        let next = Partial::select(
+            &parents,
+            vec![
+                (0, child(0.5, true)),
+                (0, child(3.0, false)),
+                (1, child(2.0, true)),
+            ],
+            2,
+        );
+        assert_eq!(sums_mm(&next), [(0, 3.0), (0, 2.5)]);
+        assert_eq!(next[0].steps.len(), 2);
+        assert_eq!(
+            next[0].steps[0].min_clearance, 1e-3,
+            "the plan of the weaker parent"
+        );
+        // With nothing better, the broken one is kept over an empty beam.
+        let only = Partial::select(&parents, vec![(1, child(3.0, false))], 2);
+        assert_eq!(sums_mm(&only), [(1, 4.0)]);
+    }
+
+    #[test]
+    fn a_beam_of_one_is_the_greedy_choice_first_among_equals() {
+        let parents = [Partial::default()];
+        let mut kids = vec![
+            (0, child(1.5, true)),
+            (0, child(1.5, true)),
+            (0, child(1.0, true)),
+        ];
+        kids[1].1.step.coarse_score = 1.0; // a tag: the second of the equals
+        let kept = Partial::select(&parents, kids, 1);
+        assert_eq!(sums_mm(&kept), [(0, 1.5)]);
+        assert_eq!(
+            kept[0].steps[0].coarse_score, 0.0,
+            "the first of the equals"
+        );
+    }
+}
