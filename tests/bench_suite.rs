@@ -189,6 +189,10 @@ fn bad_input_exits_2_with_a_message_naming_it() {
             vec![dir.path().to_str().unwrap(), "--max-steps", "0"],
             "--max-steps".into(),
         ),
+        (
+            vec![dir.path().to_str().unwrap(), "--beam", "0"],
+            "--beam".into(),
+        ),
     ];
     for (mut args, names) in cases {
         args.extend(["--out", out.to_str().unwrap()]);

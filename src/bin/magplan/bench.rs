@@ -7,11 +7,11 @@ use std::sync::Mutex;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
-use magplan::plan::{PlanSettings, Strategy};
+use magplan::plan::Strategy;
 use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::RobotRigArgs;
+use crate::inputs::{PlannerArgs, RobotRigArgs};
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -28,9 +28,9 @@ pub struct Args {
     /// `--robot` and `--rig`.
     #[command(flatten)]
     inputs: RobotRigArgs,
-    /// Largest number of steps of each plan.
-    #[arg(long, value_name = "N", default_value_t = 20)]
-    max_steps: usize,
+    /// `--max-steps` and `--beam`.
+    #[command(flatten)]
+    planner: PlannerArgs,
 }
 
 /// A parsed `--strategies` list (clap needs one type per argument).
@@ -91,19 +91,14 @@ impl BenchProgress for Bar {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    if args.max_steps == 0 {
-        return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
-    }
+    let plan = args.planner.settings()?;
     let dir = args.dir.clone().unwrap_or_else(default_dir);
     let images = find_phantoms(&dir).map_err(bad_input)?;
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
-        plan: PlanSettings {
-            max_steps: args.max_steps,
-            ..PlanSettings::default()
-        },
+        plan,
     };
     let out = args
         .out

@@ -1,8 +1,10 @@
-//! Reading the robot and rig files that several commands take (`--robot`, `--rig`).
+//! What several commands take: the robot and rig files (`--robot`, `--rig`), and the
+//! planner's options (`--max-steps`, `--beam`).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
+use magplan::plan::PlanSettings;
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 
@@ -62,5 +64,37 @@ impl RobotRigArgs {
     /// Reads and validates the rig.
     pub fn rig(&self) -> Result<Rig, Failure> {
         read_rig(self.rig.as_deref())
+    }
+}
+
+/// `--max-steps` and `--beam`, for every command that plans.
+#[derive(Debug, clap::Args)]
+pub struct PlannerArgs {
+    /// Largest number of steps of each plan.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub max_steps: usize,
+    /// Partial plans carried through the final pass: 1 takes each step's best candidate;
+    /// N also makes runners-up and keeps the N plans with the largest sum of step minima,
+    /// at about N times the final pass's time (2: about 2 s more on the serpentine).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub beam: usize,
+}
+
+impl PlannerArgs {
+    /// The default planner settings with these options; a zero is bad input.
+    pub fn settings(&self) -> Result<PlanSettings, Failure> {
+        if self.max_steps == 0 {
+            return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
+        }
+        if self.beam == 0 {
+            return Err(bad_input(anyhow!(
+                "--beam is 0; give at least 1 (1: each step takes its best candidate)"
+            )));
+        }
+        Ok(PlanSettings {
+            max_steps: self.max_steps,
+            final_beam: self.beam,
+            ..PlanSettings::default()
+        })
     }
 }

@@ -18,7 +18,7 @@ use magplan::report::{
 use magplan::rig::Rig;
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{RobotRigArgs, parse_point_mm};
+use crate::inputs::{PlannerArgs, RobotRigArgs, parse_point_mm};
 
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
@@ -34,19 +34,14 @@ pub struct Args {
     /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
-    /// Largest number of steps.
-    #[arg(long, value_name = "N", default_value_t = 20)]
-    max_steps: usize,
+    /// `--max-steps` and `--beam`.
+    #[command(flatten)]
+    planner: PlannerArgs,
     /// Search each weak step's conditions by differential evolution as well, and rank
     /// every move both straight and lifted: clearer plans, in about 2 minutes rather
     /// than seconds.
     #[arg(long)]
     thorough: bool,
-    /// Partial plans carried through the final pass: 1 takes each step's best candidate;
-    /// N also makes runners-up and keeps the N plans with the largest sum of step minima,
-    /// at about N times the final pass's time (2: about 2 s more on the serpentine).
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    beam: usize,
     /// Image scale (overrides the sidecar).
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
@@ -84,14 +79,7 @@ impl Progress for Bar {
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     // Validate everything before any work.
-    if args.max_steps == 0 {
-        return Err(bad_input(anyhow!("--max-steps is 0; give at least 1")));
-    }
-    if args.beam == 0 {
-        return Err(bad_input(anyhow!(
-            "--beam is 0; give at least 1 (1: each step takes its best candidate)"
-        )));
-    }
+    let planner = args.planner.settings()?;
     if let Some(x) = args.mm_per_px {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad_input(anyhow!(
@@ -110,10 +98,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let phantom = Phantom::load(&image, &overrides).map_err(bad_input)?;
     let settings = PlanSettings {
         strategy: args.strategy,
-        max_steps: args.max_steps,
         evolve: args.thorough.then(EvolveSettings::default),
-        final_beam: args.beam,
-        ..PlanSettings::default()
+        ..planner
     };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
         .map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
