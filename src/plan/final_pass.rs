@@ -511,16 +511,34 @@ struct Partial {
     steps: Vec<PlannedStep>,
     /// Moves that break a rig limit or snap through.
     broken: usize,
-    /// The sum of the steps' minimum clearances, m.
-    sum: f64,
 }
 
 impl Partial {
+    /// The sum of the steps' minimum clearances, m (the plan's mean, times the steps).
+    fn sum(&self) -> f64 {
+        self.steps.iter().map(|s| s.min_clearance).sum()
+    }
+
     /// The `width` best partial plans that `children` (each of the parent it extends) make:
     /// fewest broken moves, then the largest sum of step minima (the plan's mean); the
-    /// parent's order breaks ties, so a beam of one is the greedy pass.
+    /// parent's order breaks ties, so a beam of one is the greedy pass. Only the kept
+    /// ones are built.
     fn select(parents: &[Partial], children: Vec<(usize, Child)>, width: usize) -> Vec<Partial> {
-        let mut made: Vec<Partial> = children
+        let key = |(b, c): &(usize, Child)| {
+            let p = &parents[*b];
+            (
+                p.broken + usize::from(!c.ok),
+                p.sum() + c.step.min_clearance,
+            )
+        };
+        let mut ranked = children;
+        // Stable: among equals the earlier parent and the earlier child stay first.
+        ranked.sort_by(|x, y| {
+            let (a, b) = (key(x), key(y));
+            a.0.cmp(&b.0).then(b.1.total_cmp(&a.1))
+        });
+        ranked.truncate(width);
+        ranked
             .into_iter()
             .map(|(b, c)| {
                 let mut p = parents[b].clone();
@@ -528,15 +546,10 @@ impl Partial {
                     last.transition = c.into;
                 }
                 p.broken += usize::from(!c.ok);
-                p.sum += c.step.min_clearance;
                 p.steps.push(c.step);
                 p
             })
-            .collect();
-        // Stable: among equals the earlier parent and the earlier child stay first.
-        made.sort_by(|a, b| a.broken.cmp(&b.broken).then(b.sum.total_cmp(&a.sum)));
-        made.truncate(width);
-        made
+            .collect()
     }
 }
 
@@ -699,7 +712,7 @@ mod tests {
 
     fn sums_mm(beam: &[Partial]) -> Vec<(usize, f64)> {
         beam.iter()
-            .map(|p| (p.broken, (p.sum * 1e6).round() / 1e3))
+            .map(|p| (p.broken, (p.sum() * 1e6).round() / 1e3))
             .collect()
     }
 
