@@ -1,17 +1,20 @@
 //! On the shipped bifurcation phantom (target in the side branch) the planned robot never
 //! enters the main branch: no node of any sample, nor of any transition's end, lies in the
 //! main branch's lumen outside the trunk and the side branch and more than 8 mm from the
-//! junction (within 8 mm the two branches' lumens still merge into one junction).
+//! junction (within 8 mm the two branches' lumens still merge into one junction). And it
+//! rests on a wall only at depths where nothing found holds it clear: neither the
+//! per-depth bound's witness nor another of the plan's samples there.
 
 use magplan::phantom::synthetic::shipped;
 use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::{NoProgress, PlanSettings, plan};
+use magplan::report::CLEAR_ALONE_MARGIN_MM;
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 use nalgebra::Point2;
 
 #[test]
-
 fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/bifurcation.png");
     let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();
@@ -62,6 +65,18 @@ fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     let tip = tip.eq.centerline.last().unwrap();
     assert!(side.nearest([tip.x * 1e3, tip.y * 1e3]).distance_mm < 3.0);
     assert!(nodes > 1000, "{nodes}");
+    // Contact: at 64-66 mm insertion every condition found touches; nowhere else does the
+    // robot.
+    let info = PhantomInfo::of(&phantom, &path.display().to_string());
+    let file = to_plan_file(&planned, &info, &Robot::default(), &Rig::default());
+    let contact = file
+        .contact(CLEAR_ALONE_MARGIN_MM)
+        .expect("it touches at 64-66 mm");
+    assert_eq!(contact.clear_alone, 0, "{contact:?}");
+    assert!(
+        contact.first_mm > 60.0 && contact.last_mm < 70.0,
+        "{contact:?}"
+    );
 }
 
 #[test]

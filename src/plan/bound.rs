@@ -10,9 +10,11 @@
 //! an anchor is followed along the insertion to the next anchor, refined for each depth
 //! alone starting from the previous depth's optimum (the optimum moves little per
 //! millimetre, so a few iterations follow it). Each depth's optimum is then re-solved from
-//! the centred shape with the plan's own solver and exact field ([`depth_bounds`]): that
+//! the centred shape with the plan's own solver and exact field ([`witnesses`]): that
 //! equilibrium is the witness stored in plan.json, so the bound is as reproducible as any
-//! sample.
+//! sample. The final pass uses the witnesses to tell contact it should avoid; the bound
+//! the plan reports is the better of the witness and the plan's own samples
+//! ([`depth_bounds`]).
 
 use rayon::prelude::*;
 
@@ -87,17 +89,18 @@ pub fn track(
     tracked
 }
 
-/// The bound at each sample: the tracked optimum re-solved from the centred shape by `ev`
-/// (the plan's final solver), or the plan's own sample (`reached[k]`, its clearance) where
-/// that is better or the optimum is not usable there.
-pub fn depth_bounds(
+/// A tracked optimum and its equilibrium at one depth.
+pub type Witness = (Condition, SampleState);
+
+/// Each depth's tracked optimum re-solved from the centred shape by `ev` (the plan's final
+/// solver), where it keeps the rig's limits.
+pub fn witnesses(
     ev: &Evaluator,
     tracked: &[Option<Condition>],
-    reached: &[Option<f64>],
     poses: &[SamplePose],
     em_ok: &[bool],
     tick: &(dyn Fn() + Sync),
-) -> Vec<Option<DepthBound>> {
+) -> Vec<Option<Witness>> {
     (0..poses.len())
         .into_par_iter()
         .map(|k| {
@@ -106,7 +109,22 @@ pub fn depth_bounds(
                 feasible(&s, c, em_ok[k]).then(|| (c.clone(), s))
             });
             tick();
-            let own = reached[k].map(|clearance| DepthBound {
+            witness
+        })
+        .collect()
+}
+
+/// The bound at each sample: its [`witnesses`], or the plan's own sample (`reached[k]`,
+/// its clearance) where that is better or there is no witness.
+pub fn depth_bounds(
+    witnesses: &[Option<Witness>],
+    reached: &[Option<f64>],
+) -> Vec<Option<DepthBound>> {
+    witnesses
+        .iter()
+        .zip(reached)
+        .map(|(witness, reached)| {
+            let own = reached.map(|clearance| DepthBound {
                 clearance,
                 witness: None,
             });
@@ -114,7 +132,7 @@ pub fn depth_bounds(
                 (Some((c, s)), own) if own.as_ref().is_none_or(|o| s.clearance > o.clearance) => {
                     Some(DepthBound {
                         clearance: s.clearance,
-                        witness: Some((c, s)),
+                        witness: Some((c.clone(), s.clone())),
                     })
                 }
                 (_, own) => own,
@@ -151,14 +169,8 @@ mod tests {
             &|| {},
         );
         assert!(tracked.iter().all(Option::is_some));
-        let b = depth_bounds(
-            &ev,
-            &tracked,
-            &[None, Some(2.9e-3), Some(3.5e-3)],
-            &poses,
-            &[true; 3],
-            &|| {},
-        );
+        let found = witnesses(&ev, &tracked, &poses, &[true; 3], &|| {});
+        let b = depth_bounds(&found, &[None, Some(2.9e-3), Some(3.5e-3)]);
         let b0 = b[0].as_ref().unwrap();
         assert!(
             b0.clearance > start + 0.3e-3 && b0.clearance <= 3e-3 + 1e-9,

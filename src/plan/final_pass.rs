@@ -4,17 +4,30 @@
 //! (holding the previous condition, and conditions refined from the robot's own state,
 //! among the candidates); with a beam, the few best partial plans go on instead of one.
 //! What it makes is what the plan reports, solved with the walls pushing back.
+//!
+//! Contact is avoided wherever something holds the robot clear at that depth: the
+//! per-depth witness, or the plan's own sample there. A step made resting on a wall at
+//! such a depth has its condition refined once more with the walls, from the robot's state
+//! (a lift-off); where a step's last samples rest on such a wall, the next step is also
+//! made from a sample or more earlier (a handoff), and the beam keeps whichever leaves
+//! fewer of them.
 
 use rayon::prelude::*;
 
+use super::bound::Witness;
 use super::condition::Condition;
 use super::evaluate::{Evaluator, SampleState};
 use super::evolve::evolve;
 use super::insertion::SamplePose;
 use super::planner::{PlanSettings, PlannedStep, Progress};
-use super::refine::{refine_from, step_score};
+use super::refine::{StepSamples, refine_from, refine_over, step_score};
 use super::segment::Interval;
 use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
+use crate::report::CLEAR_ALONE_MARGIN_MM;
+
+/// A sample on a wall counts as avoidable where something holds the robot this much
+/// further out at its depth, m (the margin `magplan plan` warns by).
+const CLEAR_ALONE_MARGIN: f64 = CLEAR_ALONE_MARGIN_MM * 1e-3;
 
 /// What the final pass works with: the plan's settings and samples, the pool the
 /// segmentation scored, and the evaluators of each fidelity.
@@ -38,11 +51,17 @@ pub(super) struct FinalPass<'a> {
     pub(super) mover: &'a Evaluator<'a>,
     /// The candidates' ranking: the refinement's rod, with walls.
     pub(super) rank_ev: &'a Evaluator<'a>,
+    /// Each depth's witness of the per-depth bound ([`super::bound::witnesses`]).
+    pub(super) witness: &'a [Option<Witness>],
 }
 
 impl FinalPass<'_> {
     /// The plan's steps over `steps` (the segmentation's), each from its `refined`
-    /// candidates.
+    /// candidates, carrying the beam. Where a partial plan's last step ends resting on a
+    /// wall that something holds the robot clear of (the witness, or the next step's move
+    /// lifting it off), the next step is also made as handoffs: moved into 1, 2, ... up
+    /// to [`PlanSettings::max_handoff`] samples earlier, the step before ending there
+    /// ([`FinalPass::extend`]). They compete in the beam like any candidates.
     pub(super) fn run(
         &self,
         steps: &[Interval],
@@ -51,19 +70,64 @@ impl FinalPass<'_> {
     ) -> Vec<PlannedStep> {
         let mut beam: Vec<Partial> = vec![Partial::default()];
         for (iv, cands) in steps.iter().zip(refined) {
-            let children: Vec<(usize, Child)> = beam
-                .par_iter()
-                .enumerate()
-                .flat_map_iter(|(b, p)| {
-                    self.expand(&p.steps, iv, cands)
-                        .into_iter()
-                        .map(move |c| (b, c))
-                })
-                .collect();
-            beam = Partial::select(&beam, children, self.settings.final_beam.max(1));
+            let extended: Vec<Vec<(Option<Partial>, Vec<Child>)>> =
+                beam.par_iter().map(|p| self.extend(p, iv, cands)).collect();
+            let mut parents = beam;
+            let mut children: Vec<(usize, Child)> = Vec::new();
+            for (b, made) in extended.into_iter().enumerate() {
+                for (from, made) in made {
+                    let j = match from {
+                        None => b,
+                        Some(q) => {
+                            parents.push(q);
+                            parents.len() - 1
+                        }
+                    };
+                    children.extend(made.into_iter().map(|c| (j, c)));
+                }
+            }
+            beam = Partial::select(&parents, children, self.settings.final_beam.max(1));
             progress.tick();
         }
         beam.swap_remove(0).steps
+    }
+
+    /// The partial plan `p` extended by the step `iv`: its children, then those of each
+    /// handoff (`p` without its last step's last 1, 2, ... samples, as the new parent).
+    /// A handoff takes one more sample while that sample rests on a wall that its witness
+    /// holds the robot clear of, or that the last handoff's move (the step's own, first)
+    /// releases the robot from; the step before keeps at least two samples, and this
+    /// step's electromagnet must be allowed at the samples it takes over.
+    fn extend(
+        &self,
+        p: &Partial,
+        iv: &Interval,
+        cands: &StepCandidates,
+    ) -> Vec<(Option<Partial>, Vec<Child>)> {
+        let mut made = vec![(None, self.expand(&p.steps, iv, cands))];
+        let Some(last) = p.steps.last() else {
+            return made;
+        };
+        if cands.allowed && !last.em_allowed {
+            return made;
+        }
+        for shift in 1..=self.settings.max_handoff {
+            let released = made
+                .last()
+                .and_then(|(_, c)| c.first())
+                .is_some_and(|c| c.releases);
+            if !hands_off(last, self.witness, shift, released) {
+                break;
+            }
+            let q = p.without_tail(shift, self.ideal, self.witness);
+            let at = Interval {
+                start: iv.start - shift,
+                end: iv.end,
+            };
+            let children = self.expand(&q.steps, &at, cands);
+            made.push((Some(q), children));
+        }
+        made
     }
 
     /// One partial plan (`steps`) extended by the step `iv`: the candidates it keeps, each
@@ -80,6 +144,7 @@ impl FinalPass<'_> {
             fin,
             mover,
             rank_ev,
+            witness,
         } = self;
         let range = &poses[iv.start..=iv.end];
         let mut options: Vec<(Condition, Option<f64>)> = cands
@@ -304,9 +369,9 @@ impl FinalPass<'_> {
         // by their step clearance (holding the previous condition, which needs no move,
         // among them), and the first that passes is taken, or failing all, the best of them
         // (limits first, then clearance).
-        let attempt = |pick: usize| {
-            let cond = &tried[pick].condition;
-            let transition = prev.map(|p| full_move(p, cond, tried[pick].lifted));
+        let make = |t: &Tried, pick: usize| {
+            let cond = &t.condition;
+            let transition = prev.map(|p| full_move(p, cond, t.lifted));
             let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
             Made {
                 pick,
@@ -325,9 +390,67 @@ impl FinalPass<'_> {
                     .is_some_and(|t| t.snaps_through(&settings.transition)),
                 transition,
                 samples,
+                lift_off: None,
             }
         };
+        let attempt = |pick: usize| make(&tried[pick], pick);
         let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
+        // A lift-off, where a step made rests on a wall at a depth that something holds
+        // the robot clear of (the witness, or at the step's first depth the step before):
+        // its condition refined again over the step, from where the move leaves the robot,
+        // with the walls and their reaction charged, the depths that nothing holds clear
+        // left out; made, and kept if it rests on such walls at fewer samples, keeps the
+        // move's limits and holds the step's minimum.
+        let clear_at = step_clear_at(witness, iv, prev.map(|(_, last)| last));
+        let avoidable = |m: &Made| avoidable_in(&m.samples, &clear_at);
+        let lift_off = |m: Made| -> Made {
+            let before = avoidable(&m);
+            let Some(start) = m.transition.as_ref().filter(|_| before > 0) else {
+                return m;
+            };
+            let radius = fin.robot_radius();
+            let counted: Vec<bool> = clear_at
+                .iter()
+                .map(|&c| c >= radius + CLEAR_ALONE_MARGIN)
+                .collect();
+            let step = StepSamples {
+                poses: range,
+                first: Some(&start.end.eq),
+                em_allowed: cands.allowed,
+                counted: Some(&counted),
+            };
+            let r = refine_over(rank_ev, &tried[m.pick].condition, &step, &settings.refine);
+            if r.accepted == 0 {
+                return m;
+            }
+            let refit = Tried {
+                condition: r.condition,
+                ..tried[m.pick].clone()
+            };
+            let l = Made {
+                lift_off: Some((refit.condition.clone(), r.min_clearance)),
+                ..make(&refit, m.pick)
+            };
+            let keeps = l.limits && !l.snaps && l.min_clearance >= m.min_clearance - LIFT_OFF_SLACK;
+            if keeps && avoidable(&l) < before {
+                l
+            } else {
+                m
+            }
+        };
+        let made = lift_off(made);
+        // Whether the step before ends on a wall that nothing else held clear and this
+        // step's move lifts the robot off at the same depth: that contact is avoidable too,
+        // and known only now.
+        let releases = |m: &Made| {
+            prev.is_some_and(|(_, last)| {
+                let lifted = m.samples.first().is_some_and(|s| {
+                    s.is_sound() && s.clearance >= last.clearance + CLEAR_ALONE_MARGIN
+                });
+                let known = clear_at[0] >= last.clearance + CLEAR_ALONE_MARGIN;
+                last.wall_force > 0.0 && lifted && !known
+            })
+        };
         // With a beam, runners-up too: the next candidates by step clearance, each made,
         // kept where it passes as the chosen one must.
         let runners: Vec<usize> = fallback_order(&tried, made.pick)
@@ -339,7 +462,7 @@ impl FinalPass<'_> {
             .collect();
         let runners: Vec<Made> = runners
             .into_par_iter()
-            .map(attempt)
+            .map(|i| lift_off(attempt(i)))
             .filter(|a| {
                 a.limits
                     && !a.snaps
@@ -348,24 +471,32 @@ impl FinalPass<'_> {
             .collect();
         std::iter::once(made)
             .chain(runners)
-            .map(|m| Child {
-                ok: m.limits && !m.snaps,
-                into: m.transition,
-                step: PlannedStep {
-                    range: (iv.start, iv.end),
-                    condition: tried[m.pick].condition.clone(),
-                    samples: m.samples,
-                    min_clearance: m.min_clearance,
-                    ideal_min_clearance: ideal[iv.start..=iv.end]
-                        .iter()
-                        .copied()
-                        .fold(f64::INFINITY, f64::min),
-                    coarse_score: cands.coarse_score,
-                    refined_score: tried[m.pick].refined_score,
-                    em_allowed: cands.allowed,
-                    transition: None,
-                    bound: Vec::new(),
-                },
+            .map(|m| {
+                let (condition, refined_score) = match m.lift_off.clone() {
+                    Some((c, score)) => (c, Some(score)),
+                    None => (tried[m.pick].condition.clone(), tried[m.pick].refined_score),
+                };
+                Child {
+                    ok: m.limits && !m.snaps,
+                    avoidable: avoidable(&m) + usize::from(releases(&m)),
+                    releases: releases(&m),
+                    into: m.transition,
+                    step: PlannedStep {
+                        range: (iv.start, iv.end),
+                        condition,
+                        samples: m.samples,
+                        min_clearance: m.min_clearance,
+                        ideal_min_clearance: ideal[iv.start..=iv.end]
+                            .iter()
+                            .copied()
+                            .fold(f64::INFINITY, f64::min),
+                        coarse_score: cands.coarse_score,
+                        refined_score,
+                        em_allowed: cands.allowed,
+                        transition: None,
+                        bound: Vec::new(),
+                    },
+                }
             })
             .collect()
     }
@@ -380,6 +511,7 @@ pub(super) struct StepCandidates {
 
 /// One candidate condition for a step in the final pass, scored after the move into it
 /// (its samples at the refinement's rod).
+#[derive(Clone)]
 struct Tried {
     /// The step's minimum clearance (−∞ where a rig limit is broken), m.
     step: f64,
@@ -436,6 +568,9 @@ struct Made {
     safe: bool,
     /// Whether the move snaps through: a jump beyond the limit.
     snaps: bool,
+    /// The condition a lift-off made instead of the candidate's, and its refined minimum
+    /// clearance (m).
+    lift_off: Option<(Condition, f64)>,
 }
 
 /// The order in which candidates' moves are made in full until one keeps the rig's limits:
@@ -497,10 +632,87 @@ fn make_first_passing(
         .expect("the chosen candidate is made")
 }
 
+/// How much lower a lift-off may leave the step's minimum, m: a step with contact that
+/// nothing avoids keeps its minimum at the contact distance, and pressing there a little
+/// harder is no loss.
+const LIFT_OFF_SLACK: f64 = 1e-6;
+
+/// The best known clearance at each depth of the step `iv` as it is made, m: the witness,
+/// or at its first depth the step before's last sample where that is further out.
+fn step_clear_at(
+    witness: &[Option<Witness>],
+    iv: &Interval,
+    prev: Option<&SampleState>,
+) -> Vec<f64> {
+    (iv.start..=iv.end)
+        .map(|k| {
+            let w = witness[k]
+                .as_ref()
+                .map_or(f64::NEG_INFINITY, |w| w.1.clearance);
+            match prev {
+                Some(last) if k == iv.start && last.is_sound() => w.max(last.clearance),
+                _ => w,
+            }
+        })
+        .collect()
+}
+
+/// Samples that rest on a wall where `clear_at` (each sample's best known clearance at its
+/// depth, m) lies at least [`CLEAR_ALONE_MARGIN`] further out.
+fn avoidable_in(samples: &[SampleState], clear_at: &[f64]) -> usize {
+    samples
+        .iter()
+        .zip(clear_at)
+        .filter(|(s, c)| s.wall_force > 0.0 && **c >= s.clearance + CLEAR_ALONE_MARGIN)
+        .count()
+}
+
+/// The best clearance of a plan's own sound samples at each depth they cover, m (indices
+/// as the plan's samples; `None` where none is sound).
+pub(super) fn reached(steps: &[PlannedStep], n: usize) -> Vec<Option<f64>> {
+    let mut reached: Vec<Option<f64>> = vec![None; n];
+    for step in steps {
+        for (j, s) in step.samples.iter().enumerate() {
+            let r = &mut reached[step.range.0 + j];
+            if s.is_sound() && r.is_none_or(|v| s.clearance > v) {
+                *r = Some(s.clearance);
+            }
+        }
+    }
+    reached
+}
+
+/// Whether a handoff may take `shift` samples from `step`: it keeps at least two, and the
+/// one it takes last rests on a wall that its witness holds the robot clear of, or that the
+/// move one sample later releases the robot from (`released`).
+fn hands_off(
+    step: &PlannedStep,
+    witness: &[Option<Witness>],
+    shift: usize,
+    released: bool,
+) -> bool {
+    let n = step.samples.len();
+    if shift == 0 || n < shift + 2 {
+        return false;
+    }
+    let j = n - shift;
+    let s = &step.samples[j];
+    let witnessed = witness[step.range.0 + j]
+        .as_ref()
+        .is_some_and(|w| w.1.clearance >= s.clearance + CLEAR_ALONE_MARGIN);
+    s.wall_force > 0.0 && (witnessed || released)
+}
+
 /// A step made in the final pass for one partial plan: the move into it and the step.
 struct Child {
     /// Whether the move keeps the rig's limits and does not snap through.
     ok: bool,
+    /// Samples on a wall that something holds clear, as the step is made
+    /// ([`step_clear_at`]), and the step before's last if this step's move releases it.
+    avoidable: usize,
+    /// Whether the move into it lifts the robot off a wall the step before ends on, that
+    /// nothing else held it clear of.
+    releases: bool,
     into: Option<TransitionResult>,
     step: PlannedStep,
 }
@@ -511,16 +723,46 @@ struct Partial {
     steps: Vec<PlannedStep>,
     /// Moves that break a rig limit or snap through.
     broken: usize,
+    /// Samples on a wall that something held clear as each step was made.
+    avoidable: usize,
 }
 
 impl Partial {
+    /// The plan with its last step's last `shift` samples taken off, where a handoff
+    /// starts: its minimum and ideal made again over what is left (`ideal` as
+    /// [`FinalPass`] has it), and its count of avoidable contact without theirs.
+    fn without_tail(&self, shift: usize, ideal: &[f64], witness: &[Option<Witness>]) -> Partial {
+        let mut p = self.clone();
+        let last = p.steps.last_mut().expect("a handoff starts after a step");
+        let iv = Interval {
+            start: last.range.0,
+            end: last.range.1,
+        };
+        let cut = last.samples.len() - shift;
+        let clear = step_clear_at(witness, &iv, None);
+        p.avoidable -= avoidable_in(&last.samples[cut..], &clear[cut..]);
+        last.samples.truncate(cut);
+        last.range.1 -= shift;
+        last.min_clearance = last
+            .samples
+            .iter()
+            .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min);
+        last.ideal_min_clearance = ideal[last.range.0..=last.range.1]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        p
+    }
+
     /// The sum of the steps' minimum clearances, m (the plan's mean, times the steps).
     fn sum(&self) -> f64 {
         self.steps.iter().map(|s| s.min_clearance).sum()
     }
 
     /// The `width` best partial plans that `children` (each of the parent it extends) make:
-    /// fewest broken moves, then the largest sum of step minima (the plan's mean); the
+    /// fewest broken moves, then fewest samples on walls that something holds clear, then
+    /// the largest sum of step minima (the plan's mean); the
     /// parent's order breaks ties, so a beam of one is the greedy pass. Only the kept
     /// ones are built.
     fn select(parents: &[Partial], children: Vec<(usize, Child)>, width: usize) -> Vec<Partial> {
@@ -528,6 +770,7 @@ impl Partial {
             let p = &parents[*b];
             (
                 p.broken + usize::from(!c.ok),
+                p.avoidable + c.avoidable,
                 p.sum() + c.step.min_clearance,
             )
         };
@@ -535,7 +778,7 @@ impl Partial {
         // Stable: among equals the earlier parent and the earlier child stay first.
         ranked.sort_by(|x, y| {
             let (a, b) = (key(x), key(y));
-            a.0.cmp(&b.0).then(b.1.total_cmp(&a.1))
+            (a.0, a.1).cmp(&(b.0, b.1)).then(b.2.total_cmp(&a.2))
         });
         ranked.truncate(width);
         ranked
@@ -546,6 +789,7 @@ impl Partial {
                     last.transition = c.into;
                 }
                 p.broken += usize::from(!c.ok);
+                p.avoidable += c.avoidable;
                 p.steps.push(c.step);
                 p
             })
@@ -637,6 +881,7 @@ mod tests {
             limits: true,
             safe,
             snaps,
+            lift_off: None,
         }
     }
 
@@ -694,6 +939,8 @@ mod tests {
     fn child(min_mm: f64, ok: bool) -> Child {
         Child {
             ok,
+            avoidable: 0,
+            releases: false,
             into: None,
             step: PlannedStep {
                 range: (0, 1),
@@ -717,7 +964,8 @@ mod tests {
     }
 
     #[test]
-    fn the_beam_keeps_the_plans_with_fewest_broken_moves_then_the_largest_sum() {
+    fn the_beam_keeps_the_plans_with_fewest_broken_moves_then_avoidable_contacts_then_the_largest_sum()
+     {
         let parents = Partial::select(
             &[Partial::default()],
             vec![(0, child(1.0, true)), (0, child(2.0, true))],
@@ -744,6 +992,12 @@ mod tests {
         // With nothing better, the broken one is kept over an empty beam.
         let only = Partial::select(&parents, vec![(1, child(3.0, false))], 2);
         assert_eq!(sums_mm(&only), [(1, 4.0)]);
+        // Between moves that keep the limits, fewer samples on avoidable walls come first.
+        let mut touching = child(3.0, true);
+        touching.avoidable = 1;
+        let kept = Partial::select(&parents, vec![(0, touching), (1, child(0.5, true))], 2);
+        assert_eq!(sums_mm(&kept), [(0, 1.5), (0, 5.0)]);
+        assert_eq!((kept[0].avoidable, kept[1].avoidable), (0, 1));
     }
 
     #[test]
@@ -760,6 +1014,104 @@ mod tests {
         assert_eq!(
             kept[0].steps[0].coarse_score, 0.0,
             "the first of the equals"
+        );
+    }
+
+    /// Samples at `(clearance mm, wall force N)`, from one real equilibrium.
+    fn samples(at: &[(f64, f64)]) -> Vec<SampleState> {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
+        let none = Condition::none();
+        let base = ev.sample(&none, &none.sources(ev.rig, ev.model), &ev.pose(0.05), None);
+        assert!(base.is_sound());
+        at.iter()
+            .map(|&(c, f)| SampleState {
+                clearance: c * 1e-3,
+                wall_force: f,
+                ..base.clone()
+            })
+            .collect()
+    }
+
+    /// A step over samples `start..` at `(clearance mm, wall force N)`.
+    fn step_at(start: usize, at: &[(f64, f64)]) -> PlannedStep {
+        let mut s = child(0.0, true).step;
+        s.samples = samples(at);
+        s.range = (start, start + at.len() - 1);
+        s.min_clearance = s
+            .samples
+            .iter()
+            .map(|x| x.clearance)
+            .fold(f64::INFINITY, f64::min);
+        s
+    }
+
+    /// A step over samples 0-3, clear at the first and on the wall at the others, and the
+    /// witnesses: none at 0 and 3, 0.32 mm at 1 (only 0.02 mm out), 1.0 mm at 2.
+    fn on_the_wall() -> (PlannedStep, Vec<Option<Witness>>) {
+        let step = step_at(0, &[(1.0, 0.0), (0.3, 1e-5), (0.3, 1e-5), (0.3, 1e-5)]);
+        let w = |c_mm: f64| Some((Condition::none(), samples(&[(c_mm, 0.0)]).remove(0)));
+        (step, vec![None, w(0.32), w(1.0), None])
+    }
+
+    #[test]
+    fn contact_is_avoidable_where_the_witness_or_the_step_before_holds_clear() {
+        let (step, witness) = on_the_wall();
+        let iv = Interval { start: 0, end: 3 };
+        let clear = step_clear_at(&witness, &iv, None);
+        assert_eq!(clear[0], f64::NEG_INFINITY);
+        assert_eq!(
+            (clear[1], clear[2], clear[3]),
+            (0.32 * 1e-3, 1.0 * 1e-3, f64::NEG_INFINITY)
+        );
+        // Only sample 2: sample 1's witness is within the margin, sample 3 has none.
+        assert_eq!(avoidable_in(&step.samples, &clear), 1);
+        // At the step's first depth, the step before's last sample counts too.
+        let before = samples(&[(0.9, 0.0)]).remove(0);
+        let clear = step_clear_at(&witness, &iv, Some(&before));
+        assert_eq!(clear[0], 0.9 * 1e-3);
+        assert_eq!(
+            avoidable_in(&step.samples[..1], &[0.9 * 1e-3]),
+            0,
+            "it is clear"
+        );
+        let mut steps = vec![step];
+        assert_eq!(reached(&steps, 5)[4], None);
+        steps[0].samples[1].eq.converged = false;
+        assert_eq!(
+            reached(&steps, 5)[..2],
+            [Some(1e-3), None],
+            "only sound samples"
+        );
+    }
+
+    #[test]
+    fn a_handoff_takes_the_last_samples_on_an_avoidable_wall_and_leaves_two() {
+        let (step, witness) = on_the_wall();
+        // The last sample has no witness: it is taken only where the next move releases
+        // it; sample 2 whether or not the move at 3 does (its witness); sample 1 only if
+        // the move at 2 does.
+        assert!(!hands_off(&step, &witness, 1, false));
+        assert!(hands_off(&step, &witness, 1, true));
+        assert!(hands_off(&step, &witness, 2, false));
+        assert!(!hands_off(&step, &witness, 3, false));
+        // It leaves the step two samples.
+        assert!(!hands_off(&step, &witness, 3, true));
+        assert!(!hands_off(&step, &witness, 0, true));
+        // Where it starts: the step without those samples, and their contact no longer
+        // counted.
+        let plan = Partial {
+            steps: vec![step],
+            broken: 0,
+            avoidable: 1,
+        };
+        let ideal = [3e-3, 2.5e-3, 2e-3, 2e-3];
+        let cut = plan.without_tail(2, &ideal, &witness);
+        let s = &cut.steps[0];
+        assert_eq!((s.range, s.samples.len(), cut.avoidable), ((0, 1), 2, 0));
+        assert_eq!(
+            (s.min_clearance, s.ideal_min_clearance),
+            (0.3 * 1e-3, 2.5e-3)
         );
     }
 }

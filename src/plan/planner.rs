@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bound::{BoundSettings, DepthBound, depth_bounds, track};
+use super::bound::{BoundSettings, DepthBound, depth_bounds, track, witnesses};
 use super::condition::{Condition, Strategy};
 use super::evaluate::{Evaluator, SampleState};
 use super::evolve::EvolveSettings;
@@ -107,6 +107,11 @@ pub struct PlanSettings {
     /// takes its best candidate; more: runners-up are made too and the best plans by the
     /// sum of step minima kept, at about this many times the pass's cost).
     pub final_beam: usize,
+    /// Most samples a handoff moves a step's move earlier by ([`super::final_pass`]):
+    /// where a step's last samples rest on a wall that the per-depth witness or the next
+    /// step's move holds the robot clear of, the next step is also made from that many
+    /// samples earlier, and the two compete as candidates (0: no handoffs).
+    pub max_handoff: usize,
     /// A kept candidate whose step, made for real after its move, falls further than this
     /// below its ranking gives way to the next candidate, m.
     pub final_tolerance: f64,
@@ -183,6 +188,7 @@ impl Default for PlanSettings {
             transition_tolerance: 0.15e-3,
             continued_candidates: 1,
             final_beam: 1,
+            max_handoff: 3,
             final_tolerance: 0.3e-3,
             safe_move_tolerance: 0.3e-3,
             bound: BoundSettings::default(),
@@ -772,7 +778,6 @@ pub fn plan_with_seeder(
     // 6. The final pass (`super::final_pass`). What the plan reports is solved with the
     // walls pushing back, as on the rig: the moves, which would otherwise carry the free
     // part across the bends' walls, and the samples that follow them.
-    progress.stage("final pass", seg.steps.len() as u64);
     fn walled(ev: Evaluator) -> Evaluator {
         Evaluator { walls: true, ..ev }
     }
@@ -787,6 +792,12 @@ pub fn plan_with_seeder(
         settings.refine_model,
         0.0,
     ));
+    // The per-depth witnesses: each depth's tracked optimum re-solved as the plan's samples
+    // are (the final pass tells the contact it should avoid by them).
+    progress.stage("depth bound", n as u64);
+    let witness = witnesses(&fin, &tracked, &poses, &em_ok, &|| progress.tick());
+    mark("depth bound");
+    progress.stage("final pass", seg.steps.len() as u64);
     let pass = FinalPass {
         settings,
         poses: &poses,
@@ -798,30 +809,19 @@ pub fn plan_with_seeder(
         fin: &fin,
         mover: &mover,
         rank_ev: &rank_ev,
+        witness: &witness,
     };
     let mut steps = pass.run(&seg.steps, &refined, progress);
     mark("final pass");
-    // 7. The per-depth bound: each depth's tracked optimum re-solved as the plan's samples
-    // are, or the plan's own sample where that is better.
-    progress.stage("depth bound", n as u64);
-    let mut reached: Vec<Option<f64>> = vec![None; n];
-    for step in &steps {
-        for (j, s) in step.samples.iter().enumerate() {
-            let r = &mut reached[step.range.0 + j];
-            if s.is_sound() && r.is_none_or(|v| s.clearance > v) {
-                *r = Some(s.clearance);
-            }
-        }
-    }
-    let bound = depth_bounds(&fin, &tracked, &reached, &poses, &em_ok, &|| {
-        progress.tick()
-    });
+    // 7. The per-depth bound: each depth's witness, or the plan's own sample where that is
+    // better.
+    let reached = super::final_pass::reached(&steps, n);
+    let bound = depth_bounds(&witness, &reached);
     for step in &mut steps {
         step.bound = (step.range.0..=step.range.1)
             .map(|k| bound[k].clone())
             .collect();
     }
-    mark("depth bound");
     Ok(Plan {
         strategy: settings.strategy,
         steps,

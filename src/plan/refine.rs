@@ -2,6 +2,13 @@
 //! clearances of the step's samples in the condition's parameters (warm-started finite
 //! differences), solve the convex subproblem ([`super::convex`]) with clarabel, and accept
 //! the step only if the true minimum clearance improves (a backtracking line search).
+//!
+//! With the walls modelled, a sample pressed on a wall has a clearance held flat at the
+//! robot's radius by the penalty contact, so the objective also charges each sample its
+//! wall reaction ([`RefineSettings::contact_compliance`]): that is what tells the
+//! linearisation which way lifts the robot off. And samples that no condition holds clear
+//! can be left out of the objective ([`StepSamples::counted`]), so that they do not pin
+//! the minimum at the wall for the others.
 
 use nalgebra::{Point2, Vector3};
 
@@ -25,6 +32,12 @@ pub struct RefineSettings {
     pub min_trust_fraction: f64,
     /// Proximal weight of the subproblem (per scaled unit²).
     pub proximal_weight: f64,
+    /// Distance the objective charges a sample per newton of wall reaction, m/N: a
+    /// pressed sample's clearance otherwise stays at the robot's radius whatever the
+    /// condition does. Of the order of the default tip's bending compliance ℓ³/3EI at
+    /// 6.6 mm from the clamp (100 m/N); it changes nothing where the walls are not
+    /// modelled (no reaction).
+    pub contact_compliance: f64,
 }
 
 impl Default for RefineSettings {
@@ -35,6 +48,7 @@ impl Default for RefineSettings {
             rows_per_sample: 3,
             min_trust_fraction: 0.05,
             proximal_weight: 1e-4,
+            contact_compliance: 100.0,
         }
     }
 }
@@ -50,6 +64,10 @@ pub struct Refined {
     pub min_clearance: f64,
     /// The seed's minimum clearance, m.
     pub seed_min_clearance: f64,
+    /// What the refinement maximised, m: the minimum over the counted samples of the
+    /// clearance less the charged wall reaction. Without walls and with every sample
+    /// counted, `min_clearance`.
+    pub score: f64,
     /// SCP iterations taken.
     pub iterations: usize,
     /// Accepted steps.
@@ -62,6 +80,53 @@ pub fn step_score(samples: &[SampleState], cond: &Condition, em_allowed: bool) -
         samples
             .iter()
             .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min)
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// The samples a refinement holds one condition over.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSamples<'a> {
+    /// Their poses, in insertion order.
+    pub poses: &'a [SamplePose],
+    /// The robot's state the first sample continues from (`None`: the centred shape).
+    pub first: Option<&'a Equilibrium>,
+    /// Whether the electromagnet may be on (the whole free part inside its sphere).
+    pub em_allowed: bool,
+    /// Which samples count in the objective (`None`, or none counted: all). Every sample
+    /// must still keep the rig's limits.
+    pub counted: Option<&'a [bool]>,
+}
+
+impl StepSamples<'_> {
+    fn counts(&self, k: usize) -> bool {
+        self.counted
+            .is_none_or(|c| !c.iter().any(|&x| x) || c.get(k).copied().unwrap_or(true))
+    }
+}
+
+/// The refinement's objective for one sample's node `i` (or its minimum): its clearance
+/// less the charged wall reaction, m.
+fn charged(s: &SampleState, clearance: f64, settings: &RefineSettings) -> f64 {
+    clearance - settings.contact_compliance * s.wall_force
+}
+
+/// The refinement's objective over a step: the minimum over its counted samples of
+/// [`charged`] clearance, −∞ if any sample is infeasible.
+fn objective(
+    samples: &[SampleState],
+    cond: &Condition,
+    step: &StepSamples,
+    settings: &RefineSettings,
+) -> f64 {
+    if samples.iter().all(|s| feasible(s, cond, step.em_allowed)) {
+        samples
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| step.counts(*k))
+            .map(|(_, s)| charged(s, s.clearance, settings))
             .fold(f64::INFINITY, f64::min)
     } else {
         f64::NEG_INFINITY
@@ -116,6 +181,28 @@ pub fn refine_from(
     em_allowed: bool,
     settings: &RefineSettings,
 ) -> Refined {
+    let step = StepSamples {
+        poses,
+        first,
+        em_allowed,
+        counted: None,
+    };
+    refine_over(ev, seed, &step, settings)
+}
+
+/// [`refine`] over `step`: its samples, where the first continues from, and which count.
+pub fn refine_over(
+    ev: &Evaluator,
+    seed: &Condition,
+    step: &StepSamples,
+    settings: &RefineSettings,
+) -> Refined {
+    let StepSamples {
+        poses,
+        first,
+        em_allowed,
+        ..
+    } = *step;
     let params = Parametrisation::for_condition(
         seed,
         ev.rig,
@@ -128,8 +215,8 @@ pub fn refine_from(
         cond.em = nalgebra::Vector2::zeros();
     }
     let mut samples = ev.run(&cond, poses, first);
-    let mut best = step_score(&samples, &cond, em_allowed);
-    let seed_min = best;
+    let mut best = objective(&samples, &cond, step, settings);
+    let seed_min = step_score(&samples, &cond, em_allowed);
     let mut trust: Vec<f64> = scales.iter().map(|s| s.1).collect();
     let mut iterations = 0;
     let mut accepted = 0;
@@ -142,10 +229,11 @@ pub fn refine_from(
     while iterations < max_iterations {
         iterations += 1;
         let x = params.to_vector(&cond);
-        // Rows: the critical nodes of each sample.
+        // Rows: the critical nodes of each counted sample.
         let rows: Vec<(usize, usize)> = samples
             .iter()
             .enumerate()
+            .filter(|(k, _)| step.counts(*k))
             .flat_map(|(k, s)| {
                 critical_nodes(s, settings.rows_per_sample)
                     .into_iter()
@@ -154,7 +242,7 @@ pub fn refine_from(
             .collect();
         let g: Vec<f64> = rows
             .iter()
-            .map(|&(k, i)| samples[k].node_clearance[i] * 1e3)
+            .map(|&(k, i)| charged(&samples[k], samples[k].node_clearance[i], settings) * 1e3)
             .collect();
         let gap0 = samples
             .iter()
@@ -173,7 +261,8 @@ pub fn refine_from(
                     .get(i)
                     .copied()
                     .unwrap_or(samples[k].node_clearance[i]);
-                jac[r][p] = (v - samples[k].node_clearance[i]) * 1e3 / h;
+                let base = charged(&samples[k], samples[k].node_clearance[i], settings);
+                jac[r][p] = (charged(&sp[k], v, settings) - base) * 1e3 / h;
             }
             let gp = sp
                 .iter()
@@ -237,14 +326,14 @@ pub fn refine_from(
         if !sol.is_usable() {
             break;
         }
-        let mut step = sol.step.clone();
+        let mut delta = sol.step.clone();
         let mut improved = false;
         for _ in 0..=settings.line_search_halvings {
-            let xn: Vec<f64> = x.iter().zip(&step).map(|(a, b)| a + b).collect();
+            let xn: Vec<f64> = x.iter().zip(&delta).map(|(a, b)| a + b).collect();
             let mut cn = params.apply(&cond, &xn);
             clamp_to_rig(ev, &mut cn);
             let sn = resolve(ev, &cn, poses, &samples);
-            let score = step_score(&sn, &cn, em_allowed);
+            let score = objective(&sn, &cn, step, settings);
             if score > best + 1e-7 {
                 best = score;
                 cond = cn;
@@ -253,7 +342,7 @@ pub fn refine_from(
                 accepted += 1;
                 break;
             }
-            step.iter_mut().for_each(|v| *v *= 0.5);
+            delta.iter_mut().for_each(|v| *v *= 0.5);
         }
         if !improved {
             trust.iter_mut().for_each(|t| *t *= 0.25);
@@ -267,10 +356,11 @@ pub fn refine_from(
         }
     }
     Refined {
+        min_clearance: step_score(&samples, &cond, em_allowed),
         condition: cond,
         samples,
-        min_clearance: best,
         seed_min_clearance: seed_min,
+        score: best,
         iterations,
         accepted,
     }
@@ -327,5 +417,92 @@ mod tests {
             "{score} vs {}",
             r.min_clearance
         );
+    }
+
+    /// The walls hold a pressed sample's clearance flat at the robot's radius; charged
+    /// with its wall reaction, a refinement with the walls finds the way off the wall.
+    #[test]
+    fn charging_the_wall_reaction_lifts_a_pressed_robot_off_the_wall() {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let (free, walled) = bench.free_and_walled(1e-3);
+        let poses = [free.pose(0.050), free.pose(0.051)];
+        let pull = crate::plan::test_lumen::pull_through_wall();
+        let step = StepSamples {
+            poses: &poses,
+            first: None,
+            em_allowed: false,
+            counted: None,
+        };
+        let radius = walled.robot_radius();
+        let lift = |compliance: f64| {
+            let settings = RefineSettings {
+                contact_compliance: compliance,
+                ..RefineSettings::default()
+            };
+            refine_over(&walled, &pull, &step, &settings)
+        };
+        let charged = lift(RefineSettings::default().contact_compliance);
+        let flat = lift(0.0);
+        assert!(
+            (charged.seed_min_clearance - radius).abs() < 0.01e-3,
+            "the seed rests on the wall: {}",
+            charged.seed_min_clearance
+        );
+        assert!(
+            charged.samples.iter().all(|s| s.wall_force == 0.0),
+            "{:?}",
+            charged
+                .samples
+                .iter()
+                .map(|s| s.wall_force)
+                .collect::<Vec<_>>()
+        );
+        assert!(
+            charged.min_clearance > radius + 0.5e-3,
+            "{}",
+            charged.min_clearance
+        );
+        // Off the wall, the objective is the clearance itself.
+        assert_eq!(charged.score, charged.min_clearance);
+        // Uncharged, the linearisation sees the clearance flat and stays on the wall.
+        assert!(
+            flat.min_clearance < radius + 0.05e-3,
+            "{}",
+            flat.min_clearance
+        );
+    }
+
+    /// A sample left out of the objective does not limit it; it must still keep the rig's
+    /// limits.
+    #[test]
+    fn a_sample_left_out_does_not_hold_the_others() {
+        let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
+        let (free, _) = bench.free_and_walled(1e-3);
+        let poses = [free.pose(0.050), free.pose(0.051)];
+        let pull = crate::plan::test_lumen::pull_through_wall();
+        let counted = [false, true];
+        let step = StepSamples {
+            poses: &poses,
+            first: None,
+            em_allowed: false,
+            counted: Some(&counted),
+        };
+        let settings = RefineSettings {
+            max_iterations: 0,
+            ..RefineSettings::default()
+        };
+        let r = refine_over(&free, &pull, &step, &settings);
+        let (c0, c1) = (r.samples[0].clearance, r.samples[1].clearance);
+        assert!(
+            c0 < c1,
+            "the seed pulls the first sample further: {c0} {c1}"
+        );
+        assert_eq!((r.score, r.min_clearance), (c1, c0));
+        let none = [false, false];
+        let all = StepSamples {
+            counted: Some(&none),
+            ..step
+        };
+        assert_eq!(refine_over(&free, &pull, &all, &settings).score, c0);
     }
 }

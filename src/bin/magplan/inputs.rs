@@ -74,8 +74,10 @@ pub struct PlannerArgs {
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub max_steps: usize,
     /// Partial plans carried through the final pass: 1 takes each step's best candidate;
-    /// N also makes runners-up and keeps the N plans with the largest sum of step minima,
-    /// at about N times the final pass's time (2: about 2-4 s more on the serpentine).
+    /// N also makes runners-up and keeps the N best plans (fewest broken moves, then
+    /// fewest samples on walls something holds clear, then the largest sum of step
+    /// minima), at about N times the final pass's time (2: about 2-4 s more on the
+    /// serpentine).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub beam: usize,
 }
