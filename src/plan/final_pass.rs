@@ -21,6 +21,7 @@ use super::evolve::evolve;
 use super::insertion::SamplePose;
 use super::planner::{PlanSettings, PlannedStep, Progress};
 use super::refine::{StepSamples, refine_from, refine_over, step_score};
+use super::search::feasible;
 use super::segment::Interval;
 use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
 use crate::report::CLEAR_ALONE_MARGIN_MM;
@@ -53,6 +54,8 @@ pub(super) struct FinalPass<'a> {
     pub(super) rank_ev: &'a Evaluator<'a>,
     /// Each depth's witness of the per-depth bound ([`super::bound::witnesses`]).
     pub(super) witness: &'a [Option<Witness>],
+    /// Whether the electromagnet may be on at each sample.
+    pub(super) em_ok: &'a [bool],
 }
 
 impl FinalPass<'_> {
@@ -93,11 +96,16 @@ impl FinalPass<'_> {
     }
 
     /// The partial plan `p` extended by the step `iv`: its children, then those of each
-    /// handoff (`p` without its last step's last 1, 2, ... samples, as the new parent).
+    /// handoff (`p` without its last step's last 1, 2, ... samples, as the new parent),
+    /// then those of each hold (`p` with its last step held 1, 2, ... samples longer).
     /// A handoff takes one more sample while that sample rests on a wall that its witness
     /// holds the robot clear of, or that the last handoff's move (the step's own, first)
     /// releases the robot from; the step before keeps at least two samples, and this
-    /// step's electromagnet must be allowed at the samples it takes over.
+    /// step's electromagnet must be allowed at the samples it takes over. A hold is made
+    /// where this step, moved into, starts on a wall that something holds the robot clear
+    /// of (the witness, or the step before's last sample): one sample longer per such
+    /// sample, while the held condition keeps the robot off the walls and within the
+    /// rig's limits there; this step keeps at least two samples.
     fn extend(
         &self,
         p: &Partial,
@@ -127,7 +135,58 @@ impl FinalPass<'_> {
             let children = self.expand(&q.steps, &at, cands);
             made.push((Some(q), children));
         }
+        let lead = made[0].1.first().map_or(0, |c| {
+            let clear = step_clear_at(self.witness, iv, last.samples.last());
+            c.step
+                .samples
+                .iter()
+                .zip(&clear)
+                .take_while(|(s, c)| s.wall_force > 0.0 && **c >= s.clearance + CLEAR_ALONE_MARGIN)
+                .count()
+        });
+        for hold in 1..=lead.min(self.settings.max_handoff) {
+            if iv.end < iv.start + hold + 1 {
+                break;
+            }
+            let Some(q) = self.held(p, hold) else {
+                break;
+            };
+            let at = Interval {
+                start: iv.start + hold,
+                end: iv.end,
+            };
+            let children = self.expand(&q.steps, &at, cands);
+            made.push((Some(q), children));
+        }
         made
+    }
+
+    /// `p` with its last step's condition held `hold` samples longer, continued from its
+    /// last sample with the plan's own solver; `None` where the robot would rest on a
+    /// wall there or break a rig limit.
+    fn held(&self, p: &Partial, hold: usize) -> Option<Partial> {
+        let mut q = p.clone();
+        let last = q.steps.last_mut()?;
+        let end = last.range.1;
+        let from = &last.samples.last()?.eq;
+        let more = self.fin.run_in_lumen(
+            &last.condition,
+            &self.poses[end + 1..=end + hold],
+            Some(from),
+        );
+        let em_ok = &self.em_ok[end + 1..=end + hold];
+        let clear = more
+            .iter()
+            .zip(em_ok)
+            .all(|(s, &em)| s.wall_force == 0.0 && feasible(s, &last.condition, em));
+        if !clear {
+            return None;
+        }
+        last.em_allowed &= em_ok.iter().all(|&x| x);
+        last.samples.extend(more);
+        last.range.1 += hold;
+        remeasure(last, self.ideal);
+        Some(q)
     }
 
     /// One partial plan (`steps`) extended by the step `iv`: the candidates it keeps, each
@@ -145,6 +204,7 @@ impl FinalPass<'_> {
             mover,
             rank_ev,
             witness,
+            ..
         } = self;
         let range = &poses[iv.start..=iv.end];
         let mut options: Vec<(Condition, Option<f64>)> = cands
@@ -682,6 +742,20 @@ pub(super) fn reached(steps: &[PlannedStep], n: usize) -> Vec<Option<f64>> {
     reached
 }
 
+/// A step's minimum and ideal minimum clearance made again over its samples and range
+/// (`ideal`: every sample's, m), after a handoff or a hold changed them.
+fn remeasure(step: &mut PlannedStep, ideal: &[f64]) {
+    step.min_clearance = step
+        .samples
+        .iter()
+        .map(|s| s.clearance)
+        .fold(f64::INFINITY, f64::min);
+    step.ideal_min_clearance = ideal[step.range.0..=step.range.1]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+}
+
 /// Whether a handoff may take `shift` samples from `step`: it keeps at least two, and the
 /// one it takes last rests on a wall that its witness holds the robot clear of, or that the
 /// move one sample later releases the robot from (`released`).
@@ -743,15 +817,7 @@ impl Partial {
         p.avoidable -= avoidable_in(&last.samples[cut..], &clear[cut..]);
         last.samples.truncate(cut);
         last.range.1 -= shift;
-        last.min_clearance = last
-            .samples
-            .iter()
-            .map(|s| s.clearance)
-            .fold(f64::INFINITY, f64::min);
-        last.ideal_min_clearance = ideal[last.range.0..=last.range.1]
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
+        remeasure(last, ideal);
         p
     }
 

@@ -810,6 +810,7 @@ pub fn plan_with_seeder(
         mover: &mover,
         rank_ev: &rank_ev,
         witness: &witness,
+        em_ok: &em_ok,
     };
     let mut steps = pass.run(&seg.steps, &refined, progress);
     mark("final pass");
