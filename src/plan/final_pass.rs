@@ -63,8 +63,10 @@ impl FinalPass<'_> {
     /// candidates, carrying the beam. Where a partial plan's last step ends resting on a
     /// wall that something holds the robot clear of (the witness, or the next step's move
     /// lifting it off), the next step is also made as handoffs: moved into 1, 2, ... up
-    /// to [`PlanSettings::max_handoff`] samples earlier, the step before ending there
-    /// ([`FinalPass::extend`]). They compete in the beam like any candidates.
+    /// to [`PlanSettings::max_boundary_shift`] samples earlier, the step before ending
+    /// there; where the move into it puts the robot on such a wall, also as holds: the
+    /// step before held that many samples longer ([`FinalPass::extend`]). They compete in
+    /// the beam like any candidates.
     pub(super) fn run(
         &self,
         steps: &[Interval],
@@ -119,7 +121,7 @@ impl FinalPass<'_> {
         if cands.allowed && !last.em_allowed {
             return made;
         }
-        for shift in 1..=self.settings.max_handoff {
+        for shift in 1..=self.settings.max_boundary_shift {
             let released = made
                 .last()
                 .and_then(|(_, c)| c.first())
@@ -144,7 +146,7 @@ impl FinalPass<'_> {
                 .take_while(|(s, c)| s.wall_force > 0.0 && **c >= s.clearance + CLEAR_ALONE_MARGIN)
                 .count()
         });
-        for hold in 1..=lead.min(self.settings.max_handoff) {
+        for hold in 1..=lead.min(self.settings.max_boundary_shift) {
             if iv.end < iv.start + hold + 1 {
                 break;
             }

@@ -104,14 +104,16 @@ pub struct PlanSettings {
     /// not.
     pub continued_candidates: usize,
     /// Partial plans the final pass carries from step to step (1: greedy, each step
-    /// takes its best candidate; more: runners-up are made too and the best plans by the
-    /// sum of step minima kept, at about this many times the pass's cost).
+    /// takes its best candidate; more: runners-up are made too and the best plans kept,
+    /// by broken moves, then samples on walls something holds clear, then the sum of
+    /// step minima, at about this many times the pass's cost).
     pub final_beam: usize,
-    /// Most samples a handoff moves a step's move earlier by ([`super::final_pass`]):
-    /// where a step's last samples rest on a wall that the per-depth witness or the next
-    /// step's move holds the robot clear of, the next step is also made from that many
-    /// samples earlier, and the two compete as candidates (0: no handoffs).
-    pub max_handoff: usize,
+    /// Most samples the final pass moves a step's boundary by to keep the robot off a
+    /// wall that something holds it clear of ([`super::final_pass`]): a handoff (the next
+    /// step made from up to this many samples earlier, where a step ends on such a wall)
+    /// or a hold (the step held up to this many samples longer, where the move into the
+    /// next puts the robot on one). 0: neither.
+    pub max_boundary_shift: usize,
     /// A kept candidate whose step, made for real after its move, falls further than this
     /// below its ranking gives way to the next candidate, m.
     pub final_tolerance: f64,
@@ -188,7 +190,7 @@ impl Default for PlanSettings {
             transition_tolerance: 0.15e-3,
             continued_candidates: 1,
             final_beam: 1,
-            max_handoff: 3,
+            max_boundary_shift: 3,
             final_tolerance: 0.3e-3,
             safe_move_tolerance: 0.3e-3,
             bound: BoundSettings::default(),
