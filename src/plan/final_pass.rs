@@ -194,31 +194,24 @@ impl FinalPass<'_> {
     /// One partial plan (`steps`) extended by the step `iv`: the candidates it keeps, each
     /// made (the chosen one first; runners-up with a beam).
     fn expand(&self, steps: &[PlannedStep], iv: &Interval, cands: &StepCandidates) -> Vec<Child> {
-        let FinalPass {
-            settings,
-            poses,
-            ideal,
-            rows,
-            pool,
-            sampler,
-            fine_ev,
-            fin,
-            mover,
-            rank_ev,
-            witness,
-            ..
-        } = self;
-        let range = &poses[iv.start..=iv.end];
+        let settings = self.settings;
+        // The step before, and the robot's state at its end, where this step's move begins.
+        let prev = steps
+            .last()
+            .map(|p| (p, p.samples.last().expect("a step has samples")));
+        let m = Making {
+            pass: self,
+            iv,
+            range: &self.poses[iv.start..=iv.end],
+            prev,
+            cands,
+        };
         let mut options: Vec<(Condition, Option<f64>)> = cands
             .list
             .iter()
             .take(settings.final_candidates.max(1))
             .map(|(c, score)| (c.clone(), Some(*score)))
             .collect();
-        // The step before, and the robot's state at its end, where this step's move begins.
-        let prev = steps
-            .last()
-            .map(|p| (p, p.samples.last().expect("a step has samples")));
         if let Some((p, _)) = prev
             && !options.iter().any(|(c, _)| *c == p.condition)
         {
@@ -241,278 +234,32 @@ impl FinalPass<'_> {
                     .collect()
             })
             .unwrap_or_default();
-        let continue_from = |c: &Condition| {
-            let (_, start) = prev?;
-            let r = refine_from(
-                fine_ev,
-                c,
-                range,
-                Some(&start.eq),
-                cands.allowed,
-                &settings.refine,
-            );
-            (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
-        };
-        // A candidate ranked: its move previewed, its samples followed on from there.
-        let preview_by = |(condition, refined_score): (Condition, Option<f64>), lifted: bool| {
-            let (samples, transition) = match prev {
-                None => (rank_ev.run_in_lumen(&condition, range, None), None),
-                Some((prev, start)) => {
-                    // The magnets move at the previous step's last depth (simulated
-                    // at the search's fidelity, for speed; previewed here, in full for
-                    // the one kept).
-                    let tr = simulate(
-                        mover,
-                        &prev.condition,
-                        &condition,
-                        &range[0],
-                        start,
-                        &if lifted {
-                            settings.transition.lifted().preview()
-                        } else {
-                            settings.transition.preview()
-                        },
-                    );
-                    let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
-                    (v, Some(tr))
-                }
-            };
-            // A move that takes the robot into another branch is as bad as a step
-            // that does.
-            let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
-            Tried {
-                step: if on_route {
-                    step_score(&samples, &condition, cands.allowed)
-                } else {
-                    f64::NEG_INFINITY
-                },
-                clean: transition
-                    .as_ref()
-                    .is_none_or(|t| t.is_clean(&settings.transition)),
-                move_min: transition
-                    .as_ref()
-                    .map_or(f64::INFINITY, |t| t.min_clearance),
-                touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
-                condition,
-                refined_score,
-                lifted,
-            }
-        };
-        let preview = |c: (Condition, Option<f64>)| preview_by(c, false);
-        // The routes a candidate's move is ranked on (whether lifted over the robot). With
-        // the evolution on, both; by default only straight in, for speed (the lifted move
-        // is still made where the straight one is not safe).
-        let routes: &[bool] = if settings.evolve.is_some() && prev.is_some() {
-            &[false, true]
-        } else {
-            &[false]
-        };
-        // The evolutionary search (when on) for a step the refinement holds poorly,
-        // followed from the robot's state at the step's start: from the centred shape its
-        // optima are often branches the robot cannot reach (from where it is, it snaps
-        // towards a magnet instead). Even switched on at once from there, the best often
-        // cannot be reached by moving the magnets, so each run's best few join the
-        // candidates, each ranked on both routes, and the best of those refined from the
-        // robot's state as well.
-        let evolved = || -> Option<Vec<Tried>> {
-            let es = settings.evolve.as_ref()?;
-            if cands.list.first().is_some_and(|c| c.1 >= es.below) {
-                return None;
-            }
-            let first = prev.map(|(_, s)| &s.eq);
-            let found = evolve(sampler, settings.strategy, range, cands.allowed, first, es);
-            let mut ranked: Vec<Tried> = found
-                .found
-                .par_iter()
-                .flat_map_iter(|c| {
-                    routes
-                        .iter()
-                        .map(|&lifted| preview_by((c.condition.clone(), None), lifted))
-                })
-                .collect();
-            let top =
-                (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
-            if ranked[top].step == f64::NEG_INFINITY {
-                return None;
-            }
-            let r = refine_from(
-                fine_ev,
-                &ranked[top].condition,
-                range,
-                first,
-                cands.allowed,
-                &settings.refine,
-            );
-            let lifted = ranked[top].lifted;
-            ranked.push(preview_by((r.condition, Some(r.min_clearance)), lifted));
-            Some(ranked)
-        };
+        let routes = m.routes();
         let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
             || {
                 options
                     .into_par_iter()
-                    .flat_map_iter(|o| routes.iter().map(move |&l| preview_by(o.clone(), l)))
+                    .flat_map_iter(|o| routes.iter().map(move |&l| m.preview(o.clone(), l)))
                     .collect()
             },
             || {
                 let continued: Vec<Tried> = continued_from
                     .par_iter()
-                    .filter_map(|c| continue_from(c).map(preview))
+                    .filter_map(|c| m.continued(c).map(|o| m.preview(o, false)))
                     .collect();
-                (continued, evolved())
+                (continued, m.evolved())
             },
         );
         tried.extend(continued);
         tried.extend(evolved.into_iter().flatten());
         let best = choose(&tried, settings.transition_tolerance);
-        // The kept move in full on the route it was ranked on (straight, or lifted over the
-        // robot): bisected and reordered where it jumps. Where it is still not safe (it
-        // jumps, leaves the route or brings a magnet inside the minimum gap), the best of
-        // it, the move split through a waypoint (one of the pool's conditions that hold the
-        // robot best at this depth) and the move on the other route.
-        let full_move =
-            |(prev, start): (&PlannedStep, &SampleState), cond: &Condition, lifted: bool| {
-                let run = |ts: &TransitionSettings| {
-                    simulate(mover, &prev.condition, cond, &range[0], start, ts)
-                };
-                let (straight, over) = (settings.transition, settings.transition.lifted());
-                let (first, other) = if lifted {
-                    (over, straight)
-                } else {
-                    (straight, over)
-                };
-                let ranked = run(&first);
-                if ranked.is_safe(&settings.transition) {
-                    return ranked;
-                }
-                let k = iv.start;
-                let mut via: Vec<(f64, usize)> = rows
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-                    .map(|(ci, row)| (row[k], ci))
-                    .collect();
-                via.sort_by(|a, b| b.0.total_cmp(&a.0));
-                let via: Vec<Condition> = via
-                    .iter()
-                    .take(settings.transition_waypoints)
-                    .map(|&(_, ci)| pool[ci].clone())
-                    .collect();
-                let (split, other) = rayon::join(
-                    || {
-                        split_move(
-                            mover,
-                            &prev.condition,
-                            cond,
-                            &via,
-                            &range[0],
-                            start,
-                            &settings.transition,
-                        )
-                    },
-                    || run(&other),
-                );
-                [split, Some(other)]
-                    .into_iter()
-                    .flatten()
-                    .fold(ranked, |best, m| {
-                        if m.is_better_than(&best, &settings.transition) {
-                            m
-                        } else {
-                            best
-                        }
-                    })
-            };
-        // The kept candidate, made for real: its move in full, then its samples with the
-        // plan's own solver from wherever that move leaves the robot (candidates were ranked
-        // on a preview of the move, with the refinement's 1 mm rod). It is taken if the move
-        // keeps the rig's limits (the route, the minimum gap) and the step comes within
-        // `final_tolerance` of its ranking; otherwise the other candidates are made in turn,
-        // by their step clearance (holding the previous condition, which needs no move,
-        // among them), and the first that passes is taken, or failing all, the best of them
-        // (limits first, then clearance).
-        let make = |t: &Tried, pick: usize| {
-            let cond = &t.condition;
-            let transition = prev.map(|p| full_move(p, cond, t.lifted));
-            let samples = fin.run_in_lumen(cond, range, transition.as_ref().map(|t| &t.end.eq));
-            Made {
-                pick,
-                min_clearance: samples
-                    .iter()
-                    .map(|s| s.clearance)
-                    .fold(f64::INFINITY, f64::min),
-                limits: transition
-                    .as_ref()
-                    .is_none_or(|t| t.keeps_rig_limits(&settings.transition)),
-                safe: transition
-                    .as_ref()
-                    .is_none_or(|t| t.is_safe(&settings.transition)),
-                snaps: transition
-                    .as_ref()
-                    .is_some_and(|t| t.snaps_through(&settings.transition)),
-                transition,
-                samples,
-                lift_off: None,
-            }
-        };
-        let attempt = |pick: usize| make(&tried[pick], pick);
+        // The kept candidate, made for real ([`Making::make`]); where it does not pass,
+        // the others in turn ([`make_first_passing`]); then a lift-off where it rests on
+        // a wall that something holds the robot clear of ([`Making::lift_off`]).
+        let attempt = |pick: usize| m.make(&tried[pick], pick);
+        let clear_at = step_clear_at(self.witness, iv, prev.map(|(_, last)| last));
         let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
-        // A lift-off, where a step made rests on a wall at a depth that something holds
-        // the robot clear of (the witness, or at the step's first depth the step before):
-        // its condition refined again over the step, from where the move leaves the robot,
-        // with the walls and their reaction charged, the depths that nothing holds clear
-        // left out; made, and kept if it rests on such walls at fewer samples, keeps the
-        // move's limits and holds the step's minimum.
-        let clear_at = step_clear_at(witness, iv, prev.map(|(_, last)| last));
-        let avoidable = |m: &Made| avoidable_in(&m.samples, &clear_at);
-        let lift_off = |m: Made| -> Made {
-            let before = avoidable(&m);
-            let Some(start) = m.transition.as_ref().filter(|_| before > 0) else {
-                return m;
-            };
-            let radius = fin.robot_radius();
-            let counted: Vec<bool> = clear_at
-                .iter()
-                .map(|&c| c >= radius + CLEAR_ALONE_MARGIN)
-                .collect();
-            let step = StepSamples {
-                poses: range,
-                first: Some(&start.end.eq),
-                em_allowed: cands.allowed,
-                counted: Some(&counted),
-            };
-            let r = refine_over(rank_ev, &tried[m.pick].condition, &step, &settings.refine);
-            if r.accepted == 0 {
-                return m;
-            }
-            let refit = Tried {
-                condition: r.condition,
-                ..tried[m.pick].clone()
-            };
-            let l = Made {
-                lift_off: Some((refit.condition.clone(), r.min_clearance)),
-                ..make(&refit, m.pick)
-            };
-            let keeps = l.limits && !l.snaps && l.min_clearance >= m.min_clearance - LIFT_OFF_SLACK;
-            if keeps && avoidable(&l) < before {
-                l
-            } else {
-                m
-            }
-        };
-        let made = lift_off(made);
-        // Whether the step before ends on a wall that nothing else held clear and this
-        // step's move lifts the robot off at the same depth: that contact is avoidable too,
-        // and known only now.
-        let releases = |m: &Made| {
-            prev.is_some_and(|(_, last)| {
-                let lifted = m.samples.first().is_some_and(|s| {
-                    s.is_sound() && s.clearance >= last.clearance + CLEAR_ALONE_MARGIN
-                });
-                let known = clear_at[0] >= last.clearance + CLEAR_ALONE_MARGIN;
-                last.wall_force > 0.0 && lifted && !known
-            })
-        };
+        let made = m.lift_off(&tried, &clear_at, made);
         // With a beam, runners-up too: the next candidates by step clearance, each made,
         // kept where it passes as the chosen one must.
         let runners: Vec<usize> = fallback_order(&tried, made.pick)
@@ -524,7 +271,7 @@ impl FinalPass<'_> {
             .collect();
         let runners: Vec<Made> = runners
             .into_par_iter()
-            .map(|i| lift_off(attempt(i)))
+            .map(|i| m.lift_off(&tried, &clear_at, attempt(i)))
             .filter(|a| {
                 a.limits
                     && !a.snaps
@@ -533,22 +280,26 @@ impl FinalPass<'_> {
             .collect();
         std::iter::once(made)
             .chain(runners)
-            .map(|m| {
-                let (condition, refined_score) = match m.lift_off.clone() {
+            .map(|made| {
+                let (condition, refined_score) = match made.lift_off.clone() {
                     Some((c, score)) => (c, Some(score)),
-                    None => (tried[m.pick].condition.clone(), tried[m.pick].refined_score),
+                    None => (
+                        tried[made.pick].condition.clone(),
+                        tried[made.pick].refined_score,
+                    ),
                 };
+                let releases = m.releases(&clear_at, &made);
                 Child {
-                    ok: m.limits && !m.snaps,
-                    avoidable: avoidable(&m) + usize::from(releases(&m)),
-                    releases: releases(&m),
-                    into: m.transition,
+                    ok: made.limits && !made.snaps,
+                    avoidable: avoidable_in(&made.samples, &clear_at) + usize::from(releases),
+                    releases,
+                    into: made.transition,
                     step: PlannedStep {
                         range: (iv.start, iv.end),
                         condition,
-                        samples: m.samples,
-                        min_clearance: m.min_clearance,
-                        ideal_min_clearance: ideal[iv.start..=iv.end]
+                        samples: made.samples,
+                        min_clearance: made.min_clearance,
+                        ideal_min_clearance: self.ideal[iv.start..=iv.end]
                             .iter()
                             .copied()
                             .fold(f64::INFINITY, f64::min),
@@ -561,6 +312,303 @@ impl FinalPass<'_> {
                 }
             })
             .collect()
+    }
+}
+
+/// One step being made from one partial plan: what its candidates are ranked, moved into
+/// and made with.
+#[derive(Clone, Copy)]
+struct Making<'s, 'a> {
+    pass: &'s FinalPass<'a>,
+    iv: &'s Interval,
+    /// The step's sample poses.
+    range: &'s [SamplePose],
+    /// The step before, and the robot's state at its end, where this step's move begins.
+    prev: Option<(&'s PlannedStep, &'s SampleState)>,
+    cands: &'s StepCandidates,
+}
+
+impl Making<'_, '_> {
+    /// The routes a candidate's move is ranked on (whether lifted over the robot). With
+    /// the evolution on, both; by default only straight in, for speed (the lifted move
+    /// is still made where the straight one is not safe).
+    fn routes(&self) -> &'static [bool] {
+        if self.pass.settings.evolve.is_some() && self.prev.is_some() {
+            &[false, true]
+        } else {
+            &[false]
+        }
+    }
+
+    /// `c` refined over the step from the robot's state at its start, where that improves
+    /// it: the condition and its refined minimum clearance.
+    fn continued(&self, c: &Condition) -> Option<(Condition, Option<f64>)> {
+        let (_, start) = self.prev?;
+        let settings = self.pass.settings;
+        let r = refine_from(
+            self.pass.fine_ev,
+            c,
+            self.range,
+            Some(&start.eq),
+            self.cands.allowed,
+            &settings.refine,
+        );
+        (r.accepted > 0).then_some((r.condition, Some(r.min_clearance)))
+    }
+
+    /// A candidate ranked: its move previewed, its samples followed on from there.
+    fn preview(&self, (condition, refined_score): (Condition, Option<f64>), lifted: bool) -> Tried {
+        let FinalPass {
+            settings,
+            mover,
+            rank_ev,
+            ..
+        } = self.pass;
+        let range = self.range;
+        let (samples, transition) = match self.prev {
+            None => (rank_ev.run_in_lumen(&condition, range, None), None),
+            Some((prev, start)) => {
+                // The magnets move at the previous step's last depth (simulated at the
+                // search's fidelity, for speed; previewed here, in full for the one kept).
+                let tr = simulate(
+                    mover,
+                    &prev.condition,
+                    &condition,
+                    &range[0],
+                    start,
+                    &if lifted {
+                        settings.transition.lifted().preview()
+                    } else {
+                        settings.transition.preview()
+                    },
+                );
+                let v = rank_ev.run_in_lumen(&condition, range, Some(&tr.end.eq));
+                (v, Some(tr))
+            }
+        };
+        // A move that takes the robot into another branch is as bad as a step that does.
+        let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
+        Tried {
+            step: if on_route {
+                step_score(&samples, &condition, self.cands.allowed)
+            } else {
+                f64::NEG_INFINITY
+            },
+            clean: transition
+                .as_ref()
+                .is_none_or(|t| t.is_clean(&settings.transition)),
+            move_min: transition
+                .as_ref()
+                .map_or(f64::INFINITY, |t| t.min_clearance),
+            touching: samples.iter().filter(|s| s.wall_force > 0.0).count(),
+            condition,
+            refined_score,
+            lifted,
+        }
+    }
+
+    /// The evolutionary search (when on) for a step the refinement holds poorly, followed
+    /// from the robot's state at the step's start: from the centred shape its optima are
+    /// often branches the robot cannot reach (from where it is, it snaps towards a magnet
+    /// instead). Even switched on at once from there, the best often cannot be reached by
+    /// moving the magnets, so each run's best few join the candidates, each ranked on
+    /// both routes, and the best of those refined from the robot's state as well.
+    fn evolved(&self) -> Option<Vec<Tried>> {
+        let FinalPass {
+            settings,
+            sampler,
+            fine_ev,
+            ..
+        } = self.pass;
+        let (range, cands) = (self.range, self.cands);
+        let es = settings.evolve.as_ref()?;
+        if cands.list.first().is_some_and(|c| c.1 >= es.below) {
+            return None;
+        }
+        let first = self.prev.map(|(_, s)| &s.eq);
+        let found = evolve(sampler, settings.strategy, range, cands.allowed, first, es);
+        let routes = self.routes();
+        let mut ranked: Vec<Tried> = found
+            .found
+            .par_iter()
+            .flat_map_iter(|c| {
+                routes
+                    .iter()
+                    .map(|&lifted| self.preview((c.condition.clone(), None), lifted))
+            })
+            .collect();
+        let top = (0..ranked.len()).max_by(|&a, &b| ranked[a].step.total_cmp(&ranked[b].step))?;
+        if ranked[top].step == f64::NEG_INFINITY {
+            return None;
+        }
+        let r = refine_from(
+            fine_ev,
+            &ranked[top].condition,
+            range,
+            first,
+            cands.allowed,
+            &settings.refine,
+        );
+        let lifted = ranked[top].lifted;
+        ranked.push(self.preview((r.condition, Some(r.min_clearance)), lifted));
+        Some(ranked)
+    }
+
+    /// The move into `cond` in full on the route it was ranked on (straight, or lifted
+    /// over the robot): bisected and reordered where it jumps. Where it is still not safe
+    /// (it jumps, leaves the route or brings a magnet inside the minimum gap), the best of
+    /// it, the move split through a waypoint (one of the pool's conditions that hold the
+    /// robot best at this depth) and the move on the other route.
+    fn full_move(
+        &self,
+        (prev, start): (&PlannedStep, &SampleState),
+        cond: &Condition,
+        lifted: bool,
+    ) -> TransitionResult {
+        let FinalPass {
+            settings,
+            rows,
+            pool,
+            mover,
+            ..
+        } = self.pass;
+        let range = self.range;
+        let run =
+            |ts: &TransitionSettings| simulate(mover, &prev.condition, cond, &range[0], start, ts);
+        let (straight, over) = (settings.transition, settings.transition.lifted());
+        let (first, other) = if lifted {
+            (over, straight)
+        } else {
+            (straight, over)
+        };
+        let ranked = run(&first);
+        if ranked.is_safe(&settings.transition) {
+            return ranked;
+        }
+        let k = self.iv.start;
+        let mut via: Vec<(f64, usize)> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+            .map(|(ci, row)| (row[k], ci))
+            .collect();
+        via.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let via: Vec<Condition> = via
+            .iter()
+            .take(settings.transition_waypoints)
+            .map(|&(_, ci)| pool[ci].clone())
+            .collect();
+        let (split, other) = rayon::join(
+            || {
+                split_move(
+                    mover,
+                    &prev.condition,
+                    cond,
+                    &via,
+                    &range[0],
+                    start,
+                    &settings.transition,
+                )
+            },
+            || run(&other),
+        );
+        [split, Some(other)]
+            .into_iter()
+            .flatten()
+            .fold(ranked, |best, m| {
+                if m.is_better_than(&best, &settings.transition) {
+                    m
+                } else {
+                    best
+                }
+            })
+    }
+
+    /// The candidate `t` (index `pick`) made for real: its move in full, then its samples
+    /// with the plan's own solver from wherever that move leaves the robot (candidates
+    /// were ranked on a preview of the move, with the refinement's 1 mm rod).
+    fn make(&self, t: &Tried, pick: usize) -> Made {
+        let ts = &self.pass.settings.transition;
+        let cond = &t.condition;
+        let transition = self.prev.map(|p| self.full_move(p, cond, t.lifted));
+        let samples =
+            self.pass
+                .fin
+                .run_in_lumen(cond, self.range, transition.as_ref().map(|t| &t.end.eq));
+        Made {
+            pick,
+            min_clearance: samples
+                .iter()
+                .map(|s| s.clearance)
+                .fold(f64::INFINITY, f64::min),
+            limits: transition.as_ref().is_none_or(|t| t.keeps_rig_limits(ts)),
+            safe: transition.as_ref().is_none_or(|t| t.is_safe(ts)),
+            snaps: transition.as_ref().is_some_and(|t| t.snaps_through(ts)),
+            transition,
+            samples,
+            lift_off: None,
+        }
+    }
+
+    /// A lift-off, where the made step `m` rests on a wall at a depth that something holds
+    /// the robot clear of (`clear_at`, [`step_clear_at`]): its condition refined again
+    /// over the step, from where the move leaves the robot, with the walls and their
+    /// reaction charged, the depths that nothing holds clear left out; made, and kept if
+    /// it rests on such walls at fewer samples, keeps the move's limits and holds the
+    /// step's minimum.
+    fn lift_off(&self, tried: &[Tried], clear_at: &[f64], m: Made) -> Made {
+        let FinalPass {
+            settings,
+            fin,
+            rank_ev,
+            ..
+        } = self.pass;
+        let before = avoidable_in(&m.samples, clear_at);
+        let Some(start) = m.transition.as_ref().filter(|_| before > 0) else {
+            return m;
+        };
+        let radius = fin.robot_radius();
+        let counted: Vec<bool> = clear_at
+            .iter()
+            .map(|&c| c >= radius + CLEAR_ALONE_MARGIN)
+            .collect();
+        let step = StepSamples {
+            poses: self.range,
+            first: Some(&start.end.eq),
+            em_allowed: self.cands.allowed,
+            counted: Some(&counted),
+        };
+        let r = refine_over(rank_ev, &tried[m.pick].condition, &step, &settings.refine);
+        if r.accepted == 0 {
+            return m;
+        }
+        let refit = Tried {
+            condition: r.condition,
+            ..tried[m.pick].clone()
+        };
+        let l = Made {
+            lift_off: Some((refit.condition.clone(), r.min_clearance)),
+            ..self.make(&refit, m.pick)
+        };
+        let keeps = l.limits && !l.snaps && l.min_clearance >= m.min_clearance - LIFT_OFF_SLACK;
+        if keeps && avoidable_in(&l.samples, clear_at) < before {
+            l
+        } else {
+            m
+        }
+    }
+
+    /// Whether the step before ends on a wall that nothing else held the robot clear of
+    /// (`clear_at[0]`) and the move into `m` lifts it off at the same depth: that contact
+    /// is avoidable too, and known only now.
+    fn releases(&self, clear_at: &[f64], m: &Made) -> bool {
+        self.prev.is_some_and(|(_, last)| {
+            let lifted = m.samples.first().is_some_and(|s| {
+                s.is_sound() && s.clearance >= last.clearance + CLEAR_ALONE_MARGIN
+            });
+            let known = clear_at[0] >= last.clearance + CLEAR_ALONE_MARGIN;
+            last.wall_force > 0.0 && lifted && !known
+        })
     }
 }
 
