@@ -229,12 +229,14 @@ pub struct PlannedStep {
     pub min_clearance: f64,
     /// The same if the robot lay on the centerline, m.
     pub ideal_min_clearance: f64,
-    /// The segmentation's (coarse) score and the refined one, m.
+    /// The segmentation's (coarse) score of the step as segmented, before a handoff or a
+    /// hold moved its ends, m.
     pub coarse_score: f64,
-    /// Refined score (before the final pass), m; `None` when the step's condition was not
-    /// refined for it: the previous step's condition held, or a member of the evolution
-    /// kept as found (its search score is in another model: dipole field, coarse rod, no
-    /// walls).
+    /// The refinement's minimum clearance for the step's condition, m: before the final
+    /// pass, or in it for a condition refined there from the robot's state (continued,
+    /// lifted off the wall). `None` when the step's condition was not refined for it: the
+    /// previous step's condition held, or a member of the evolution kept as found (its
+    /// search score is in another model: dipole field, coarse rod, no walls).
     pub refined_score: Option<f64>,
     /// Whether the electromagnet was allowed.
     pub em_allowed: bool,
