@@ -117,11 +117,11 @@ pub fn witnesses(
 /// The bound at each sample: its [`witnesses`], or the plan's own sample (`reached[k]`,
 /// its clearance) where that is better or there is no witness.
 pub fn depth_bounds(
-    witnesses: &[Option<Witness>],
+    witnesses: Vec<Option<Witness>>,
     reached: &[Option<f64>],
 ) -> Vec<Option<DepthBound>> {
     witnesses
-        .iter()
+        .into_iter()
         .zip(reached)
         .map(|(witness, reached)| {
             let own = reached.map(|clearance| DepthBound {
@@ -132,7 +132,7 @@ pub fn depth_bounds(
                 (Some((c, s)), own) if own.as_ref().is_none_or(|o| s.clearance > o.clearance) => {
                     Some(DepthBound {
                         clearance: s.clearance,
-                        witness: Some((c.clone(), s.clone())),
+                        witness: Some((c, s)),
                     })
                 }
                 (_, own) => own,
@@ -170,7 +170,7 @@ mod tests {
         );
         assert!(tracked.iter().all(Option::is_some));
         let found = witnesses(&ev, &tracked, &poses, &[true; 3], &|| {});
-        let b = depth_bounds(&found, &[None, Some(2.9e-3), Some(3.5e-3)]);
+        let b = depth_bounds(found, &[None, Some(2.9e-3), Some(3.5e-3)]);
         let b0 = b[0].as_ref().unwrap();
         assert!(
             b0.clearance > start + 0.3e-3 && b0.clearance <= 3e-3 + 1e-9,

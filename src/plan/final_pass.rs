@@ -143,14 +143,21 @@ impl FinalPass<'_> {
                 .samples
                 .iter()
                 .zip(&clear)
-                .take_while(|(s, c)| s.wall_force > 0.0 && **c >= s.clearance + CLEAR_ALONE_MARGIN)
+                .take_while(|&(s, &c)| on_avoidable_wall(s, c))
                 .count()
         });
-        for hold in 1..=lead.min(self.settings.max_boundary_shift) {
-            if iv.end < iv.start + hold + 1 {
-                break;
-            }
-            let Some(q) = self.held(p, hold) else {
+        // This step keeps at least two samples. The held condition is followed once over
+        // the longest hold; a shorter hold is its start (continuation is sample by sample).
+        let longest = lead
+            .min(self.settings.max_boundary_shift)
+            .min((iv.end - iv.start).saturating_sub(1));
+        let more = if longest > 0 {
+            self.held_samples(last, longest)
+        } else {
+            Vec::new()
+        };
+        for hold in 1..=longest {
+            let Some(q) = self.held(p, &more[..hold]) else {
                 break;
             };
             let at = Interval {
@@ -163,20 +170,22 @@ impl FinalPass<'_> {
         made
     }
 
-    /// `p` with its last step's condition held `hold` samples longer, continued from its
-    /// last sample with the plan's own solver; `None` where the robot would rest on a
-    /// wall there or break a rig limit.
-    fn held(&self, p: &Partial, hold: usize) -> Option<Partial> {
+    /// The samples of `last`'s condition held `hold` samples beyond it, continued from its
+    /// last sample with the plan's own solver.
+    fn held_samples(&self, last: &PlannedStep, hold: usize) -> Vec<SampleState> {
+        let end = last.range.1;
+        let from = last.samples.last().map(|s| &s.eq);
+        self.fin
+            .run_in_lumen(&last.condition, &self.poses[end + 1..=end + hold], from)
+    }
+
+    /// `p` with its last step held over `more` ([`FinalPass::held_samples`]); `None` where
+    /// the robot would rest on a wall there or break a rig limit.
+    fn held(&self, p: &Partial, more: &[SampleState]) -> Option<Partial> {
         let mut q = p.clone();
         let last = q.steps.last_mut()?;
         let end = last.range.1;
-        let from = &last.samples.last()?.eq;
-        let more = self.fin.run_in_lumen(
-            &last.condition,
-            &self.poses[end + 1..=end + hold],
-            Some(from),
-        );
-        let em_ok = &self.em_ok[end + 1..=end + hold];
+        let em_ok = &self.em_ok[end + 1..=end + more.len()];
         let clear = more
             .iter()
             .zip(em_ok)
@@ -185,8 +194,8 @@ impl FinalPass<'_> {
             return None;
         }
         last.em_allowed &= em_ok.iter().all(|&x| x);
-        last.samples.extend(more);
-        last.range.1 += hold;
+        last.samples.extend_from_slice(more);
+        last.range.1 += more.len();
         remeasure(last, self.ideal);
         Some(q)
     }
@@ -603,11 +612,11 @@ impl Making<'_, '_> {
     /// is avoidable too, and known only now.
     fn releases(&self, clear_at: &[f64], m: &Made) -> bool {
         self.prev.is_some_and(|(_, last)| {
-            let lifted = m.samples.first().is_some_and(|s| {
-                s.is_sound() && s.clearance >= last.clearance + CLEAR_ALONE_MARGIN
-            });
-            let known = clear_at[0] >= last.clearance + CLEAR_ALONE_MARGIN;
-            last.wall_force > 0.0 && lifted && !known
+            let lifted = m
+                .samples
+                .first()
+                .is_some_and(|s| s.is_sound() && holds_clear(s.clearance, last));
+            last.wall_force > 0.0 && lifted && !holds_clear(clear_at[0], last)
         })
     }
 }
@@ -773,8 +782,20 @@ fn avoidable_in(samples: &[SampleState], clear_at: &[f64]) -> usize {
     samples
         .iter()
         .zip(clear_at)
-        .filter(|(s, c)| s.wall_force > 0.0 && **c >= s.clearance + CLEAR_ALONE_MARGIN)
+        .filter(|&(s, &c)| on_avoidable_wall(s, c))
         .count()
+}
+
+/// Whether something that holds the robot `clear` (m) out at a sample's depth holds it
+/// clear of where the sample `s` is: at least [`CLEAR_ALONE_MARGIN`] further out.
+fn holds_clear(clear: f64, s: &SampleState) -> bool {
+    clear >= s.clearance + CLEAR_ALONE_MARGIN
+}
+
+/// Whether `s` rests on a wall that something holding the robot `clear` (m) out at its
+/// depth holds it clear of.
+fn on_avoidable_wall(s: &SampleState, clear: f64) -> bool {
+    s.wall_force > 0.0 && holds_clear(clear, s)
 }
 
 /// The best clearance of a plan's own sound samples at each depth they cover, m (indices
@@ -823,7 +844,7 @@ fn hands_off(
     let s = &step.samples[j];
     let witnessed = witness[step.range.0 + j]
         .as_ref()
-        .is_some_and(|w| w.1.clearance >= s.clearance + CLEAR_ALONE_MARGIN);
+        .is_some_and(|w| holds_clear(w.1.clearance, s));
     s.wall_force > 0.0 && (witnessed || released)
 }
 

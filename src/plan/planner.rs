@@ -821,7 +821,7 @@ pub fn plan_with_seeder(
     // 7. The per-depth bound: each depth's witness, or the plan's own sample where that is
     // better.
     let reached = super::final_pass::reached(&steps, n);
-    let bound = depth_bounds(&witness, &reached);
+    let bound = depth_bounds(witness, &reached);
     for step in &mut steps {
         step.bound = (step.range.0..=step.range.1)
             .map(|k| bound[k].clone())

@@ -384,13 +384,31 @@ pub fn clamp_to_rig(ev: &Evaluator, cond: &mut Condition) {
 mod tests {
     use super::*;
 
+    /// Two samples 50 and 51 mm in, and the magnet that pulls the free part through the
+    /// wall there ([`crate::plan::test_lumen::pull_through_wall`]).
+    fn pulled_at_50_mm(ev: &Evaluator) -> ([SamplePose; 2], Condition) {
+        (
+            [ev.pose(0.050), ev.pose(0.051)],
+            crate::plan::test_lumen::pull_through_wall(),
+        )
+    }
+
+    /// `poses` from the centred shape, the electromagnet off, every sample counted.
+    fn over(poses: &[SamplePose]) -> StepSamples<'_> {
+        StepSamples {
+            poses,
+            first: None,
+            em_allowed: false,
+            counted: None,
+        }
+    }
+
     #[test]
     fn refining_from_the_robots_state_scores_the_branch_it_is_on() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let (free, walled) = bench.free_and_walled(1e-3);
-        let poses = [free.pose(0.050), free.pose(0.051)];
+        let (poses, pull) = pulled_at_50_mm(&free);
         // Pressed on the wall: the robot's state the refinement starts from.
-        let pull = crate::plan::test_lumen::pull_through_wall();
         let pressed = walled.sample(
             &pull,
             &pull.sources(&bench.rig, free.model),
@@ -425,14 +443,8 @@ mod tests {
     fn charging_the_wall_reaction_lifts_a_pressed_robot_off_the_wall() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let (free, walled) = bench.free_and_walled(1e-3);
-        let poses = [free.pose(0.050), free.pose(0.051)];
-        let pull = crate::plan::test_lumen::pull_through_wall();
-        let step = StepSamples {
-            poses: &poses,
-            first: None,
-            em_allowed: false,
-            counted: None,
-        };
+        let (poses, pull) = pulled_at_50_mm(&free);
+        let step = over(&poses);
         let radius = walled.robot_radius();
         let lift = |compliance: f64| {
             let settings = RefineSettings {
@@ -478,14 +490,11 @@ mod tests {
     fn a_sample_left_out_does_not_hold_the_others() {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let (free, _) = bench.free_and_walled(1e-3);
-        let poses = [free.pose(0.050), free.pose(0.051)];
-        let pull = crate::plan::test_lumen::pull_through_wall();
+        let (poses, pull) = pulled_at_50_mm(&free);
         let counted = [false, true];
         let step = StepSamples {
-            poses: &poses,
-            first: None,
-            em_allowed: false,
             counted: Some(&counted),
+            ..over(&poses)
         };
         let settings = RefineSettings {
             max_iterations: 0,
