@@ -14,7 +14,7 @@ use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::search::SampledSeedSettings;
 use magplan::plan::transition::{Leg, Mover, replay};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
-use magplan::report::{PlanFile, PlanMagnet, PlanSample};
+use magplan::report::{CLEAR_ALONE_MARGIN_MM, PlanFile, PlanMagnet, PlanSample};
 use magplan::rig::Rig;
 use magplan::rod::{
     BasePose, Contact, DEFAULT_CONTACT_STIFFNESS_N_PER_M2, Equilibrium, Robot, RodProblem,
@@ -129,13 +129,7 @@ fn reproduces(settings: &PlanSettings) {
     let mut checked = 0;
     let mut witnesses = 0;
     for step in &file.steps {
-        let sources_json =
-            serde_json::json!({ "magnets": step.magnets, "em_field_mT": step.em_field_mt });
-        let sources = SourcesSpec::from_json(&sources_json.to_string())
-            .unwrap()
-            .to_sources(FieldModel::Exact)
-            .unwrap();
-        let sources = sources.with_electromagnet_region(rig_center(&file), rig_radius(&file));
+        let sources = field(&file, &step.magnets, step.em_field_mt);
         let worst = step
             .samples
             .iter()
@@ -162,12 +156,7 @@ fn reproduces(settings: &PlanSettings) {
                 );
                 continue;
             };
-            let spec = serde_json::json!({ "magnets": w.magnets, "em_field_mT": w.em_field_mt });
-            let field = SourcesSpec::from_json(&spec.to_string())
-                .unwrap()
-                .to_sources(FieldModel::Exact)
-                .unwrap()
-                .with_electromagnet_region(rig_center(&file), rig_radius(&file));
+            let field = field(&file, &w.magnets, w.em_field_mt);
             let wall = resolve_and_compare(&robot, s, &w.centerline_mm, &field, &phantom);
             assert!((wall - b).abs() <= 0.05, "bound {b} re-solves to {wall}");
             witnesses += 1;
@@ -403,6 +392,82 @@ fn resolve(
         dev * 1e3
     );
     eq
+}
+
+/// On the shipped narrowing, where the robot must touch over long stretches, the default
+/// plan rests on a wall only where the robot could not have left it from its own state:
+/// wherever the per-depth bound (solved from the centred shape) holds it clear, its
+/// condition reached from where the robot is one depth earlier does not. And that reach,
+/// recorded in plan.json, re-solves from plan.json alone.
+#[test]
+fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/narrowing.png");
+    let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();
+    let (robot, rig) = (Robot::default(), Rig::default());
+    let planned = plan(
+        &phantom,
+        &robot,
+        &rig,
+        &PlanSettings::default(),
+        &NoProgress,
+    )
+    .unwrap();
+    let info = PhantomInfo::of(&phantom, &path.display().to_string());
+    let file = to_plan_file(&planned, &info, &robot, &rig);
+    let contact = file
+        .contact(CLEAR_ALONE_MARGIN_MM)
+        .expect("the narrowing's bends are too tight to pass without touching");
+    assert_eq!(contact.clear_from_robot, 0, "{contact:?}");
+    // From here on only plan.json is used.
+    let robot: Robot = serde_json::from_value(file.robot.clone()).unwrap();
+    let mut reached = 0;
+    for s in file.steps.iter().flat_map(|t| &t.samples) {
+        let clear_alone = s.wall_force_mn.is_some()
+            && s.best_possible_min_wall_distance_mm
+                .is_some_and(|b| b >= s.min_wall_distance_mm + CLEAR_ALONE_MARGIN_MM);
+        // Every sample on a wall the bound holds clear of was reached from the robot.
+        assert_eq!(
+            clear_alone,
+            s.best_possible_from_robot.is_some(),
+            "at {} mm",
+            s.insertion_mm
+        );
+        let Some(f) = &s.best_possible_from_robot else {
+            continue;
+        };
+        let field = field(&file, &f.magnets, f.em_field_mt);
+        let eq = resolve(&robot, s, &f.centerline_mm, &field, &phantom);
+        let wall = eq
+            .centerline
+            .iter()
+            .map(|p| phantom.wall_distance(p))
+            .fold(f64::INFINITY, f64::min)
+            * 1e3;
+        assert!(
+            (wall - f.min_wall_distance_mm).abs() <= 0.05,
+            "at {} mm: {wall} vs {}",
+            s.insertion_mm,
+            f.min_wall_distance_mm
+        );
+        reached += 1;
+    }
+    assert_eq!(reached, contact.clear_alone);
+}
+
+/// The exact field of `magnets` and the electromagnet's `em_field_mt`, built through the
+/// `magplan field` sources model (not the planner's), with the rig's electromagnet sphere
+/// from plan.json.
+fn field(
+    file: &PlanFile,
+    magnets: &[PlanMagnet],
+    em_field_mt: [f64; 3],
+) -> magplan::field::Sources {
+    let spec = serde_json::json!({ "magnets": magnets, "em_field_mT": em_field_mt });
+    SourcesSpec::from_json(&spec.to_string())
+        .unwrap()
+        .to_sources(FieldModel::Exact)
+        .unwrap()
+        .with_electromagnet_region(rig_center(file), rig_radius(file))
 }
 
 fn rig_center(file: &PlanFile) -> nalgebra::Point3<f64> {

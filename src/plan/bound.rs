@@ -15,6 +15,12 @@
 //! sample. The final pass uses the witnesses to tell contact it should avoid; the bound
 //! the plan reports is the better of the witness and the plan's own samples
 //! ([`depth_bounds`]).
+//!
+//! The bound is solved from the centred shape, but the robot's equilibrium depends on its
+//! history: pressed on a wall one depth earlier, it may have no way onto the bound's branch.
+//! So where a plan's sample rests on a wall that the bound holds clear of, the bound's
+//! condition is also reached from where the plan's robot is one depth earlier
+//! ([`FromRobot`]): contact the robot could have left from its own state.
 
 use rayon::prelude::*;
 
@@ -23,6 +29,23 @@ use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
 use super::refine::{RefineSettings, refine};
 use super::search::feasible;
+use crate::report::CLEAR_ALONE_MARGIN_MM;
+
+/// Something holds the robot clear of a wall where it holds it this much further out than
+/// a sample at the same depth, m (the margin `magplan plan` warns by).
+pub(super) const CLEAR_ALONE_MARGIN: f64 = CLEAR_ALONE_MARGIN_MM * 1e-3;
+
+/// Whether something that holds the robot `clear` (m) out at a sample's depth holds it
+/// clear of where the sample `s` is: at least [`CLEAR_ALONE_MARGIN`] further out.
+pub(super) fn holds_clear(clear: f64, s: &SampleState) -> bool {
+    clear >= s.clearance + CLEAR_ALONE_MARGIN
+}
+
+/// Whether `s` rests on a wall that something holding the robot `clear` (m) out at its
+/// depth holds it clear of.
+pub(super) fn on_avoidable_wall(s: &SampleState, clear: f64) -> bool {
+    s.wall_force > 0.0 && holds_clear(clear, s)
+}
 
 /// Settings of [`track`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +73,31 @@ pub struct DepthBound {
     /// The condition and its equilibrium (solved from the centred shape), or `None` when
     /// the plan's own sample at this depth is the best witness.
     pub witness: Option<(Condition, SampleState)>,
+    /// Where a plan's sample rests on a wall this bound holds clear of, the bound's
+    /// condition reached from the plan's robot one depth earlier; `None` elsewhere.
+    pub from_robot: Option<FromRobot>,
+}
+
+/// A bound's condition reached from where the plan's robot is one depth earlier: the
+/// magnets moved into it there from the plan's last sample (simulated, straight in or
+/// lifted over the robot, whichever holds the robot further out), then the robot followed
+/// to the bound's depth (from the centred shape at the first depth).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FromRobot {
+    /// The bound's condition.
+    pub condition: Condition,
+    /// The equilibrium at the bound's depth.
+    pub state: SampleState,
+    /// Whether it is sound and keeps the rig's limits there, and the move into it keeps
+    /// them and does not snap through.
+    pub feasible: bool,
+}
+
+impl FromRobot {
+    /// Whether it holds the robot clear of the wall the sample `s` rests on.
+    pub fn holds_clear_of(&self, s: &SampleState) -> bool {
+        self.feasible && holds_clear(self.state.clearance, s)
+    }
 }
 
 /// Each depth's optimum, followed from the anchors: `starts[j] = (k, c)` starts at sample `k`
@@ -115,7 +163,7 @@ pub fn witnesses(
 }
 
 /// The bound at each sample: its [`witnesses`], or the plan's own sample (`reached[k]`,
-/// its clearance) where that is better or there is no witness.
+/// its clearance) where that is better or there is no witness ([`better_of`]).
 pub fn depth_bounds(
     witnesses: Vec<Option<Witness>>,
     reached: &[Option<f64>],
@@ -123,22 +171,24 @@ pub fn depth_bounds(
     witnesses
         .into_iter()
         .zip(reached)
-        .map(|(witness, reached)| {
-            let own = reached.map(|clearance| DepthBound {
+        .map(|(witness, &reached)| {
+            let (clearance, by_witness) = better_of(witness.as_ref(), reached)?;
+            Some(DepthBound {
                 clearance,
-                witness: None,
-            });
-            match (witness, own) {
-                (Some((c, s)), own) if own.as_ref().is_none_or(|o| s.clearance > o.clearance) => {
-                    Some(DepthBound {
-                        clearance: s.clearance,
-                        witness: Some((c, s)),
-                    })
-                }
-                (_, own) => own,
-            }
+                witness: witness.filter(|_| by_witness),
+                from_robot: None,
+            })
         })
         .collect()
+}
+
+/// The bound at one depth, m, and whether the witness (rather than the plan's own sample,
+/// of clearance `reached`) reaches it; `None` with neither.
+pub(super) fn better_of(witness: Option<&Witness>, reached: Option<f64>) -> Option<(f64, bool)> {
+    match (witness, reached) {
+        (Some((_, s)), own) if own.is_none_or(|o| s.clearance > o) => Some((s.clearance, true)),
+        (_, own) => own.map(|o| (o, false)),
+    }
 }
 
 #[cfg(test)]
@@ -185,5 +235,22 @@ mod tests {
         // Sample 2: the plan's own sample is better (an impossible 3.5 mm stands in for it).
         let b2 = b[2].as_ref().unwrap();
         assert_eq!((b2.clearance, b2.witness.is_none()), (3.5e-3, true));
+    }
+
+    #[test]
+    fn the_bound_is_the_better_of_the_witness_and_the_plans_own_sample() {
+        let bench = ChannelBench::new(0.0);
+        let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Exact);
+        let pose = ev.pose(0.03);
+        let none = Condition::none();
+        let w = ev.sample(&none, &none.sources(ev.rig, ev.model), &pose, None);
+        let c = w.clearance;
+        let witness = (none, w);
+        assert_eq!(better_of(Some(&witness), None), Some((c, true)));
+        assert_eq!(better_of(Some(&witness), Some(c - 1e-4)), Some((c, true)));
+        // A tie goes to the plan's own sample: it needs no other condition.
+        assert_eq!(better_of(Some(&witness), Some(c)), Some((c, false)));
+        assert_eq!(better_of(None, Some(1e-3)), Some((1e-3, false)));
+        assert_eq!(better_of(None, None), None);
     }
 }

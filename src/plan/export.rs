@@ -2,12 +2,13 @@
 
 use nalgebra::Point2;
 
+use super::bound::on_avoidable_wall;
 use super::condition::Condition;
 use super::planner::Plan;
 use super::transition::Mover;
 use crate::report::{
-    PLAN_FORMAT, PlanFile, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
-    PlanTransition, PlanWitness,
+    PLAN_FORMAT, PlanFile, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep,
+    PlanSummary, PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
 use crate::rod::Robot;
@@ -118,6 +119,19 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                                 centerline_mm: w.eq.centerline.iter().map(mm2).collect(),
                             },
                         ),
+                        best_possible_from_robot: bound
+                            .filter(|b| on_avoidable_wall(s, b.clearance))
+                            .and_then(|b| b.from_robot.as_ref())
+                            .map(|f| PlanFromRobot {
+                                from_insertion_mm: (step.range.0 + j)
+                                    .checked_sub(1)
+                                    .map(|i| m_to_mm(plan.depths[i])),
+                                magnets: plan_magnets(&f.condition, rig),
+                                em_field_mt: em_mt(&f.condition),
+                                centerline_mm: f.state.eq.centerline.iter().map(mm2).collect(),
+                                min_wall_distance_mm: m_to_mm(f.state.clearance),
+                                feasible: f.feasible,
+                            }),
                     }
                 })
                 .collect();

@@ -14,7 +14,9 @@
 
 use rayon::prelude::*;
 
-use super::bound::Witness;
+use super::bound::{
+    CLEAR_ALONE_MARGIN, FromRobot, Witness, better_of, holds_clear, on_avoidable_wall,
+};
 use super::condition::Condition;
 use super::evaluate::{Evaluator, SampleState};
 use super::evolve::evolve;
@@ -24,11 +26,6 @@ use super::refine::{StepSamples, refine_from, refine_over, step_score};
 use super::search::feasible;
 use super::segment::Interval;
 use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
-use crate::report::CLEAR_ALONE_MARGIN_MM;
-
-/// A sample on a wall counts as avoidable where something holds the robot this much
-/// further out at its depth, m (the margin `magplan plan` warns by).
-const CLEAR_ALONE_MARGIN: f64 = CLEAR_ALONE_MARGIN_MM * 1e-3;
 
 /// What the final pass works with: the plan's settings and samples, the pool the
 /// segmentation scored, and the evaluators of each fidelity.
@@ -95,6 +92,101 @@ impl FinalPass<'_> {
             progress.tick();
         }
         beam.swap_remove(0).steps
+    }
+
+    /// [`super::bound::DepthBound::from_robot`] at each sample (indexed as the plan's samples) where a
+    /// sample of the plan `steps` rests on a wall that its depth's bound (the witness, or
+    /// the plan's own sample there, `reached[k]` its clearance) holds clear of. The bound's
+    /// condition (the witness's, or that of the plan's own sample reaching it) is moved
+    /// into one depth earlier from the plan's last sample there, the robot's state before
+    /// it reached this depth, and followed on with the plan's own solver.
+    pub(super) fn reach_from_robot(
+        &self,
+        steps: &[PlannedStep],
+        reached: &[Option<f64>],
+    ) -> Vec<Option<FromRobot>> {
+        // Each depth's plan samples, with their steps; the last is the robot's state there
+        // (after the move, where a step ends).
+        let mut at: Vec<Vec<(&PlannedStep, &SampleState)>> = vec![Vec::new(); reached.len()];
+        for step in steps {
+            for (j, s) in step.samples.iter().enumerate() {
+                at[step.range.0 + j].push((step, s));
+            }
+        }
+        let wanted: Vec<(usize, Condition)> = (0..reached.len())
+            .filter_map(|k| {
+                let witness = self.witness[k].as_ref();
+                let (clear, by_witness) = better_of(witness, reached[k])?;
+                if !at[k].iter().any(|(_, s)| on_avoidable_wall(s, clear)) {
+                    return None;
+                }
+                let condition = if by_witness {
+                    &witness?.0
+                } else {
+                    let own = at[k]
+                        .iter()
+                        .find(|(_, s)| s.is_sound() && s.clearance == clear);
+                    &own?.0.condition
+                };
+                Some((k, condition.clone()))
+            })
+            .collect();
+        let solved: Vec<(usize, FromRobot)> = wanted
+            .into_par_iter()
+            .map(|(k, condition)| {
+                let before = k.checked_sub(1).and_then(|i| at[i].last().copied());
+                let (state, feasible) = self.reach(before, k, &condition);
+                let f = FromRobot {
+                    condition,
+                    state,
+                    feasible,
+                };
+                (k, f)
+            })
+            .collect();
+        let mut out = vec![None; reached.len()];
+        for (k, f) in solved {
+            out[k] = Some(f);
+        }
+        out
+    }
+
+    /// The robot at sample `k` under `c`, moved into it one depth earlier from `before`
+    /// (the plan's step there and its last sample; the centred shape at `k` without it),
+    /// straight in or lifted over the robot, whichever keeps the rig's limits and holds
+    /// the robot further out; and whether it keeps them (the move too: sound, within the
+    /// limits, no snap-through).
+    fn reach(
+        &self,
+        before: Option<(&PlannedStep, &SampleState)>,
+        k: usize,
+        c: &Condition,
+    ) -> (SampleState, bool) {
+        let Some((step, last)) = before else {
+            let s = self.fin.run_in_lumen(c, &self.poses[k..=k], None);
+            let s = s.into_iter().next().expect("one pose, one sample");
+            let ok = feasible(&s, c, self.em_ok[k]);
+            return (s, ok);
+        };
+        let ts = &self.settings.transition;
+        [*ts, ts.lifted()]
+            .iter()
+            .map(|route| {
+                let pose = &self.poses[k - 1];
+                let m = simulate(self.mover, &step.condition, c, pose, last, route);
+                let v = self
+                    .fin
+                    .run_in_lumen(c, &self.poses[k - 1..=k], Some(&m.end.eq));
+                let ok = m.sound
+                    && m.keeps_rig_limits(ts)
+                    && !m.snaps_through(ts)
+                    && v.iter()
+                        .zip(&self.em_ok[k - 1..=k])
+                        .all(|(s, &em)| feasible(s, c, em));
+                (v.into_iter().nth(1).expect("two poses, two samples"), ok)
+            })
+            .max_by(|a, b| a.1.cmp(&b.1).then(a.0.clearance.total_cmp(&b.0.clearance)))
+            .expect("two routes")
     }
 
     /// The partial plan `p` extended by the step `iv`: its children, then those of each
@@ -784,18 +876,6 @@ fn avoidable_in(samples: &[SampleState], clear_at: &[f64]) -> usize {
         .zip(clear_at)
         .filter(|&(s, &c)| on_avoidable_wall(s, c))
         .count()
-}
-
-/// Whether something that holds the robot `clear` (m) out at a sample's depth holds it
-/// clear of where the sample `s` is: at least [`CLEAR_ALONE_MARGIN`] further out.
-fn holds_clear(clear: f64, s: &SampleState) -> bool {
-    clear >= s.clearance + CLEAR_ALONE_MARGIN
-}
-
-/// Whether `s` rests on a wall that something holding the robot `clear` (m) out at its
-/// depth holds it clear of.
-fn on_avoidable_wall(s: &SampleState, clear: f64) -> bool {
-    s.wall_force > 0.0 && holds_clear(clear, s)
 }
 
 /// The best clearance of a plan's own sound samples at each depth they cover, m (indices

@@ -821,7 +821,15 @@ pub fn plan_with_seeder(
     // 7. The per-depth bound: each depth's witness, or the plan's own sample where that is
     // better.
     let reached = super::final_pass::reached(&steps, n);
-    let bound = depth_bounds(witness, &reached);
+    // Where the robot rests on a wall the bound holds clear of: could it have left it from
+    // where it was?
+    let from_robot = pass.reach_from_robot(&steps, &reached);
+    let mut bound = depth_bounds(witness, &reached);
+    for (b, f) in bound.iter_mut().zip(from_robot) {
+        if let Some(b) = b {
+            b.from_robot = f;
+        }
+    }
     for step in &mut steps {
         step.bound = (step.range.0..=step.range.1)
             .map(|k| bound[k].clone())

@@ -189,6 +189,11 @@ pub struct BenchRow {
     /// that the step's one condition costs, rather than the bend.
     #[serde(default)]
     pub touching_clear_alone: Option<usize>,
+    /// Of those, how many the bound's condition holds that far out from where the robot
+    /// is one depth earlier too (`best_possible_from_robot` in plan.json): contact the
+    /// robot could have left from its own state.
+    #[serde(default)]
+    pub touching_clear_from_robot: Option<usize>,
     /// The walls' largest total reaction on the robot, over samples and moves, mN.
     #[serde(default, rename = "max_wall_force_mN")]
     pub max_wall_force_mn: Option<f64>,
@@ -226,6 +231,7 @@ impl BenchRow {
             transition_failures: None,
             touching_samples: None,
             touching_clear_alone: None,
+            touching_clear_from_robot: None,
             max_wall_force_mn: None,
             moves: None,
             snap_throughs: None,
@@ -299,6 +305,7 @@ impl BenchRow {
             transition_failures: Some(transition_failures),
             touching_samples: Some(contact.map_or(0, |c| c.samples)),
             touching_clear_alone: Some(contact.map_or(0, |c| c.clear_alone)),
+            touching_clear_from_robot: Some(contact.map_or(0, |c| c.clear_from_robot)),
             max_wall_force_mn: Some(n_to_mn(max_force)),
             moves: Some(made.len()),
             snap_throughs: Some(made.iter().filter(|t| t.snaps_through(moves)).count()),
@@ -356,7 +363,7 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone) | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone, and from the robot's state) | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
              |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
@@ -374,9 +381,15 @@ impl BenchReport {
                 .unwrap_or("")
                 .replace('|', "\\|")
                 .replace('\n', " ");
-            let touching = match (r.touching_samples, r.samples, r.touching_clear_alone) {
-                (Some(t), Some(n), Some(a)) => format!("{t}/{n} ({a})"),
-                (Some(t), Some(n), None) => format!("{t}/{n}"),
+            let touching = match (
+                r.touching_samples,
+                r.samples,
+                r.touching_clear_alone,
+                r.touching_clear_from_robot,
+            ) {
+                (Some(t), Some(n), Some(a), Some(f)) => format!("{t}/{n} ({a}, {f})"),
+                (Some(t), Some(n), Some(a), None) => format!("{t}/{n} ({a})"),
+                (Some(t), Some(n), None, _) => format!("{t}/{n}"),
                 _ => "–".into(),
             };
             let snaps = match (r.snap_throughs, r.moves, r.largest_jump_mm) {
@@ -757,6 +770,7 @@ mod tests {
             transition_failures: Some(0),
             touching_samples: Some(3),
             touching_clear_alone: Some(1),
+            touching_clear_from_robot: Some(0),
             max_wall_force_mn: Some(0.02),
             moves: Some(1),
             snap_throughs: Some(0),
@@ -799,7 +813,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(lines[2].starts_with(
-            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1) | 0.020 | 0/1 (0.40) | 0.50 |"
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1, 0) | 0.020 | 0/1 (0.40) | 0.50 |"
         ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.

@@ -114,6 +114,35 @@ pub struct PlanSample {
     /// samples); absent when this sample is itself the best witness.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_possible_witness: Option<PlanWitness>,
+    /// Where the robot touches a wall that `best_possible_min_wall_distance_mm` holds it
+    /// clear of, the bound's condition solved from where the robot is one depth earlier
+    /// (the bound is solved from the centred shape; the robot's branch depends on its
+    /// history); absent elsewhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_possible_from_robot: Option<PlanFromRobot>,
+}
+
+/// The per-depth bound's condition solved from the plan's robot one depth earlier: whether
+/// the robot could have left the wall from its own state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFromRobot {
+    /// The insertion depth of the plan's sample it was solved from (the last one there);
+    /// absent at the first depth, solved from the centred shape.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_insertion_mm: Option<f64>,
+    /// Magnets placed.
+    pub magnets: Vec<PlanMagnet>,
+    /// Electromagnet field.
+    #[serde(rename = "em_field_mT")]
+    pub em_field_mt: [f64; 3],
+    /// The equilibrium's centerline at this sample's clamp, base to tip.
+    pub centerline_mm: Vec<[f64; 2]>,
+    /// Its minimum distance to the wall.
+    pub min_wall_distance_mm: f64,
+    /// Whether it converged, is stable and keeps the rig's limits (otherwise its distance
+    /// does not count).
+    pub feasible: bool,
 }
 
 /// A magnetic condition and the equilibrium it gives at one sample's clamp.
@@ -269,6 +298,10 @@ pub struct PlanContact {
     /// least the given margin further from the wall: contact the step's one condition
     /// costs, not the bend.
     pub clear_alone: usize,
+    /// Of those, the ones where the bound's condition holds the robot that much further
+    /// out from where the robot is one depth earlier too (`best_possible_from_robot`):
+    /// contact the robot could have left from its own state.
+    pub clear_from_robot: usize,
 }
 
 impl PlanFile {
@@ -296,6 +329,16 @@ impl PlanFile {
                 .filter(|x| {
                     x.best_possible_min_wall_distance_mm
                         .is_some_and(|b| b >= x.min_wall_distance_mm + margin_mm)
+                })
+                .count(),
+            clear_from_robot: touching
+                .iter()
+                .filter(|x| {
+                    let holds = |b: f64| b >= x.min_wall_distance_mm + margin_mm;
+                    x.best_possible_min_wall_distance_mm.is_some_and(holds)
+                        && x.best_possible_from_robot
+                            .as_ref()
+                            .is_some_and(|f| f.feasible && holds(f.min_wall_distance_mm))
                 })
                 .count(),
         })
@@ -363,6 +406,14 @@ pub(crate) mod tests {
                 em_field_mt: [0.1, 0.2, 0.0],
                 centerline_mm: vec![[-35.1, 0.0], [-34.1, 0.0]],
             }),
+            best_possible_from_robot: Some(PlanFromRobot {
+                from_insertion_mm: Some(24.0),
+                magnets: vec![],
+                em_field_mt: [0.1, 0.2, 0.0],
+                centerline_mm: vec![[-35.1, 0.0], [-34.1, 0.05]],
+                min_wall_distance_mm: 2.8,
+                feasible: true,
+            }),
         };
         PlanFile {
             format: PLAN_FORMAT.into(),
@@ -427,19 +478,29 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn contact_counts_touching_samples_and_those_clear_at_their_depth_alone() {
+    fn contact_counts_touching_samples_those_clear_at_their_depth_alone_and_from_the_robot() {
         let mut plan = example();
         // The example's two samples touch (0.25 mN) at 2.71 mm; their bound is 2.9 mm.
+        // Reached from the robot's state one depth earlier, the bound's condition holds it
+        // at 2.8 mm.
         let c = plan.contact(0.05).expect("it touches");
-        assert_eq!((c.samples, c.clear_alone), (2, 2));
+        assert_eq!((c.samples, c.clear_alone, c.clear_from_robot), (2, 2, 2));
         assert_eq!((c.first_mm, c.last_mm, c.max_force_mn), (25.0, 25.0, 0.25));
         // A margin beyond the bound's lead counts none; a bound at the sample's own
         // distance is not clear.
+        let c = plan.contact(0.1).expect("it touches");
+        assert_eq!((c.clear_alone, c.clear_from_robot), (2, 0));
         assert_eq!(plan.contact(0.2).map(|c| c.clear_alone), Some(0));
         plan.steps[1].samples[0].best_possible_min_wall_distance_mm = Some(2.71);
         plan.steps[1].samples[0].wall_force_mn = Some(0.5);
         let c = plan.contact(0.05).expect("it touches");
         assert_eq!((c.clear_alone, c.max_force_mn), (1, 0.5));
+        // Only a bound that holds the robot clear counts from the robot's state; a
+        // reach that breaks a rig limit does not count.
+        assert_eq!(c.clear_from_robot, 1);
+        let from = plan.steps[0].samples[0].best_possible_from_robot.as_mut();
+        from.unwrap().feasible = false;
+        assert_eq!(plan.contact(0.05).map(|c| c.clear_from_robot), Some(0));
         for s in &mut plan.steps {
             s.samples[0].wall_force_mn = None;
         }
@@ -500,6 +561,7 @@ pub(crate) mod tests {
             [
                 "base_heading_deg",
                 "base_mm",
+                "best_possible_from_robot",
                 "best_possible_min_wall_distance_mm",
                 "best_possible_witness",
                 "centerline_mm",
@@ -531,6 +593,17 @@ pub(crate) mod tests {
         assert_eq!(
             keys(&step["samples"][0]["best_possible_witness"]),
             ["centerline_mm", "em_field_mT", "magnets"]
+        );
+        assert_eq!(
+            keys(&step["samples"][0]["best_possible_from_robot"]),
+            [
+                "centerline_mm",
+                "em_field_mT",
+                "feasible",
+                "from_insertion_mm",
+                "magnets",
+                "min_wall_distance_mm"
+            ]
         );
         assert_eq!(
             keys(&v["summary"]),

@@ -219,11 +219,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         );
     }
     // Contact, and how much of it another condition found would keep clear at that depth
-    // alone (a step holds one condition; the per-depth bound has one per depth).
+    // alone (a step holds one condition; the per-depth bound has one per depth), and how
+    // much of that from the robot's own state.
     if let Some(c) = file.contact(CLEAR_ALONE_MARGIN_MM) {
         eprintln!(
-            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {:.3} mN; wall_force_mN in plan.json); at {} of them a condition found for that depth alone holds it at least {CLEAR_ALONE_MARGIN_MM} mm further out (best_possible_min_wall_distance_mm), though not over the whole step",
-            c.samples, c.first_mm, c.last_mm, c.max_force_mn, c.clear_alone
+            "warning: at {} samples ({:.1}-{:.1} mm insertion) the robot touches a wall (wall force up to {:.3} mN; wall_force_mN in plan.json); at {} of them a condition found for that depth alone holds it at least {CLEAR_ALONE_MARGIN_MM} mm further out from the centred shape (best_possible_min_wall_distance_mm), and at {} of those from where the robot is one depth earlier too (best_possible_from_robot), though not over the whole step",
+            c.samples, c.first_mm, c.last_mm, c.max_force_mn, c.clear_alone, c.clear_from_robot
         );
     }
     let tolerance_mm = settings.transition.gap_tolerance * 1e3;
