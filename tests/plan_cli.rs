@@ -28,6 +28,8 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--strategy".into(), "pm3".into()], "pm3"),
         (vec!["--entry".into(), "1,2,3".into()], "X,Y"),
         (vec!["--mm-per-px".into(), "-1".into()], "--mm-per-px"),
+        // A target the robot cannot reach: outside the default phantom's lumen.
+        (vec!["--target".into(), "0,40".into()], "target (--target)"),
     ];
     for (args, names) in cases {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
