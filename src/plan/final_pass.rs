@@ -556,10 +556,11 @@ impl Making<'_, '_> {
     }
 
     /// The move into `cond` in full on the route it was ranked on (straight, or lifted
-    /// over the robot): bisected and reordered where it jumps. Where it is still not safe
-    /// (it jumps, leaves the route or brings a magnet inside the minimum gap), the best of
-    /// it, the move split through a waypoint (one of the pool's conditions that hold the
-    /// robot best at this depth) and the move on the other route.
+    /// over the robot): bisected and reordered where it jumps. Where it is still not clean
+    /// (it jumps, leaves the route, brings a magnet inside the minimum gap or presses the
+    /// robot on a wall), the best of it, the move split through a waypoint (one of the
+    /// pool's conditions that hold the robot best at this depth) and the move on the
+    /// other route: safe first, then the furthest from the walls.
     fn full_move(
         &self,
         (prev, start): (&PlannedStep, &SampleState),
@@ -583,7 +584,7 @@ impl Making<'_, '_> {
             (straight, over)
         };
         let ranked = run(&first);
-        if ranked.is_safe(&settings.transition) {
+        if ranked.is_clean(&settings.transition) {
             return ranked;
         }
         let k = self.iv.start;
