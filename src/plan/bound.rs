@@ -79,9 +79,10 @@ pub struct DepthBound {
 }
 
 /// A bound's condition reached from where the plan's robot is one depth earlier: the
-/// magnets moved into it there from the plan's last sample (simulated, straight in or
-/// lifted over the robot, whichever holds the robot further out), then the robot followed
-/// to the bound's depth (from the centred shape at the first depth).
+/// magnets moved into it there from the plan's last sample (simulated straight in and
+/// lifted over the robot; the feasible one, then the one holding the robot further out),
+/// then the robot followed to the bound's depth (from the centred shape at the first
+/// depth).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FromRobot {
     /// The bound's condition.
@@ -91,13 +92,6 @@ pub struct FromRobot {
     /// Whether it is sound and keeps the rig's limits there, and the move into it keeps
     /// them and does not snap through.
     pub feasible: bool,
-}
-
-impl FromRobot {
-    /// Whether it holds the robot clear of the wall the sample `s` rests on.
-    pub fn holds_clear_of(&self, s: &SampleState) -> bool {
-        self.feasible && holds_clear(self.state.clearance, s)
-    }
 }
 
 /// Each depth's optimum, followed from the anchors: `starts[j] = (k, c)` starts at sample `k`

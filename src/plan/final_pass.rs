@@ -94,12 +94,13 @@ impl FinalPass<'_> {
         beam.swap_remove(0).steps
     }
 
-    /// [`super::bound::DepthBound::from_robot`] at each sample (indexed as the plan's samples) where a
-    /// sample of the plan `steps` rests on a wall that its depth's bound (the witness, or
-    /// the plan's own sample there, `reached[k]` its clearance) holds clear of. The bound's
-    /// condition (the witness's, or that of the plan's own sample reaching it) is moved
-    /// into one depth earlier from the plan's last sample there, the robot's state before
-    /// it reached this depth, and followed on with the plan's own solver.
+    /// [`super::bound::DepthBound::from_robot`] at each sample (indexed as the plan's
+    /// samples) where a sample of the plan `steps` rests on a wall that its depth's bound
+    /// (the witness, or the plan's own sample there, `reached[k]` its clearance) holds
+    /// clear of. The bound's condition (the witness's, or that of the plan's own sample
+    /// reaching it) is moved into one depth earlier from the plan's last sample there, the
+    /// robot's state before it reached this depth, and followed on with the plan's own
+    /// solver ([`FinalPass::reach`]).
     pub(super) fn reach_from_robot(
         &self,
         steps: &[PlannedStep],
