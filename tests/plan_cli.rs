@@ -25,6 +25,7 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec![missing.display().to_string()], "missing.png"),
         (vec!["--max-steps".into(), "0".into()], "--max-steps"),
         (vec!["--beam".into(), "0".into()], "--beam"),
+        (vec!["--step-mean".into(), "plain".into()], "per-step"),
         (vec!["--strategy".into(), "pm3".into()], "pm3"),
         (vec!["--entry".into(), "1,2,3".into()], "X,Y"),
         (vec!["--mm-per-px".into(), "-1".into()], "--mm-per-px"),

@@ -25,7 +25,7 @@ use super::refine::{RefineSettings, refine};
 use super::search::{
     SampledSeedSettings, SampledSeeder, Seeder, WindowSearchSettings, feasible, window_search,
 };
-use super::segment::{Interval, SegmentError, SegmentSettings, StepScores, segment};
+use super::segment::{Interval, SegmentError, SegmentSettings, StepMean, StepScores, segment};
 use super::transition::{TransitionResult, TransitionSettings};
 use crate::field::FieldModel;
 use crate::rig::Rig;
@@ -38,6 +38,9 @@ pub struct PlanSettings {
     pub strategy: Strategy,
     /// At most this many steps.
     pub max_steps: usize,
+    /// How the segmentation's second objective averages the steps (after the worst step):
+    /// by the share of the insertion each covers (default), or each step once.
+    pub step_mean: StepMean,
     /// First insertion depth planned, m.
     pub start_depth: f64,
     /// Largest spacing of samples, m (SPEC: at most 1 mm).
@@ -144,6 +147,7 @@ impl Default for PlanSettings {
         Self {
             strategy: Strategy::Hybrid,
             max_steps: 20,
+            step_mean: StepMean::ByLength,
             start_depth: 2e-3,
             sample_spacing: 1e-3,
             breakpoint_every: 2,
@@ -692,6 +696,7 @@ pub fn plan_with_seeder(
     }
     let seg_settings = SegmentSettings {
         max_steps: settings.max_steps,
+        mean: settings.step_mean,
         ..SegmentSettings::default()
     };
     let scores = PoolScores {

@@ -19,7 +19,8 @@
 //! lead-in where the robot stays centred) into many short steps adds many top scores and
 //! raises the mean for nothing, so the step budget went there instead of into the bends.
 //! Weighted by length, splitting a stretch only pays where it raises the score over part of
-//! it, which is where the bends are.
+//! it, which is where the bends are. The plain mean (the metric the seed and the plan's
+//! summary report) is there as [`StepMean::PerStep`].
 
 /// A candidate step: samples `start..=end` (indices into the insertion samples).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -43,11 +44,51 @@ pub trait StepScores {
     }
 }
 
+/// How the second objective averages the step scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StepMean {
+    /// Each step weighted by the share of the insertion it covers: the step budget goes
+    /// to the bends.
+    #[default]
+    ByLength,
+    /// Each step counts once: the plain mean of the step scores, the metric that the seed
+    /// and the plan's summary report (cutting an easy stretch into short steps raises it).
+    PerStep,
+}
+
+impl StepMean {
+    /// The name the command line takes: `by-length` or `per-step`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StepMean::ByLength => "by-length",
+            StepMean::PerStep => "per-step",
+        }
+    }
+}
+
+impl std::str::FromStr for StepMean {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        [StepMean::ByLength, StepMean::PerStep]
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| format!("unknown step mean `{s}`; use by-length or per-step"))
+    }
+}
+
+impl std::fmt::Display for StepMean {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Settings of [`segment`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentSettings {
     /// At most this many steps.
     pub max_steps: usize,
+    /// How the mean of the second objective weighs the steps.
+    pub mean: StepMean,
     /// Subtracted from the mean score per step (same unit as the scores).
     pub step_penalty: f64,
     /// Subtracted from the mean score per unit of [`StepScores::travel`].
@@ -58,6 +99,7 @@ impl Default for SegmentSettings {
     fn default() -> Self {
         Self {
             max_steps: 20,
+            mean: StepMean::ByLength,
             step_penalty: 1e-6,
             travel_penalty: 1e-6,
         }
@@ -71,7 +113,7 @@ pub struct Segmentation {
     pub steps: Vec<Interval>,
     /// The worst step score.
     pub worst: f64,
-    /// The length-weighted mean step score.
+    /// The mean step score ([`SegmentSettings::mean`]).
     pub mean: f64,
     /// The secondary objective that was maximised (mean minus tie-break penalties).
     pub objective: f64,
@@ -107,14 +149,17 @@ pub fn objective<S: StepScores + ?Sized>(
         (Some(a), Some(b)) if b.end > a.start => (b.end - a.start) as f64,
         _ => return None,
     };
+    let k = steps.len() as f64;
     for s in steps {
         let v = scores.score(*s)?;
         worst = worst.min(v);
-        sum += v * (s.end - s.start) as f64 / span;
+        sum += v * match settings.mean {
+            StepMean::ByLength => (s.end - s.start) as f64 / span,
+            StepMean::PerStep => 1.0 / k,
+        };
     }
     let travel: f64 = steps.windows(2).map(|w| scores.travel(w[0], w[1])).sum();
-    let k = steps.len() as f64;
-    let mean = sum; // the shares sum to one
+    let mean = sum; // the weights sum to one
     let obj = mean - settings.step_penalty * k - settings.travel_penalty * travel;
     Some((worst, mean, obj))
 }
@@ -164,9 +209,13 @@ pub fn segment<S: StepScores + ?Sized>(
         }
     }
     let sc = |i: usize, j: usize| table[i * b + j];
-    // A step's share of the insertion (its weight in the mean).
+    // A step's weight in the sum: its share of the insertion, or 1 (the sum of k steps'
+    // scores is divided by k at the end; the travel penalty is scaled by k to match).
     let span = (breakpoints[b - 1] - breakpoints[0]) as f64;
-    let share = |i: usize, j: usize| (breakpoints[j] - breakpoints[i]) as f64 / span;
+    let share = |i: usize, j: usize| match settings.mean {
+        StepMean::ByLength => (breakpoints[j] - breakpoints[i]) as f64 / span,
+        StepMean::PerStep => 1.0,
+    };
 
     // 1. Bottleneck: best[k][j] = best worst score of k steps covering breakpoints 0..=j.
     let mut best = vec![vec![f64::NEG_INFINITY; b]; kmax + 1];
@@ -197,6 +246,10 @@ pub fn segment<S: StepScores + ?Sized>(
     let mut chosen: Option<(f64, Vec<Interval>)> = None;
     for k in 1..=kmax {
         let kf = k as f64;
+        let per_step = match settings.mean {
+            StepMean::ByLength => 1.0,
+            StepMean::PerStep => kf,
+        };
         // value[m][(i, j)]: best partial sum with m steps, the last being (i, j).
         let mut value = vec![f64::NEG_INFINITY; b * b];
         let mut parent: Vec<Vec<usize>> = vec![vec![usize::MAX; b * b]; k + 1];
@@ -216,7 +269,7 @@ pub fn segment<S: StepScores + ?Sized>(
                             continue;
                         }
                         let t = scores.travel(iv(h, i), iv(i, j));
-                        let v = prev + s * share(i, j) - settings.travel_penalty * t;
+                        let v = prev + s * share(i, j) - settings.travel_penalty * per_step * t;
                         if v > next[i * b + j] {
                             next[i * b + j] = v;
                             parent[m][i * b + j] = h;
@@ -234,7 +287,7 @@ pub fn segment<S: StepScores + ?Sized>(
             }
         }
         let Some((total, mut i)) = end else { continue };
-        let obj = total - settings.step_penalty * kf;
+        let obj = total / per_step - settings.step_penalty * kf;
         if chosen.as_ref().is_some_and(|(o, _)| obj <= *o) {
             continue;
         }
@@ -323,8 +376,9 @@ mod tests {
 
     proptest! {
         #[test]
-        fn matches_brute_force((t, kmax) in table_strategy()) {
-            let settings = SegmentSettings { max_steps: kmax, step_penalty: 0.01, travel_penalty: 0.003 };
+        fn matches_brute_force((t, kmax) in table_strategy(), per_step in any::<bool>()) {
+            let mean = if per_step { StepMean::PerStep } else { StepMean::ByLength };
+            let settings = SegmentSettings { max_steps: kmax, mean, step_penalty: 0.01, travel_penalty: 0.003 };
             let mut best: Option<(f64, f64)> = None;
             for chain in all_chains(t.bp.len()) {
                 if chain.len() - 1 > kmax { continue; }
@@ -417,6 +471,27 @@ mod tests {
             ]
         );
         assert!((s.mean - 1.8).abs() < 1e-12);
+        // The plain mean, asked for, does cut it.
+        let plain = SegmentSettings {
+            mean: StepMean::PerStep,
+            ..SegmentSettings::default()
+        };
+        let s = segment(&t, &t.bp, &plain).unwrap();
+        assert_eq!(s.steps.len(), 3);
+        assert!((s.mean - 7.0 / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn step_means_parse_by_name() {
+        for m in [StepMean::ByLength, StepMean::PerStep] {
+            assert_eq!(m.name().parse::<StepMean>(), Ok(m));
+        }
+        assert!(
+            "plain"
+                .parse::<StepMean>()
+                .unwrap_err()
+                .contains("per-step")
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use magplan::plan::PlanSettings;
+use magplan::plan::segment::StepMean;
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 
@@ -67,7 +68,7 @@ impl RobotRigArgs {
     }
 }
 
-/// `--max-steps` and `--beam`, for every command that plans.
+/// `--max-steps`, `--beam` and `--step-mean`, for every command that plans.
 #[derive(Debug, clap::Args)]
 pub struct PlannerArgs {
     /// Largest number of steps of each plan.
@@ -80,6 +81,13 @@ pub struct PlannerArgs {
     /// serpentine).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub beam: usize,
+    /// How the step layout's mean weighs the steps, after the worst step: `by-length`
+    /// (each by the share of the insertion it covers, so the steps go to the bends) or
+    /// `per-step` (each once: the plain mean the summary reports, which cutting the easy
+    /// straight into short steps raises; 1.90 / 0.83 mm against 1.68 / 0.93 mm on the
+    /// serpentine).
+    #[arg(long, value_name = "MEAN", default_value = "by-length")]
+    pub step_mean: StepMean,
 }
 
 impl PlannerArgs {
@@ -96,6 +104,7 @@ impl PlannerArgs {
         Ok(PlanSettings {
             max_steps: self.max_steps,
             final_beam: self.beam,
+            step_mean: self.step_mean,
             ..PlanSettings::default()
         })
     }
