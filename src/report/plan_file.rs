@@ -115,19 +115,19 @@ pub struct PlanSample {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_possible_witness: Option<PlanWitness>,
     /// Where the robot touches a wall that `best_possible_min_wall_distance_mm` holds it
-    /// clear of, the bound's condition solved from where the robot is one depth earlier
-    /// (the bound is solved from the centred shape; the robot's branch depends on its
-    /// history); absent elsewhere.
+    /// clear of, the bound's condition reached from where the robot is one depth earlier:
+    /// moved into there, then followed to this depth (the bound is solved from the centred
+    /// shape; the robot's branch depends on its history); absent elsewhere.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_possible_from_robot: Option<PlanFromRobot>,
 }
 
-/// The per-depth bound's condition solved from the plan's robot one depth earlier: whether
+/// The per-depth bound's condition reached from the plan's robot one depth earlier: whether
 /// the robot could have left the wall from its own state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanFromRobot {
-    /// The insertion depth of the plan's sample it was solved from (the last one there);
+    /// The insertion depth of the plan's sample it was reached from (the last one there);
     /// absent at the first depth, solved from the centred shape.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub from_insertion_mm: Option<f64>,
@@ -140,8 +140,8 @@ pub struct PlanFromRobot {
     pub centerline_mm: Vec<[f64; 2]>,
     /// Its minimum distance to the wall.
     pub min_wall_distance_mm: f64,
-    /// Whether it converged, is stable and keeps the rig's limits (otherwise its distance
-    /// does not count).
+    /// Whether it converged, is stable and keeps the rig's limits, and the move into it
+    /// keeps them and does not snap through (otherwise its distance does not count).
     pub feasible: bool,
 }
 
