@@ -185,17 +185,7 @@ fn reproduces(settings: &PlanSettings) {
     // The moves: each re-made from the previous step's last shape along its recorded legs,
     // in the exact field (the planner simulated them with its table of it).
     let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
-    let settings = PlanSettings::default();
-    let ev = Evaluator {
-        walls: true,
-        ..Evaluator::new(
-            &robot,
-            &rig,
-            &phantom,
-            settings.coarse_solver,
-            FieldModel::Exact,
-        )
-    };
+    let ev = mover(&robot, &rig, &phantom);
     let mut moves = 0;
     let mut touching = 0;
     for pair in file.steps.windows(2) {
@@ -203,67 +193,14 @@ fn reproduces(settings: &PlanSettings) {
         let made = step.transition.as_ref().expect("a move between steps");
         let last = step.samples.last().unwrap();
         let from = condition(&rig, &step.magnets, step.em_field_mt);
-        let sources = from.sources(&rig, FieldModel::Exact);
-        let eq = resolve(&robot, last, &last.centerline_mm, &sources, &phantom);
-        let pose = ev.pose(last.insertion_mm * 1e-3);
-        let start = ev.measure(&from, &pose, eq);
-        let legs: Vec<Leg> = made
-            .legs
-            .iter()
-            .map(|l| Leg {
-                to: condition(&rig, &l.magnets, l.em_field_mt),
-                order: l.order.as_ref().map(|o| {
-                    o.iter()
-                        .map(|name| match rig.arms.iter().position(|a| &a.name == name) {
-                            Some(k) => Mover::Arm(k),
-                            None => {
-                                assert_eq!(name, "electromagnet");
-                                Mover::Electromagnet
-                            }
-                        })
-                        .collect()
-                }),
-                lift: l.lift_mm.unwrap_or(0.0) * 1e-3,
-            })
-            .collect();
+        let what = format!("move after step {}", step.index);
+        let legs = replays(&ev, &phantom, &from, last, made, &what);
         // The last leg ends at the next step's condition.
         assert_eq!(
             legs.last().unwrap().to,
             condition(&rig, &next.magnets, next.em_field_mt)
         );
-        let again = replay(&ev, &from, &legs, &pose, &start, &settings.transition).unwrap();
-        let (wall, jump) = (again.min_clearance * 1e3, again.max_jump * 1e3);
-        assert!(
-            (wall - made.min_wall_distance_mm).abs() <= 0.05,
-            "move after step {}: wall distance {wall} vs {}",
-            step.index,
-            made.min_wall_distance_mm
-        );
-        assert!(
-            (jump - made.max_jump_mm).abs() <= 0.05,
-            "move after step {}: jump {jump} vs {}",
-            step.index,
-            made.max_jump_mm
-        );
-        let gap = again
-            .gap_margin
-            .is_finite()
-            .then_some(again.gap_margin * 1e3);
-        match (gap, made.min_gap_margin_mm) {
-            (Some(a), Some(b)) => assert!(
-                (a - b).abs() <= 0.05,
-                "move after step {}: gap margin {a} vs {b}",
-                step.index
-            ),
-            (a, b) => assert_eq!(a, b, "move after step {}: gap margin", step.index),
-        }
-        let force = again.max_wall_force * 1e3;
         let reported = made.max_wall_force_mn.expect("a move's wall force");
-        assert!(
-            (force - reported).abs() <= 0.02 * reported.max(0.05),
-            "move after step {}: wall force {force} mN vs {reported} mN",
-            step.index
-        );
         touching += usize::from(reported > 0.0);
         moves += 1;
     }
@@ -282,6 +219,72 @@ fn reproduces(settings: &PlanSettings) {
         .sum::<f64>()
         / file.steps.len() as f64;
     assert!((mean - file.summary.mean_min_wall_distance_mm).abs() < 1e-9);
+}
+
+/// Re-makes the move `made` from plan.json alone: from the sample `last` (re-solved under
+/// `from`, the condition it was made in) along the recorded legs, in the exact field, and
+/// compares its wall distance, jump and gap margin (0.05 mm) and wall force (2%). Returns
+/// the legs.
+fn replays(
+    ev: &Evaluator,
+    phantom: &Phantom,
+    from: &Condition,
+    last: &PlanSample,
+    made: &magplan::report::PlanTransition,
+    what: &str,
+) -> Vec<Leg> {
+    let rig = ev.rig;
+    let sources = from.sources(rig, FieldModel::Exact);
+    let eq = resolve(ev.robot, last, &last.centerline_mm, &sources, phantom);
+    let pose = ev.pose(last.insertion_mm * 1e-3);
+    let start = ev.measure(from, &pose, eq);
+    let legs: Vec<Leg> = made
+        .legs
+        .iter()
+        .map(|l| Leg {
+            to: condition(rig, &l.magnets, l.em_field_mt),
+            order: l.order.as_ref().map(|o| {
+                o.iter()
+                    .map(|name| match rig.arms.iter().position(|a| &a.name == name) {
+                        Some(k) => Mover::Arm(k),
+                        None => {
+                            assert_eq!(name, "electromagnet");
+                            Mover::Electromagnet
+                        }
+                    })
+                    .collect()
+            }),
+            lift: l.lift_mm.unwrap_or(0.0) * 1e-3,
+        })
+        .collect();
+    let transition = PlanSettings::default().transition;
+    let again = replay(ev, from, &legs, &pose, &start, &transition).unwrap();
+    let (wall, jump) = (again.min_clearance * 1e3, again.max_jump * 1e3);
+    assert!(
+        (wall - made.min_wall_distance_mm).abs() <= 0.05,
+        "{what}: wall distance {wall} vs {}",
+        made.min_wall_distance_mm
+    );
+    assert!(
+        (jump - made.max_jump_mm).abs() <= 0.05,
+        "{what}: jump {jump} vs {}",
+        made.max_jump_mm
+    );
+    let gap = again
+        .gap_margin
+        .is_finite()
+        .then_some(again.gap_margin * 1e3);
+    match (gap, made.min_gap_margin_mm) {
+        (Some(a), Some(b)) => assert!((a - b).abs() <= 0.05, "{what}: gap margin {a} vs {b}"),
+        (a, b) => assert_eq!(a, b, "{what}: gap margin"),
+    }
+    let force = again.max_wall_force * 1e3;
+    let reported = made.max_wall_force_mn.expect("a move's wall force");
+    assert!(
+        (force - reported).abs() <= 0.02 * reported.max(0.05),
+        "{what}: wall force {force} mN vs {reported} mN"
+    );
+    legs
 }
 
 /// A step's (or leg's) condition from plan.json: magnets by arm name, in the plane.
@@ -420,6 +423,8 @@ fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
     assert_eq!(contact.clear_from_robot, 0, "{contact:?}");
     // From here on only plan.json is used.
     let robot: Robot = serde_json::from_value(file.robot.clone()).unwrap();
+    let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
+    let ev = mover(&robot, &rig, &phantom);
     let mut reached = 0;
     for s in file.steps.iter().flat_map(|t| &t.samples) {
         let clear_alone = s.wall_force_mn.is_some()
@@ -449,9 +454,38 @@ fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
             s.insertion_mm,
             f.min_wall_distance_mm
         );
+        // Its move, from the plan's last sample one depth earlier, replays too.
+        if let (Some(t), Some(d)) = (&f.transition, f.from_insertion_mm) {
+            let (step, before) = file
+                .steps
+                .iter()
+                .flat_map(|t| t.samples.iter().map(move |x| (t, x)))
+                .rfind(|(_, x)| x.insertion_mm == d)
+                .expect("the plan's sample it was reached from");
+            let from = condition(&rig, &step.magnets, step.em_field_mt);
+            let what = format!("the reach of {} mm", s.insertion_mm);
+            let legs = replays(&ev, &phantom, &from, before, t, &what);
+            let to = condition(&rig, &f.magnets, f.em_field_mt);
+            assert_eq!(legs.last().map(|l| &l.to), Some(&to), "{what}");
+        }
         reached += 1;
     }
     assert_eq!(reached, contact.clear_alone);
+}
+
+/// The moves' evaluator as the planner has it (its coarse rod, with the walls), in the
+/// exact field.
+fn mover<'a>(robot: &'a Robot, rig: &'a Rig, phantom: &'a Phantom) -> Evaluator<'a> {
+    Evaluator {
+        walls: true,
+        ..Evaluator::new(
+            robot,
+            rig,
+            phantom,
+            PlanSettings::default().coarse_solver,
+            FieldModel::Exact,
+        )
+    }
 }
 
 /// The exact field of `magnets` and the electromagnet's `em_field_mt`, built through the

@@ -29,6 +29,7 @@ use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
 use super::refine::{RefineSettings, refine};
 use super::search::feasible;
+use super::transition::TransitionResult;
 use crate::report::CLEAR_ALONE_MARGIN_MM;
 
 /// Something holds the robot clear of a wall where it holds it this much further out than
@@ -92,6 +93,8 @@ pub struct FromRobot {
     /// Whether it is sound and keeps the rig's limits there, and the move into it keeps
     /// them and does not snap through.
     pub feasible: bool,
+    /// The move into the condition one depth earlier (`None` at the first depth).
+    pub transition: Option<TransitionResult>,
 }
 
 /// Each depth's optimum, followed from the anchors: `starts[j] = (k, c)` starts at sample `k`

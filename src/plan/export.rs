@@ -5,7 +5,7 @@ use nalgebra::Point2;
 use super::bound::on_avoidable_wall;
 use super::condition::Condition;
 use super::planner::Plan;
-use super::transition::Mover;
+use super::transition::{Mover, TransitionResult};
 use crate::report::{
     PLAN_FORMAT, PlanFile, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep,
     PlanSummary, PlanTransition, PlanWitness,
@@ -14,6 +14,34 @@ use crate::rig::Rig;
 use crate::rod::Robot;
 use crate::shape::describe;
 use crate::units::{m_to_mm, n_to_mn, t_to_mt};
+
+/// A simulated move as plan.json gives it: its figures and its legs, for the rig to make
+/// and a test to replay.
+fn plan_transition(t: &TransitionResult, rig: &Rig) -> PlanTransition {
+    PlanTransition {
+        min_wall_distance_mm: m_to_mm(t.min_clearance),
+        max_jump_mm: m_to_mm(t.max_jump),
+        min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
+        max_wall_force_mn: Some(n_to_mn(t.max_wall_force)),
+        legs: t
+            .legs
+            .iter()
+            .map(|l| PlanLeg {
+                magnets: plan_magnets(&l.to, rig),
+                em_field_mt: em_mt(&l.to),
+                order: l.order.as_ref().map(|o| {
+                    o.iter()
+                        .map(|m| match m {
+                            Mover::Arm(a) => rig.arms[*a].name.clone(),
+                            Mover::Electromagnet => "electromagnet".into(),
+                        })
+                        .collect()
+                }),
+                lift_mm: (l.lift > 0.0).then(|| m_to_mm(l.lift)),
+            })
+            .collect(),
+    }
+}
 
 /// What the file says about the phantom besides the plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,6 +159,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                                 centerline_mm: f.state.eq.centerline.iter().map(mm2).collect(),
                                 min_wall_distance_mm: m_to_mm(f.state.clearance),
                                 feasible: f.feasible,
+                                transition: f.transition.as_ref().map(|t| plan_transition(t, rig)),
                             }),
                     }
                 })
@@ -145,29 +174,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
                 em_field_mt: em_mt(&step.condition),
                 samples,
                 min_wall_distance_mm: m_to_mm(step.min_clearance),
-                transition: step.transition.as_ref().map(|t| PlanTransition {
-                    min_wall_distance_mm: m_to_mm(t.min_clearance),
-                    max_jump_mm: m_to_mm(t.max_jump),
-                    min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
-                    max_wall_force_mn: Some(n_to_mn(t.max_wall_force)),
-                    legs: t
-                        .legs
-                        .iter()
-                        .map(|l| PlanLeg {
-                            magnets: plan_magnets(&l.to, rig),
-                            em_field_mt: em_mt(&l.to),
-                            order: l.order.as_ref().map(|o| {
-                                o.iter()
-                                    .map(|m| match m {
-                                        Mover::Arm(a) => rig.arms[*a].name.clone(),
-                                        Mover::Electromagnet => "electromagnet".into(),
-                                    })
-                                    .collect()
-                            }),
-                            lift_mm: (l.lift > 0.0).then(|| m_to_mm(l.lift)),
-                        })
-                        .collect(),
-                }),
+                transition: step.transition.as_ref().map(|t| plan_transition(t, rig)),
             }
         })
         .collect();

@@ -26,6 +26,7 @@ use super::refine::{StepSamples, refine_from, refine_over, step_score};
 use super::search::feasible;
 use super::segment::Interval;
 use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
+use crate::field::FieldModel;
 
 /// What the final pass works with: the plan's settings and samples, the pool the
 /// segmentation scored, and the evaluators of each fidelity.
@@ -136,11 +137,12 @@ impl FinalPass<'_> {
             .into_par_iter()
             .map(|(k, condition)| {
                 let before = k.checked_sub(1).and_then(|i| at[i].last().copied());
-                let (state, feasible) = self.reach(before, k, &condition);
+                let (state, feasible, transition) = self.reach(before, k, &condition);
                 let f = FromRobot {
                     condition,
                     state,
                     feasible,
+                    transition,
                 };
                 (k, f)
             })
@@ -156,25 +158,31 @@ impl FinalPass<'_> {
     /// (the plan's step there and its last sample; the centred shape at `k` without it),
     /// straight in or lifted over the robot, whichever keeps the rig's limits and holds
     /// the robot further out; and whether it keeps them (the move too: sound, within the
-    /// limits, no snap-through).
+    /// limits, no snap-through), and the move.
     fn reach(
         &self,
         before: Option<(&PlannedStep, &SampleState)>,
         k: usize,
         c: &Condition,
-    ) -> (SampleState, bool) {
+    ) -> (SampleState, bool, Option<TransitionResult>) {
         let Some((step, last)) = before else {
             let s = self.fin.run_in_lumen(c, &self.poses[k..=k], None);
             let s = s.into_iter().next().expect("one pose, one sample");
             let ok = feasible(&s, c, self.em_ok[k]);
-            return (s, ok);
+            return (s, ok, None);
         };
         let ts = &self.settings.transition;
+        // The moves' rod in the exact field, not its table: this move is reported as a
+        // check and only one is made per such sample, so it costs the fidelity nothing.
+        let exact = Evaluator {
+            model: FieldModel::Exact,
+            ..*self.mover
+        };
         [*ts, ts.lifted()]
             .iter()
             .map(|route| {
                 let pose = &self.poses[k - 1];
-                let m = simulate(self.mover, &step.condition, c, pose, last, route);
+                let m = simulate(&exact, &step.condition, c, pose, last, route);
                 let v = self
                     .fin
                     .run_in_lumen(c, &self.poses[k - 1..=k], Some(&m.end.eq));
@@ -184,7 +192,11 @@ impl FinalPass<'_> {
                     && v.iter()
                         .zip(&self.em_ok[k - 1..=k])
                         .all(|(s, &em)| feasible(s, c, em));
-                (v.into_iter().nth(1).expect("two poses, two samples"), ok)
+                (
+                    v.into_iter().nth(1).expect("two poses, two samples"),
+                    ok,
+                    Some(m),
+                )
             })
             .max_by(|a, b| a.1.cmp(&b.1).then(a.0.clearance.total_cmp(&b.0.clearance)))
             .expect("two routes")

@@ -143,6 +143,10 @@ pub struct PlanFromRobot {
     /// Whether it converged, is stable and keeps the rig's limits, and the move into it
     /// keeps them and does not snap through (otherwise its distance does not count).
     pub feasible: bool,
+    /// The move into the condition at `from_insertion_mm`, from the plan's last sample
+    /// there (absent at the first depth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transition: Option<PlanTransition>,
 }
 
 /// A magnetic condition and the equilibrium it gives at one sample's clamp.
@@ -413,6 +417,13 @@ pub(crate) mod tests {
                 centerline_mm: vec![[-35.1, 0.0], [-34.1, 0.05]],
                 min_wall_distance_mm: 2.8,
                 feasible: true,
+                transition: Some(PlanTransition {
+                    min_wall_distance_mm: 0.3,
+                    max_jump_mm: 1.5,
+                    min_gap_margin_mm: Some(-0.25),
+                    max_wall_force_mn: Some(0.01),
+                    legs: vec![],
+                }),
             }),
         };
         PlanFile {
@@ -602,7 +613,8 @@ pub(crate) mod tests {
                 "feasible",
                 "from_insertion_mm",
                 "magnets",
-                "min_wall_distance_mm"
+                "min_wall_distance_mm",
+                "transition"
             ]
         );
         assert_eq!(
