@@ -13,6 +13,7 @@
 //! | [`database`] | sweeps of achievable shapes and queries over them |
 //! | [`rig`] | arms, magnets and the electromagnet the plan must respect |
 //! | [`plan`] | insertion model, steps and the clearance optimiser |
+//! | [`robust`] | the uncertainty set and the clearance that survives it |
 //! | [`measure`] | camera frames → measured robot centerline, TDA, class, wall distance |
 //! | [`report`] | plan files, CSV, pictures, full-precision output |
 //!
@@ -27,6 +28,7 @@ pub mod phantom;
 pub mod plan;
 pub mod report;
 pub mod rig;
+pub mod robust;
 pub mod rod;
 pub mod shape;
 pub mod units;
