@@ -17,6 +17,8 @@ const SPEC_DEFAULT: &str = r#"{
   ],
   "magnet_height_mm": 0.0,
   "min_magnet_gap_mm": 3.0,
+  "wall_thickness_mm": 1.5,
+  "phantom_top_mm": 10.0,
   "electromagnet": {"max_field_mT": 20.0, "center_mm": [0.0, 0.0, 0.0], "radius_mm": 15.0}
 }"#;
 
@@ -47,7 +49,13 @@ fn default_is_the_spec_rig_exactly() {
 fn omitted_optional_keys_take_their_defaults() {
     let mut v: Value = serde_json::from_str(SPEC_DEFAULT).unwrap();
     let obj = v.as_object_mut().unwrap();
-    for k in ["magnet_height_mm", "min_magnet_gap_mm", "electromagnet"] {
+    for k in [
+        "magnet_height_mm",
+        "min_magnet_gap_mm",
+        "wall_thickness_mm",
+        "phantom_top_mm",
+        "electromagnet",
+    ] {
         obj.remove(k);
     }
     let rig: Rig = serde_json::from_value(v).unwrap();
@@ -86,7 +94,7 @@ fn invalid(text: &str) -> (String, String) {
 
 #[test]
 fn every_bad_value_names_its_key_and_the_fix() {
-    let cases: [(&str, &str, &str, &str); 12] = [
+    let cases: [(&str, &str, &str, &str); 14] = [
         (
             "\"name\": \"arm2\"",
             "\"name\": \"arm1\"",
@@ -145,6 +153,18 @@ fn every_bad_value_names_its_key_and_the_fix() {
             "\"min_magnet_gap_mm\": 3.0",
             "\"min_magnet_gap_mm\": -1",
             "min_magnet_gap_mm",
+            ">= 0",
+        ),
+        (
+            "\"wall_thickness_mm\": 1.5",
+            "\"wall_thickness_mm\": -1.5",
+            "wall_thickness_mm",
+            ">= 0",
+        ),
+        (
+            "\"phantom_top_mm\": 10.0",
+            "\"phantom_top_mm\": -3",
+            "phantom_top_mm",
             ">= 0",
         ),
         (
@@ -266,5 +286,19 @@ proptest! {
         let text = serde_json::to_string_pretty(&rig).unwrap();
         let back = Rig::from_json_str(&text, "round trip").unwrap();
         prop_assert_eq!(back, rig);
+    }
+}
+
+#[test]
+fn a_keep_out_that_is_not_a_number_names_its_key() {
+    // JSON has no NaN; a rig built in code can, and validation names the key.
+    for key in ["wall_thickness_mm", "phantom_top_mm"] {
+        let mut rig = Rig::default();
+        match key {
+            "wall_thickness_mm" => rig.wall_thickness_mm = f64::NAN,
+            _ => rig.phantom_top_mm = f64::NAN,
+        }
+        let e = rig.validate().unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("NaN"), "{e}");
     }
 }

@@ -30,6 +30,9 @@ pub struct SampleState {
     /// Smallest magnet-surface-to-robot distance minus the rig's minimum gap, m (≥ 0 is
     /// allowed; +∞ without magnets).
     pub gap_margin: f64,
+    /// The magnets' keep-out margin from the lumen ([`super::keep_out::lumen_margin`]),
+    /// m: ≥ 0 is allowed; +∞ without magnets that must keep out.
+    pub lumen_margin: f64,
     /// Whether every node lies inside the electromagnet's uniform sphere.
     pub inside_em: bool,
     /// Whether a node inside the lumen lies off the planned route: in a branch that does
@@ -177,6 +180,7 @@ impl<'a> Evaluator<'a> {
             .collect();
         let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
+        let lumen_margin = self.lumen_margin(cond);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
         let off_route = self.off_route(pose, &eq.centerline, &node_clearance);
         let wall_force = self
@@ -189,6 +193,7 @@ impl<'a> Evaluator<'a> {
             node_clearance,
             clearance,
             gap_margin,
+            lumen_margin,
             inside_em,
             off_route,
         }
@@ -239,6 +244,12 @@ impl<'a> Evaluator<'a> {
         }
         // The gap is to the robot's skin: its radius off the centerline.
         g - self.robot_radius() - self.extra_gap
+    }
+
+    /// The condition's keep-out margin from the lumen, m
+    /// ([`super::keep_out::lumen_margin`]).
+    pub fn lumen_margin(&self, cond: &Condition) -> f64 {
+        super::keep_out::lumen_margin(self.rig, self.lumen, cond)
     }
 
     /// Equilibria at `poses` in insertion order under one condition, each warm-started from

@@ -9,6 +9,7 @@ pub mod evolve;
 pub mod export;
 mod final_pass;
 pub mod insertion;
+pub mod keep_out;
 pub mod planner;
 pub mod refine;
 pub mod search;

@@ -16,6 +16,7 @@ use super::condition::{Condition, Parameter, Parametrisation};
 use super::convex::{LinearConstraint, NormLimit, Subproblem, solve};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
+use super::keep_out;
 use super::search::feasible;
 use crate::rod::Equilibrium;
 
@@ -250,10 +251,18 @@ pub fn refine_over(
             .fold(f64::INFINITY, f64::min);
         let mut jac = vec![vec![0.0; list.len()]; rows.len()];
         let mut gap_grad = vec![0.0; list.len()];
+        // The magnets' keep-out from the lumen, linearised like the gap where it is near
+        // enough to matter (and exact: [`keep_out::MARGIN_CAP`]).
+        let lumen0 = ev.lumen_margin(&cond);
+        let lumen_active = lumen0 < 0.5 * keep_out::MARGIN_CAP;
+        let mut lumen_grad = vec![0.0; list.len()];
         for (p, (h, _)) in scales.iter().enumerate() {
             let mut xp = x.clone();
             xp[p] += h;
             let cp = params.apply(&cond, &xp);
+            if lumen_active {
+                lumen_grad[p] = (ev.lumen_margin(&cp) - lumen0) * 1e3 / h;
+            }
             let sp = resolve(ev, &cp, poses, &samples);
             for (r, &(k, i)) in rows.iter().enumerate() {
                 let v = sp[k]
@@ -286,6 +295,13 @@ pub fn refine_over(
             sub.linear.push(LinearConstraint {
                 a: gap_grad.iter().map(|v| -v).collect(),
                 b: gap0 * 1e3,
+            });
+        }
+        if lumen_active {
+            // lumen0 + ∇lumen·Δ ≥ 0.
+            sub.linear.push(LinearConstraint {
+                a: lumen_grad.iter().map(|v| -v).collect(),
+                b: lumen0 * 1e3,
             });
         }
         for (k, m) in cond.magnets.iter().enumerate() {

@@ -187,8 +187,9 @@ fn any_source(ev: &Evaluator, strategy: Strategy, em_allowed: bool) -> bool {
 }
 
 /// Whether an evaluated sample meets the rig limits and keeps to the route: a sound
-/// equilibrium, the magnet gap, the electromagnet only where the whole free part is inside
-/// its sphere, and no node in a branch that does not lead to the target.
+/// equilibrium, the magnet gap, the magnets out of the lumen and its wall, the
+/// electromagnet only where the whole free part is inside its sphere, and no node in a
+/// branch that does not lead to the target.
 pub fn feasible(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
     s.is_sound() && within_limits(s, cond, em_allowed)
 }
@@ -197,6 +198,7 @@ pub fn feasible(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
 fn within_limits(s: &SampleState, cond: &Condition, em_allowed: bool) -> bool {
     !s.off_route
         && s.gap_margin >= 0.0
+        && s.lumen_margin >= 0.0
         && (cond.em == Vector2::zeros() || (em_allowed && s.inside_em))
 }
 

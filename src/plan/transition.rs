@@ -111,6 +111,11 @@ pub struct TransitionResult {
     /// (negative: a magnet came close enough for the robot to snap to it; +∞ without
     /// magnets).
     pub gap_margin: f64,
+    /// Smallest keep-out margin of the magnets from the lumen along the whole move, m
+    /// ([`super::keep_out::lumen_margin`], at every point of the magnets' paths:
+    /// [`Transition::swept_lumen_margin`]); negative: a magnet came into the lumen or its
+    /// wall; +∞ with no magnet below the phantom's top.
+    pub lumen_margin: f64,
 }
 
 /// A source that moves during a transition.
@@ -135,11 +140,12 @@ pub struct Leg {
 
 impl TransitionResult {
     /// What the move gets right, most important first: it keeps to the route, keeps the
-    /// magnets beyond the minimum gap, converges to stable equilibria and does not jump.
+    /// magnets beyond the minimum gap and out of the lumen and its wall, converges to
+    /// stable equilibria and does not jump.
     fn merits(&self, s: &TransitionSettings) -> [bool; 4] {
         [
             !self.off_route,
-            self.gap_margin >= -s.gap_tolerance,
+            self.gap_margin >= -s.gap_tolerance && self.lumen_margin >= -s.gap_tolerance,
             self.sound,
             self.max_jump <= s.max_jump,
         ]
@@ -152,8 +158,8 @@ impl TransitionResult {
         a > b || (a == b && self.min_clearance > other.min_clearance)
     }
 
-    /// Whether the move keeps the rig's limits: on the route and every magnet beyond the
-    /// minimum gap (the first two merits).
+    /// Whether the move keeps the rig's limits: on the route, every magnet beyond the
+    /// minimum gap and out of the lumen (the first two merits).
     pub fn keeps_rig_limits(&self, s: &TransitionSettings) -> bool {
         let m = self.merits(s);
         m[0] && m[1]
@@ -320,6 +326,38 @@ impl Transition {
         }
     }
 
+    /// The smallest keep-out margin from the lumen ([`super::keep_out::lumen_margin`])
+    /// over the magnets' paths from fractions `t0` to `t1`, at every point between, not
+    /// only the ends: halved until either both halves' ends keep a margin larger than half
+    /// the most any footprint point moves within them (the wall distance is 1-Lipschitz,
+    /// so nothing between can break the rule), or no point moves more than
+    /// [`SWEEP_RESOLUTION`]. The value is the smallest at the points looked at.
+    pub fn swept_lumen_margin(&self, ev: &Evaluator, t0: &[f64], t1: &[f64]) -> f64 {
+        let (c0, c1) = (self.at(t0), self.at(t1));
+        let (m0, m1) = (ev.lumen_margin(&c0), ev.lumen_margin(&c1));
+        self.sweep(ev, (t0, &c0, m0), (t1, &c1, m1), 0)
+    }
+
+    fn sweep(
+        &self,
+        ev: &Evaluator,
+        a: (&[f64], &Condition, f64),
+        b: (&[f64], &Condition, f64),
+        depth: usize,
+    ) -> f64 {
+        let low = a.2.min(b.2);
+        let travel = footprint_travel(ev, a.1, b.1);
+        if low - 0.5 * travel >= 0.0 || travel <= SWEEP_RESOLUTION || depth >= 16 {
+            return low;
+        }
+        let tm: Vec<f64> = a.0.iter().zip(b.0).map(|(x, y)| 0.5 * (x + y)).collect();
+        let cm = self.at(&tm);
+        let mm = ev.lumen_margin(&cm);
+        let left = self.sweep(ev, a, (&tm, &cm, mm), depth + 1);
+        let right = self.sweep(ev, (&tm, &cm, mm), b, depth + 1);
+        left.min(right)
+    }
+
     /// Increments a mover needs.
     fn increments(&self, k: usize, s: &TransitionSettings) -> usize {
         let n = if k < self.magnets.len() {
@@ -333,6 +371,27 @@ impl Transition {
         };
         n.ceil() as usize
     }
+}
+
+/// The keep-out check along a move stops halving where no footprint point moves further
+/// than this, m.
+pub const SWEEP_RESOLUTION: f64 = 0.05e-3;
+
+/// The most any point of a magnet's footprint moves in the plane from `a` to `b`, m: its
+/// centre's travel plus its turn times half its diagonal, for the magnets in both (one in
+/// only one is parked above its place, straight up or down).
+fn footprint_travel(ev: &Evaluator, a: &Condition, b: &Condition) -> f64 {
+    a.magnets
+        .iter()
+        .filter_map(|m| {
+            let n = b.magnets.iter().find(|n| n.arm == m.arm)?;
+            let magnet = &ev.rig.arms[m.arm].magnet;
+            let half_diagonal = (0.5 * magnet.length()).hypot(0.5 * magnet.diameter());
+            let turn = (n.angle - m.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            Some((n.center.xy() - m.center.xy()).norm() + turn.abs() * half_diagonal)
+        })
+        .fold(0.0, f64::max)
 }
 
 fn max_jump(a: &SampleState, b: &SampleState) -> f64 {
@@ -356,6 +415,7 @@ fn follow(
     let mut prev = start.clone();
     let mut seen = Watch::new(start);
     let mut jump: f64 = 0.0;
+    let mut lumen = f64::INFINITY;
     let mut count = 0;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
@@ -363,6 +423,7 @@ fn follow(
         ev.sample(&c, &src, pose, Some(&from.eq))
     };
     for w in ts.windows(2) {
+        lumen = lumen.min(tr.swept_lumen_margin(ev, &w[0], &w[1]));
         let mut next = solve(&w[1], &prev);
         count += 1;
         let mut j = max_jump(&prev, &next);
@@ -410,6 +471,7 @@ fn follow(
         sound: seen.sound,
         off_route: seen.off_route,
         gap_margin: seen.gap_margin,
+        lumen_margin: lumen.min(start.lumen_margin),
     }
 }
 
@@ -509,6 +571,7 @@ fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
         sound: a.sound && b.sound,
         off_route: a.off_route || b.off_route,
         gap_margin: a.gap_margin.min(b.gap_margin),
+        lumen_margin: a.lumen_margin.min(b.lumen_margin),
     }
 }
 
@@ -682,6 +745,7 @@ mod tests {
             sound: true,
             off_route: false,
             gap_margin: 1e-3,
+            lumen_margin: 1e-3,
         };
         let good = base(0.5e-3);
         let off = TransitionResult {
@@ -692,6 +756,11 @@ mod tests {
             gap_margin: -1e-3,
             ..base(2e-3)
         };
+        let in_lumen = TransitionResult {
+            lumen_margin: -1e-3,
+            ..base(2e-3)
+        };
+        assert!(!in_lumen.keeps_rig_limits(&s) && good.is_better_than(&in_lumen, &s));
         let jumpy = TransitionResult {
             max_jump: 5e-3,
             ..base(2e-3)

@@ -31,6 +31,34 @@ pub struct Approach {
 }
 
 impl Cylinder {
+    /// Height of the body's lowest point, m.
+    pub fn lowest_z(&self) -> f64 {
+        let u = self.axis.into_inner();
+        // The lowest point of the rim: the cap centre's height less the radius times the
+        // rim's vertical reach, sqrt(1 − u_z²).
+        self.center.z
+            - self.half_length * u.z.abs()
+            - self.radius * (1.0 - u.z * u.z).max(0.0).sqrt()
+    }
+
+    /// The body's footprint in the plane z = 0 (its vertical projection) for a horizontal
+    /// axis: the rectangle of its length by its diameter, corners counter-clockwise, m.
+    /// (A tilted axis is projected as if horizontal, which over-covers: magnets in this
+    /// rig are always held with their axis in the plane.)
+    pub fn footprint(&self) -> [Point2<f64>; 4] {
+        let u = self.axis.into_inner();
+        let along = nalgebra::Vector2::new(u.x, u.y);
+        let along = if along.norm() > 0.0 {
+            along.normalize()
+        } else {
+            nalgebra::Vector2::x()
+        };
+        let across = nalgebra::Vector2::new(-along.y, along.x);
+        let c = Point2::new(self.center.x, self.center.y);
+        let (a, r) = (along * self.half_length, across * self.radius);
+        [c - a - r, c + a - r, c + a + r, c - a + r]
+    }
+
     /// Exact signed distance from `p` to the surface, m: positive outside, negative inside.
     ///
     /// ```

@@ -90,6 +90,15 @@ pub struct Rig {
     /// Smallest allowed distance from a magnet's surface to the robot, mm. Default 3.
     #[serde(default = "default_min_gap_mm")]
     pub min_magnet_gap_mm: f64,
+    /// How far outside the lumen a magnet's body (its footprint in the plane) must stay
+    /// while its lowest point is below [`Rig::phantom_top_mm`]: the phantom's wall, mm.
+    /// Default 1.5.
+    #[serde(default = "default_wall_thickness_mm")]
+    pub wall_thickness_mm: f64,
+    /// Height of the phantom's top above the robot's plane, mm: a magnet whose lowest point
+    /// is above it may pass over the phantom (as lifted moves do). Default 10.
+    #[serde(default = "default_phantom_top_mm")]
+    pub phantom_top_mm: f64,
     /// The electromagnet. Default: the seed's (20 mT in a 30 mm sphere at the origin);
     /// `max_field_mT: 0` describes a rig without one.
     #[serde(default)]
@@ -98,6 +107,14 @@ pub struct Rig {
 
 fn default_min_gap_mm() -> f64 {
     3.0
+}
+
+fn default_wall_thickness_mm() -> f64 {
+    1.5
+}
+
+fn default_phantom_top_mm() -> f64 {
+    10.0
 }
 
 impl Default for Rig {
@@ -123,6 +140,8 @@ impl Default for Rig {
             ],
             magnet_height_mm: 0.0,
             min_magnet_gap_mm: default_min_gap_mm(),
+            wall_thickness_mm: default_wall_thickness_mm(),
+            phantom_top_mm: default_phantom_top_mm(),
             electromagnet: Electromagnet::default(),
         }
     }
@@ -170,7 +189,7 @@ impl Rig {
     /// Checks every value (SPEC §3): unique, non-empty arm names made of letters, digits,
     /// `_` and `-` (they become CSV column names); finite numbers; 0 ≤ min reach < max
     /// reach; positive magnet dimensions and a remanence in (0, 2] T; a non-empty
-    /// orientation list; a minimum gap ≥ 0; an electromagnet with max field ≥ 0 and
+    /// orientation list; a minimum gap, wall thickness and phantom top ≥ 0; an electromagnet with max field ≥ 0 and
     /// radius > 0. The first problem found is returned.
     pub fn validate(&self) -> Result<(), RigError> {
         self.check().map_err(|e| e.at("rig"))
@@ -189,6 +208,22 @@ impl Rig {
     /// Minimum magnet-robot gap, m.
     pub fn min_magnet_gap(&self) -> f64 {
         mm_to_m(self.min_magnet_gap_mm)
+    }
+
+    /// How far outside the lumen a low magnet's footprint must stay, m.
+    pub fn wall_thickness(&self) -> f64 {
+        mm_to_m(self.wall_thickness_mm)
+    }
+
+    /// Height of the phantom's top above the robot's plane, m.
+    pub fn phantom_top(&self) -> f64 {
+        mm_to_m(self.phantom_top_mm)
+    }
+
+    /// Whether a magnet body must keep out of the lumen and its wall: its lowest point is
+    /// below the phantom's top (SPEC §3). Above it, the magnet passes over the phantom.
+    pub fn keeps_out_of_lumen(&self, magnet: &Cylinder) -> bool {
+        magnet.lowest_z() < self.phantom_top()
     }
 
     /// Where a magnet placed over the in-plane position `xy` (m) is: at the rig's magnet
@@ -269,6 +304,26 @@ impl Rig {
                 format!("{gap} is not a distance"),
                 "give the minimum magnet-robot gap in mm, >= 0",
             ));
+        }
+        for (value, key, fix) in [
+            (
+                self.wall_thickness_mm,
+                "wall_thickness_mm",
+                "give how far outside the lumen a magnet's body must stay, in mm, >= 0 (the phantom's wall; default 1.5)",
+            ),
+            (
+                self.phantom_top_mm,
+                "phantom_top_mm",
+                "give the height of the phantom's top above the robot's plane in mm, >= 0 (default 10)",
+            ),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(Problem::new(
+                    key.into(),
+                    format!("{value} is not a distance"),
+                    fix,
+                ));
+            }
         }
         let em = &self.electromagnet;
         if !(em.max_field_mt.is_finite() && em.max_field_mt >= 0.0) {

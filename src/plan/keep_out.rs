@@ -1,0 +1,173 @@
+//! Magnets only where a rig can hold them (SPEC §3): a magnet whose lowest point is below
+//! the phantom's top keeps its whole body, its footprint in the plane, at least the
+//! phantom's wall thickness outside the lumen.
+//!
+//! The footprint's signed distance from the lumen is found from the phantom's own signed
+//! wall distance (positive inside the lumen), sampled along the footprint's edges: the wall
+//! distance is 1-Lipschitz, so samples [`EDGE_SPACING`] apart find the edge's minimum to
+//! within half that. Written here rather than with parry's shape queries because the lumen
+//! is known to the planner only through that distance field ([`crate::rod::Walls`]), which
+//! also carries the border openings' continuation that the wall polylines lack.
+
+use nalgebra::Point2;
+
+use super::condition::Condition;
+use crate::rig::{Cylinder, Rig};
+use crate::rod::Walls;
+
+/// Spacing of the wall-distance samples along a footprint's edges, m.
+pub const EDGE_SPACING: f64 = 0.05e-3;
+
+/// Signed distance of a footprint (a convex polygon, corners in order, m) from the lumen,
+/// m: positive, the gap from the footprint to the nearest wall with the footprint wholly
+/// outside the lumen; negative, how deep the footprint reaches into the lumen.
+///
+/// The lumen is taken to be larger than the footprint (a vessel runs from its entry to its
+/// target), so a footprint whose edges all lie outside it holds none of it.
+///
+/// ```
+/// use magplan::plan::keep_out::footprint_clearance;
+/// use magplan::rod::Walls;
+/// use nalgebra::Point2;
+/// // A lumen: the band |y| < 3 mm.
+/// struct Band;
+/// impl Walls for Band {
+///     fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+///         3e-3 - p.y.abs()
+///     }
+/// }
+/// let square = |y: f64| [
+///     Point2::new(-1e-3, y), Point2::new(1e-3, y),
+///     Point2::new(1e-3, y + 2e-3), Point2::new(-1e-3, y + 2e-3),
+/// ];
+/// assert!((footprint_clearance(&Band, &square(4.5e-3)) - 1.5e-3).abs() < 1e-12);
+/// // Reaching 1 mm into the lumen from above.
+/// assert!((footprint_clearance(&Band, &square(2e-3)) + 1e-3).abs() < 1e-12);
+/// ```
+pub fn footprint_clearance(lumen: &dyn Walls, corners: &[Point2<f64>]) -> f64 {
+    let n = corners.len();
+    let mut deepest = f64::NEG_INFINITY;
+    for k in 0..n {
+        let (a, b) = (corners[k], corners[(k + 1) % n]);
+        let steps = ((b - a).norm() / EDGE_SPACING).ceil().max(1.0) as usize;
+        for i in 0..steps {
+            let p = a + (b - a) * (i as f64 / steps as f64);
+            deepest = deepest.max(lumen.wall_distance(&p));
+        }
+    }
+    if deepest <= 0.0 {
+        return -deepest;
+    }
+    // The footprint reaches in: how deep, over its inside too (a grid as fine as the
+    // edges' samples would cost 100 times more, and the depth only ranks violations).
+    let interior = 8;
+    for i in 1..interior {
+        for j in 1..interior {
+            let (u, v) = (i as f64 / interior as f64, j as f64 / interior as f64);
+            let p = corners[0] + (corners[1] - corners[0]) * u + (corners[n - 1] - corners[0]) * v;
+            deepest = deepest.max(lumen.wall_distance(&p));
+        }
+    }
+    -deepest
+}
+
+/// Signed distance of a magnet body's footprint from the lumen, m
+/// ([`footprint_clearance`]), or a lower bound of it where that is at least `cap`: every
+/// footprint point lies within half its diagonal of the centre and the wall distance is
+/// 1-Lipschitz, so a centre far enough out needs no edge samples. Planner searches call
+/// this for every sample; `cap` is where the rule stops mattering to them.
+pub fn magnet_clearance(lumen: &dyn Walls, body: &Cylinder, cap: f64) -> f64 {
+    let centre = Point2::new(body.center.x, body.center.y);
+    let half_diagonal = body.half_length.hypot(body.radius);
+    let bound = -lumen.wall_distance(&centre) - half_diagonal;
+    if bound >= cap {
+        return bound;
+    }
+    footprint_clearance(lumen, &body.footprint())
+}
+
+/// Beyond this, [`lumen_margin`] may return a lower bound instead of the exact margin, m.
+pub const MARGIN_CAP: f64 = 2e-3;
+
+/// The keep-out margin of a condition, m: the smallest footprint clearance from the lumen
+/// less the rig's wall thickness over its magnets that must keep out (lowest point below
+/// the phantom's top); negative where the rule is broken; +∞ with none. Exact up to
+/// [`MARGIN_CAP`], a lower bound at least that large beyond it.
+pub fn lumen_margin(rig: &Rig, lumen: &dyn Walls, cond: &Condition) -> f64 {
+    let thickness = rig.wall_thickness();
+    cond.magnets
+        .iter()
+        .map(|m| m.body(&rig.arms[m.arm]))
+        .filter(|body| rig.keeps_out_of_lumen(body))
+        .map(|body| magnet_clearance(lumen, &body, thickness + MARGIN_CAP) - thickness)
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::condition::PlacedMagnet;
+    use nalgebra::Point3;
+
+    /// The band |y| < 3 mm.
+    struct Band;
+    impl Walls for Band {
+        fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+            3e-3 - p.y.abs()
+        }
+    }
+
+    fn magnet_at(y: f64, angle: f64, z: f64) -> Condition {
+        Condition {
+            magnets: vec![PlacedMagnet {
+                arm: 0,
+                center: Point3::new(0.0, y, z),
+                angle,
+            }],
+            em: nalgebra::Vector2::zeros(),
+        }
+    }
+
+    #[test]
+    fn the_margin_is_the_footprint_gap_less_the_wall() {
+        let rig = Rig::default();
+        // Along x: the footprint's lower edge is 1.75 mm below the centre.
+        let c = magnet_at(7e-3, 0.0, 0.0);
+        let m = lumen_margin(&rig, &Band, &c);
+        assert!((m - (7e-3 - 1.75e-3 - 3e-3 - 1.5e-3)).abs() < 1e-9, "{m}");
+        // Turned across the band, the footprint reaches 3.5 mm below the centre.
+        let c = magnet_at(7e-3, std::f64::consts::FRAC_PI_2, 0.0);
+        let m = lumen_margin(&rig, &Band, &c);
+        assert!((m - (7e-3 - 3.5e-3 - 3e-3 - 1.5e-3)).abs() < 1e-9, "{m}");
+    }
+
+    #[test]
+    fn a_magnet_in_the_lumen_reports_its_depth() {
+        let rig = Rig::default();
+        // Centre 1 mm above the band's middle, along x: the body spans y from -0.75 to
+        // 2.75 mm, so its deepest point is on the band's middle line, 3 mm inside.
+        let m = lumen_margin(&rig, &Band, &magnet_at(1e-3, 0.0, 0.0));
+        assert!((m + 3e-3 + 1.5e-3).abs() < 0.2e-3, "{m}");
+    }
+
+    #[test]
+    fn a_magnet_above_the_phantom_is_free_to_pass() {
+        let rig = Rig::default();
+        // Lowest point 25 - 1.75 mm up: above the 10 mm top.
+        let high = magnet_at(0.0, 0.0, 25e-3);
+        assert_eq!(lumen_margin(&rig, &Band, &high), f64::INFINITY);
+        // Lowest point 9.75 mm: below it.
+        let low = magnet_at(0.0, 0.0, 11.5e-3);
+        assert!(lumen_margin(&rig, &Band, &low) < 0.0);
+    }
+
+    #[test]
+    fn far_magnets_get_a_bound_not_below_the_cap() {
+        let rig = Rig::default();
+        let far = magnet_at(40e-3, 0.3, 0.0);
+        let m = lumen_margin(&rig, &Band, &far);
+        let exact = footprint_clearance(&Band, &far.magnets[0].body(&rig.arms[0]).footprint())
+            - rig.wall_thickness();
+        assert!(m >= MARGIN_CAP && m <= exact + 1e-12, "{m} {exact}");
+    }
+}
