@@ -55,3 +55,59 @@ fn a_rig_file_with_a_bad_value_is_named() {
     );
     assert!(!out.join("plan.json").exists());
 }
+
+#[test]
+fn keep_out_values_that_are_not_lengths_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // The default rig with one key replaced by raw JSON text.
+    let default = serde_json::to_string(&magplan::rig::Rig::default()).unwrap();
+    let with = |key: &str, raw: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(&default).unwrap();
+        v[key] = serde_json::Value::from(0.0);
+        let text = serde_json::to_string(&v).unwrap();
+        text.replace(&format!("\"{key}\":0.0"), &format!("\"{key}\":{raw}"))
+    };
+    for (body, key) in [
+        (with("wall_thickness_mm", "-1.5"), "wall_thickness_mm"),
+        (with("phantom_top_mm", "-2"), "phantom_top_mm"),
+        (with("wall_thickness_mm", "\"NaN\""), "wall_thickness_mm"),
+        (with("phantom_top_mm", "1e999"), "phantom_top_mm"),
+    ] {
+        assert!(!body.contains(":0.0") || body.contains(key), "{body}");
+        let rig = dir.path().join("rig.json");
+        std::fs::write(&rig, &body).unwrap();
+        let (code, err) = run(&["--rig", rig.to_str().unwrap()], &out);
+        assert_eq!(code, 2, "{body}: {err}");
+        assert!(
+            err.contains("rig.json") && err.contains(key),
+            "{body}: {err}"
+        );
+        assert!(!out.exists(), "{body}: wrote {}", out.display());
+    }
+}
+
+/// With no image, `magplan plan` plans the phantom built into the binary, from a directory
+/// where no phantoms/ lies, and says so.
+#[test]
+fn with_no_image_the_built_in_phantom_is_planned_from_anywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_magplan"))
+        .current_dir(dir.path())
+        .args([
+            "plan",
+            "--max-steps",
+            "2",
+            "--strategy",
+            "pm1",
+            "--out",
+            "here",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("built-in default phantom"), "{err}");
+    let plan = std::fs::read_to_string(dir.path().join("here/plan.json")).unwrap();
+    assert!(plan.contains("serpentine.png"), "{plan}");
+}

@@ -16,6 +16,7 @@
 //! [`Phantom::wall_distance`]) is precomputed. All geometry is in the phantom frame,
 //! metres (SPEC §2).
 
+pub mod builtin;
 mod centerline;
 mod distance;
 mod error;
@@ -192,12 +193,22 @@ fn read_image(path: &Path, settings: &PhantomSettings) -> Result<GrayImage, Phan
         path: path.to_path_buf(),
         source,
     })?;
+    decode_image(&bytes, path, settings)
+}
+
+/// Decodes a PNG or JPEG held in memory (`path` names it in errors) to grey, within the
+/// settings' size limits.
+fn decode_image(
+    bytes: &[u8],
+    path: &Path,
+    settings: &PhantomSettings,
+) -> Result<GrayImage, PhantomError> {
     let not_image = |detail: String| PhantomError::NotAnImage {
         path: path.to_path_buf(),
         detail,
     };
     let reader = || {
-        image::ImageReader::new(Cursor::new(&bytes))
+        image::ImageReader::new(Cursor::new(bytes))
             .with_guessed_format()
             .map_err(|e| not_image(e.to_string()))
     };
@@ -258,11 +269,67 @@ fn read_sidecar(image: &Path) -> Result<Option<(PathBuf, SidecarFile)>, PhantomE
             });
         }
     };
-    let parsed: SidecarFile = serde_json::from_str(&text).map_err(|e| PhantomError::Sidecar {
-        path: path.clone(),
-        detail: e.to_string(),
-    })?;
+    let parsed = parse_sidecar(&text, &path)?;
     Ok(Some((path, parsed)))
+}
+
+/// Parses a sidecar's text (`path` names it in errors).
+fn parse_sidecar(text: &str, path: &Path) -> Result<SidecarFile, PhantomError> {
+    serde_json::from_str(text).map_err(|e| PhantomError::Sidecar {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })
+}
+
+/// The phantom's specification from its sidecar (if any) and the command line's
+/// overrides, each value recording where it came from.
+fn spec_of(
+    name: &str,
+    sidecar: Option<(PathBuf, SidecarFile)>,
+    overrides: &PhantomOverrides,
+) -> PhantomSpec {
+    let mut spec = PhantomSpec {
+        name: name.to_string(),
+        ..Default::default()
+    };
+    if let Some((sp, side)) = sidecar {
+        let file = sp
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let src = |k: &str| format!("{file} key \"{k}\"");
+        spec.mm_per_px = side.mm_per_px.map(|value| Sourced {
+            value,
+            origin: src("mm_per_px"),
+        });
+        spec.entry_mm = side.entry_mm.map(|value| Sourced {
+            value,
+            origin: src("entry_mm"),
+        });
+        spec.target_mm = side.target_mm.map(|value| Sourced {
+            value,
+            origin: src("target_mm"),
+        });
+    }
+    if let Some(value) = overrides.mm_per_px {
+        spec.mm_per_px = Some(Sourced {
+            value,
+            origin: "--mm-per-px".into(),
+        });
+    }
+    if let Some(value) = overrides.entry_mm {
+        spec.entry_mm = Some(Sourced {
+            value,
+            origin: "--entry".into(),
+        });
+    }
+    if let Some(value) = overrides.target_mm {
+        spec.target_mm = Some(Sourced {
+            value,
+            origin: "--target".into(),
+        });
+    }
+    spec
 }
 
 impl Phantom {
@@ -279,47 +346,29 @@ impl Phantom {
         settings: &PhantomSettings,
     ) -> Result<Phantom, PhantomError> {
         let gray = read_image(path, settings)?;
-        let mut spec = PhantomSpec {
-            name: path.display().to_string(),
-            ..Default::default()
+        let sidecar = read_sidecar(path)?;
+        let spec = spec_of(&path.display().to_string(), sidecar, overrides);
+        Self::from_image(gray, &spec, settings)
+    }
+
+    /// [`Phantom::load_with`] from an image and its sidecar held in memory (as the
+    /// built-in default phantom is, [`builtin`]); `name` names both in errors, as a path
+    /// would (its sidecar as `name` with the extension `.json`).
+    pub fn from_bytes(
+        name: &str,
+        image: &[u8],
+        sidecar: Option<&str>,
+        overrides: &PhantomOverrides,
+        settings: &PhantomSettings,
+    ) -> Result<Phantom, PhantomError> {
+        let path = Path::new(name);
+        let gray = decode_image(image, path, settings)?;
+        let sidecar_path = path.with_extension("json");
+        let sidecar = match sidecar {
+            Some(text) => Some((sidecar_path.clone(), parse_sidecar(text, &sidecar_path)?)),
+            None => None,
         };
-        if let Some((sp, side)) = read_sidecar(path)? {
-            let file = sp
-                .file_name()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let src = |k: &str| format!("{file} key \"{k}\"");
-            spec.mm_per_px = side.mm_per_px.map(|value| Sourced {
-                value,
-                origin: src("mm_per_px"),
-            });
-            spec.entry_mm = side.entry_mm.map(|value| Sourced {
-                value,
-                origin: src("entry_mm"),
-            });
-            spec.target_mm = side.target_mm.map(|value| Sourced {
-                value,
-                origin: src("target_mm"),
-            });
-        }
-        if let Some(value) = overrides.mm_per_px {
-            spec.mm_per_px = Some(Sourced {
-                value,
-                origin: "--mm-per-px".into(),
-            });
-        }
-        if let Some(value) = overrides.entry_mm {
-            spec.entry_mm = Some(Sourced {
-                value,
-                origin: "--entry".into(),
-            });
-        }
-        if let Some(value) = overrides.target_mm {
-            spec.target_mm = Some(Sourced {
-                value,
-                origin: "--target".into(),
-            });
-        }
+        let spec = spec_of(name, sidecar, overrides);
         Self::from_image(gray, &spec, settings)
     }
 

@@ -46,14 +46,17 @@ pub const EDGE_SPACING: f64 = 0.05e-3;
 /// ```
 pub fn footprint_clearance(lumen: &dyn Walls, corners: &[Point2<f64>]) -> f64 {
     let n = corners.len();
-    let mut deepest = f64::NEG_INFINITY;
+    let mut deepest = corners
+        .iter()
+        .map(|c| lumen.wall_distance(c))
+        .fold(f64::NEG_INFINITY, f64::max);
     for k in 0..n {
-        let (a, b) = (corners[k], corners[(k + 1) % n]);
-        let steps = ((b - a).norm() / EDGE_SPACING).ceil().max(1.0) as usize;
-        for i in 0..steps {
-            let p = a + (b - a) * (i as f64 / steps as f64);
-            deepest = deepest.max(lumen.wall_distance(&p));
-        }
+        deepest = deepest.max(edge_deepest(
+            lumen,
+            corners[k],
+            corners[(k + 1) % n],
+            deepest,
+        ));
     }
     if deepest <= 0.0 {
         return -deepest;
@@ -69,6 +72,24 @@ pub fn footprint_clearance(lumen: &dyn Walls, corners: &[Point2<f64>]) -> f64 {
         }
     }
     -deepest
+}
+
+/// The largest signed wall distance along the edge from `a` to `b` (at least `known`, a
+/// value already found elsewhere), to within half [`EDGE_SPACING`]: the wall distance is
+/// 1-Lipschitz, so from a point where it is `v` nothing within `known + ε − v` can beat
+/// the best by more than ε, and the walk strides that far (at least [`EDGE_SPACING`]). A
+/// footprint millimetres out of the lumen takes a few samples, not one per spacing.
+fn edge_deepest(lumen: &dyn Walls, a: Point2<f64>, b: Point2<f64>, known: f64) -> f64 {
+    let tolerance = 0.5 * EDGE_SPACING;
+    let length = (b - a).norm();
+    let mut best = known;
+    let mut s = 0.0;
+    while s < length {
+        let v = lumen.wall_distance(&(a + (b - a) * (s / length)));
+        best = best.max(v);
+        s += (best + tolerance - v).max(EDGE_SPACING);
+    }
+    best
 }
 
 /// Signed distance of a magnet body's footprint from the lumen, m
@@ -169,5 +190,62 @@ mod tests {
         let exact = footprint_clearance(&Band, &far.magnets[0].body(&rig.arms[0]).footprint())
             - rig.wall_thickness();
         assert!(m >= MARGIN_CAP && m <= exact + 1e-12, "{m} {exact}");
+    }
+
+    /// A wavy channel: |y − 1 mm·sin(x / 2 mm)| < 3 mm (signed distance approximated by
+    /// the vertical gap over the slope's secant, which is 1-Lipschitz).
+    struct Wavy;
+    impl Walls for Wavy {
+        fn wall_distance(&self, p: &Point2<f64>) -> f64 {
+            let (a, k) = (1e-3, 1.0 / 2e-3);
+            let slope = a * k * (p.x * k).cos();
+            (3e-3 - (p.y - a * (p.x * k).sin()).abs()) / (1.0 + slope * slope).sqrt()
+        }
+    }
+
+    /// The strided walk along the edges against the slow reference it replaces: every
+    /// edge sampled a hundredth of the spacing apart.
+    #[test]
+    fn the_strided_walk_matches_dense_sampling() {
+        let dense = |corners: &[Point2<f64>]| {
+            let n = corners.len();
+            let mut deepest = f64::NEG_INFINITY;
+            for k in 0..n {
+                let (a, b) = (corners[k], corners[(k + 1) % n]);
+                let steps = ((b - a).norm() / (0.01 * EDGE_SPACING)).ceil() as usize;
+                for i in 0..=steps {
+                    deepest =
+                        deepest.max(Wavy.wall_distance(&(a + (b - a) * (i as f64 / steps as f64))));
+                }
+            }
+            deepest
+        };
+        let rig = Rig::default();
+        let mut checked = 0;
+        for i in 0..40 {
+            let x = -12e-3 + 0.6e-3 * i as f64;
+            for (y, angle) in [
+                (6.2e-3, 0.1 * i as f64),
+                (-7.5e-3, -0.37 * i as f64),
+                (9e-3, 1.0),
+            ] {
+                let c = magnet_at(y, angle, 0.0);
+                let mut body = c.magnets[0].body(&rig.arms[0]);
+                body.center.x = x;
+                let corners = body.footprint();
+                let reference = dense(&corners);
+                if reference > 0.0 {
+                    continue; // reaching in: the depth is the interior grid's
+                }
+                let got = footprint_clearance(&Wavy, &corners);
+                assert!(
+                    (got + reference).abs() <= 0.5 * EDGE_SPACING,
+                    "x {x} y {y}: {got} against {}",
+                    -reference
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 60, "{checked}");
     }
 }

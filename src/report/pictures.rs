@@ -374,6 +374,45 @@ pub fn overview_picture(
     img
 }
 
+/// Hatches the rig's keep-out band on a phantom image (SPEC §3): the pixels outside the
+/// lumen within `thickness_m` of it, where no magnet below the phantom's top may reach.
+/// `wall_distance` is the phantom's signed wall distance (m, positive inside), `mm_per_px`
+/// the image's scale; the image's centre is the frame's origin (SPEC §2). Every fourth
+/// diagonal is drawn mid-grey, visible on a bright or a dark background, and the image
+/// beneath shows through the rest.
+///
+/// ```
+/// use image::GrayImage;
+/// use magplan::report::pictures::hatch_keep_out;
+/// // A lumen: the band |y| < 3 mm across a 20 × 20 mm image at 0.1 mm/px.
+/// let mut img = GrayImage::new(200, 200);
+/// hatch_keep_out(&mut img, 0.1, 1.5e-3, &|p| 3e-3 - p.y.abs());
+/// let marked = img.pixels().filter(|p| p.0[0] == 128).count();
+/// assert!(marked > 0 && marked < 2 * 15 * 200 / 2);
+/// ```
+pub fn hatch_keep_out(
+    img: &mut GrayImage,
+    mm_per_px: f64,
+    thickness_m: f64,
+    wall_distance: &(dyn Fn(&nalgebra::Point2<f64>) -> f64 + Sync),
+) {
+    let (w, h) = img.dimensions();
+    let s = mm_per_px * 1e-3;
+    for (i, j, px) in img.enumerate_pixels_mut() {
+        if (i + j) % 4 != 0 {
+            continue;
+        }
+        let p = nalgebra::Point2::new(
+            (i as f64 + 0.5 - w as f64 / 2.0) * s,
+            (h as f64 / 2.0 - j as f64 - 0.5) * s,
+        );
+        let d = wall_distance(&p);
+        if d < 0.0 && d >= -thickness_m {
+            px.0[0] = 128;
+        }
+    }
+}
+
 /// One step: every sample's shape, the magnets, and the field on a grid of arrows.
 pub fn step_picture(
     backdrop: &Backdrop,

@@ -170,7 +170,22 @@ impl Rig {
             message: e.to_string(),
         };
         let mut de = serde_json::Deserializer::from_str(text);
-        let rig = Rig::deserialize(&mut de).map_err(parse_error)?;
+        // The path to a value of the wrong type ("arms[1].reach_mm: invalid type …"), so
+        // that the message names the key, as validation's messages do.
+        // `Rig::deserialize` is the derive's (serde `remote = "Self"`), without the
+        // checks, which follow below as validation errors.
+        let mut track = serde_path_to_error::Track::new();
+        let rig = Rig::deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track))
+            .map_err(|inner| {
+                let path = track.path().to_string();
+                match path.as_str() {
+                    "." | "" => parse_error(inner),
+                    _ => RigError::Parse {
+                        origin: origin.into(),
+                        message: format!("key \"{path}\": {inner}"),
+                    },
+                }
+            })?;
         de.end().map_err(parse_error)?;
         rig.check().map_err(|e| e.at(origin))?;
         Ok(rig)

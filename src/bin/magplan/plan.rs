@@ -4,13 +4,15 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
+use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
-use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::phantom::{Phantom, PhantomOverrides, builtin};
 use magplan::plan::evolve::EvolveSettings;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
-    Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
+    Backdrop, PictureSettings, clearance_picture, hatch_keep_out, overview_picture, png_bytes,
+    step_picture,
 };
 use magplan::report::{
     ArmFrame, CLEAR_ALONE_MARGIN_MM, PlanStep, write_atomic_bytes, write_plan_csv,
@@ -23,7 +25,9 @@ use crate::inputs::{PlannerArgs, RobotRigArgs, parse_point_mm};
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Phantom image (PNG or JPEG); default: the shipped phantoms/serpentine.png.
+    /// Phantom image (PNG or JPEG), with its sidecar beside it if any; default: the
+    /// built-in serpentine (the shipped phantoms/serpentine.png and its sidecar, built into
+    /// the binary, so it works from any directory).
     image: Option<PathBuf>,
     /// Output directory (default: out/<image stem>/).
     #[arg(long, value_name = "DIR")]
@@ -53,13 +57,25 @@ pub struct Args {
     target: Option<[f64; 2]>,
 }
 
-/// The shipped default phantom, looked up in the working directory, then in the source tree.
-fn default_image() -> PathBuf {
-    let local = PathBuf::from("phantoms/serpentine.png");
-    if local.exists() {
-        return local;
+/// The phantom to plan, its grey image (for the pictures) and the name it goes by.
+fn load_phantom(
+    image: Option<&Path>,
+    overrides: &PhantomOverrides,
+) -> Result<(Phantom, GrayImage, PathBuf), Failure> {
+    match image {
+        Some(path) => {
+            let phantom = Phantom::load(path, overrides).map_err(bad_input)?;
+            let gray = image::open(path)
+                .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", path.display())))?
+                .to_luma8();
+            Ok((phantom, gray, path.to_path_buf()))
+        }
+        None => {
+            let phantom = builtin::load(overrides).map_err(bad_input)?;
+            let gray = builtin::image().map_err(internal)?;
+            Ok((phantom, gray, PathBuf::from(builtin::NAME)))
+        }
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/serpentine.png")
 }
 
 /// An indicatif bar per stage (hidden when stderr is not a terminal).
@@ -87,7 +103,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
             )));
         }
     }
-    let image = args.image.clone().unwrap_or_else(default_image);
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
     let overrides = PhantomOverrides {
@@ -95,7 +110,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
         entry_mm: args.entry,
         target_mm: args.target,
     };
-    let phantom = Phantom::load(&image, &overrides).map_err(bad_input)?;
+    let (phantom, mut gray, image) = load_phantom(args.image.as_deref(), &overrides)?;
+    if args.image.is_none() {
+        eprintln!(
+            "note: no image given: planning the built-in default phantom ({}, the shipped phantoms/serpentine.png and its sidecar)",
+            builtin::NAME
+        );
+    }
     let settings = PlanSettings {
         strategy: args.strategy,
         evolve: args.thorough.then(EvolveSettings::default),
@@ -126,9 +147,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     });
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
     write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
-    let gray = image::open(&image)
-        .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?
-        .to_luma8();
+    hatch_keep_out(&mut gray, phantom.mm_per_px(), rig.wall_thickness(), &|p| {
+        phantom.wall_distance(p)
+    });
     let backdrop = Backdrop {
         image: &gray,
         mm_per_px: phantom.mm_per_px(),
