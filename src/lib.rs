@@ -17,6 +17,51 @@
 //! | [`measure`] | camera frames → measured robot centerline, TDA, class, wall distance |
 //! | [`report`] | plan files, CSV, pictures, full-precision output |
 //!
+//! # Example
+//!
+//! Plan the shipped bifurcation phantom with the default robot and rig, then write the
+//! plan file (`magplan.plan/1`) that `magplan plan` writes:
+//!
+//! ```
+//! use std::path::Path;
+//!
+//! use magplan::phantom::{Phantom, PhantomOverrides};
+//! use magplan::plan::export::{PhantomInfo, to_plan_file};
+//! use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
+//! use magplan::rig::Rig;
+//! use magplan::rod::Robot;
+//!
+//! let image = Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/bifurcation.png");
+//! // The image, its sidecar (scale, entry, target), lumen, walls and centerline.
+//! let phantom = Phantom::load(&image, &PhantomOverrides::default())?;
+//! let (robot, rig) = (Robot::default(), Rig::default());
+//! let settings = PlanSettings {
+//!     strategy: Strategy::Pm2,
+//!     max_steps: 8,
+//!     ..PlanSettings::default()
+//! };
+//! let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress)?;
+//!
+//! assert!(!planned.steps.is_empty() && planned.steps.len() <= 8);
+//! // Clearances are in m inside the library; the robot's radius is 0.3 mm, so a robot
+//! // resting on a wall reads about 0.3e-3.
+//! assert!(planned.worst_min_clearance() > 0.25e-3);
+//! println!(
+//!     "{} steps, mean {:.2} mm, worst {:.2} mm",
+//!     planned.steps.len(),
+//!     planned.mean_min_clearance() * 1e3,
+//!     planned.worst_min_clearance() * 1e3
+//! );
+//!
+//! // plan.json, in mm and degrees (SPEC §6).
+//! let info = PhantomInfo::of(&phantom, &image.display().to_string());
+//! let file = to_plan_file(&planned, &info, &robot, &rig);
+//! let out = std::env::temp_dir().join("magplan_doc_plan.json");
+//! file.write(&out)?;
+//! # std::fs::remove_file(&out).ok();
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Inside the library every quantity is SI (m, T, A/m, N, N·m, rad). Files and the
 //! command line use mm, mT and degrees; values that cross that boundary carry the unit in
 //! their name (`length_mm`, `field_mT`). See [`units`].

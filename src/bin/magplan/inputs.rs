@@ -71,21 +71,23 @@ impl RobotRigArgs {
 /// `--max-steps`, `--beam` and `--step-mean`, for every command that plans.
 #[derive(Debug, clap::Args)]
 pub struct PlannerArgs {
-    /// Largest number of steps of each plan.
+    /// Largest number of steps of each plan. More steps let each hold its condition over
+    /// less of a bend; fewer mean fewer magnet moves on the rig.
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub max_steps: usize,
     /// Partial plans carried through the final pass: 1 takes each step's best candidate;
     /// N also makes runners-up and keeps the N best plans (fewest broken moves, then
     /// fewest samples on walls something holds clear, then the largest sum of step
-    /// minima), at about N times the final pass's time (2: about 2-4 s more on the
-    /// serpentine).
+    /// minima), at about N times the final pass's time. Use 2 when a slightly clearer
+    /// plan is worth a longer run; more than 2 rarely adds anything (BENCHMARKS.md).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub beam: usize,
     /// How the step layout's mean weighs the steps, after the worst step: `by-length`
-    /// (each by the share of the insertion it covers, so the steps go to the bends) or
-    /// `per-step` (each once: the plain mean the summary reports, which cutting the easy
-    /// straight into short steps raises; 1.90 / 0.83 mm against 1.68 / 0.93 mm on the
-    /// serpentine).
+    /// (each by the share of the insertion it covers, so the step budget goes to the
+    /// bends) or `per-step` (each once: the plain mean the summary reports). `per-step`
+    /// raises that mean by cutting easy straight stretches into short steps, and usually
+    /// lowers the worst step; keep the default unless the plain mean is what you are
+    /// judged on (figures in BENCHMARKS.md).
     #[arg(long, value_name = "MEAN", default_value = "by-length")]
     pub step_mean: StepMean,
 }

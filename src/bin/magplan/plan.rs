@@ -38,8 +38,9 @@ pub struct Args {
     #[command(flatten)]
     planner: PlannerArgs,
     /// Search each weak step's conditions by differential evolution as well, and rank
-    /// every move both straight and lifted: clearer plans, in about 2 minutes rather
-    /// than seconds.
+    /// every move both straight and lifted: usually clearer plans, at some twenty times
+    /// the default's time. Use it for a plan you will run on the rig, not while trying
+    /// phantoms or settings.
     #[arg(long)]
     thorough: bool,
     /// Image scale (overrides the sidecar).
