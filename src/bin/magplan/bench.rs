@@ -19,10 +19,10 @@ pub struct Args {
     /// Directory of phantom images (PNG or JPEG, each with an optional sidecar .json);
     /// default: the shipped phantoms/.
     dir: Option<PathBuf>,
-    /// Strategies to compare, comma-separated, in table order.
+    /// Strategies to compare, comma-separated, in table order; fewer take less time.
     #[arg(long, value_name = "LIST", default_value = "em,pm1,pm2,hybrid", value_parser = parse_strategies)]
     strategies: Strategies,
-    /// Output directory (default: out/bench/).
+    /// Output directory for bench.json, bench.md and bench.png (default: out/bench/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// `--robot` and `--rig`.

@@ -15,7 +15,8 @@ use crate::exit::{Failure, bad_input, internal};
 pub struct Args {
     /// Measurements CSV (the columns of `magplan db import`).
     measurements: PathBuf,
-    /// What to fit, comma-separated: stiffness, magnetization, magnet-strength.
+    /// What to fit, comma-separated: stiffness, magnetization, magnet-strength (a strength
+    /// factor per magnet: add it when the magnets' remanence is not known well).
     #[arg(long, value_delimiter = ',', default_value = "stiffness,magnetization")]
     fit: Vec<String>,
     /// Write the calibrated robot.json here.

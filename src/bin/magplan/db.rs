@@ -41,10 +41,12 @@ pub struct ModelArgs {
     /// `--robot` and `--rig`.
     #[command(flatten)]
     pub inputs: crate::inputs::RobotRigArgs,
-    /// Magnet field model: `exact` (cylinder) or `dipole`.
+    /// Magnet field model: `exact` (the cylinder) or `dipole` (faster, poor close to the
+    /// magnets).
     #[arg(long, value_name = "MODEL", default_value_t = FieldModel::Exact)]
     pub model: FieldModel,
-    /// Free length of the robot's distal part, mm.
+    /// Free length of the robot's distal part, mm: the magnetised tip by default; longer
+    /// takes part of the stiff body into the free part.
     #[arg(long, value_name = "MM", default_value_t = 25.0)]
     pub free_length: f64,
 }
@@ -81,7 +83,7 @@ struct BuildArgs {
     /// Families to sweep: em, pm1, pm2 or hybrid (all).
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
-    /// Magnet position grid step, mm.
+    /// Magnet position grid step, mm: smaller gives more entries and a longer build.
     #[arg(long, value_name = "MM", default_value_t = 5.0)]
     grid: f64,
     /// Output database file.

@@ -29,7 +29,8 @@ pub struct Args {
     /// Output CSV; standard output when omitted.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
-    /// Magnet model: `exact` (cylinder) or `dipole`.
+    /// Magnet model: `exact` (the cylinder, as plans report it) or `dipole` (a point
+    /// dipole: faster, but poor within a few magnet lengths; to compare the two).
     #[arg(long, value_name = "MODEL", default_value_t = FieldModel::Exact)]
     model: FieldModel,
     /// Also write the nine gradient columns dbi_dj_T_per_m.

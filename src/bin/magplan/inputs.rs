@@ -48,10 +48,13 @@ pub fn parse_point_mm(s: &str) -> Result<[f64; 2], String> {
 /// `--robot` and `--rig`, for every command that simulates.
 #[derive(Debug, clap::Args)]
 pub struct RobotRigArgs {
-    /// Robot description (robot.json); default: the built-in robot of SPEC §3.
+    /// Robot description (robot.json: sections of length, diameter, stiffness and
+    /// magnetisation; docs/formats.md); default: the built-in robot, a 100 mm body and the
+    /// 25 mm magnetic tip. Give the calibrated one (`magplan calibrate --out`) for real plans.
     #[arg(long, value_name = "FILE")]
     pub robot: Option<PathBuf>,
-    /// Rig description (rig.json); default: the seed's rig of SPEC §3.
+    /// Rig description (rig.json: arms, their reach and magnets, the minimum magnet gap, the
+    /// electromagnet; docs/formats.md); default: the seed's rig.
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
 }

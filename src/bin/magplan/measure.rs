@@ -39,8 +39,11 @@ use crate::exit::{Failure, bad_input, internal};
 /// Arguments of `magplan measure`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Camera frame of the robot in the phantom (PNG or JPEG); its sidecar `FRAME.json`
-    /// may give the registration (see `magplan measure --help`).
+    /// Camera frame of the robot in the phantom (PNG or JPEG). Its optional sidecar
+    /// `FRAME.json` registers it onto the phantom image: `corners_px` (four marks in the
+    /// frame) with `corners_mm` (the same marks in the phantom frame; default: the image's
+    /// corners), or `homography` (3×3, phantom-image pixels to frame pixels). Without one
+    /// the frame must be the phantom image's size.
     pub frame: PathBuf,
     /// Phantom image of the same view without the robot: background and walls (default:
     /// the plan's phantom image, if it exists).

@@ -25,13 +25,15 @@ use crate::inputs::{PlannerArgs, RobotRigArgs, parse_point_mm};
 pub struct Args {
     /// Phantom image (PNG or JPEG); default: the shipped phantoms/serpentine.png.
     image: Option<PathBuf>,
-    /// Output directory (default: out/<image stem>/).
+    /// Output directory for plan.json, plan.csv and the pictures (default: out/<image stem>/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// `--robot` and `--rig`.
     #[command(flatten)]
     inputs: RobotRigArgs,
-    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
+    /// Sources to use: hybrid (two magnets and the electromagnet), pm2 (two magnets), pm1
+    /// (one magnet) or em (the electromagnet alone). Compare them on a phantom with
+    /// `magplan bench`.
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
     /// `--max-steps` and `--beam`.
@@ -43,13 +45,16 @@ pub struct Args {
     /// phantoms or settings.
     #[arg(long)]
     thorough: bool,
-    /// Image scale (overrides the sidecar).
+    /// Image scale, mm per pixel (overrides the sidecar; default: the image is 120 mm
+    /// wide). Give it when the image has no sidecar and another width.
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
-    /// Entry point X,Y in mm (overrides the sidecar).
+    /// Entry point X,Y in mm, phantom frame, snapped to the centerline (overrides the
+    /// sidecar; default: the leftmost opening of the lumen on the image border).
     #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     entry: Option<[f64; 2]>,
-    /// Target point X,Y in mm (overrides the sidecar).
+    /// Target point X,Y in mm, phantom frame, snapped to the centerline (overrides the
+    /// sidecar; default: the opening farthest along the lumen). Set it to choose a branch.
     #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     target: Option<[f64; 2]>,
 }

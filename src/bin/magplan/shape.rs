@@ -40,7 +40,7 @@ pub struct Args {
     /// Free length: the last MM millimetres of the robot stick out past the base.
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     free_length: String,
-    /// Robot JSON (SPEC §3); the built-in default robot when omitted.
+    /// Robot description (robot.json, docs/formats.md); the built-in robot when omitted.
     #[arg(long, value_name = "FILE")]
     robot: Option<PathBuf>,
     /// Shape model. The seed models do not minimise the energy: for them `energy_J` and
