@@ -160,7 +160,7 @@ pub fn witnesses(
 }
 
 /// The bound at each sample: its [`witnesses`], or the plan's own sample (`reached[k]`,
-/// its clearance) where that is better or there is no witness ([`better_of`]).
+/// its clearance) where that is better or there is no witness (`better_of`).
 pub fn depth_bounds(
     witnesses: Vec<Option<Witness>>,
     reached: &[Option<f64>],

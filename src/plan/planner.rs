@@ -112,7 +112,7 @@ pub struct PlanSettings {
     /// step minima, at about this many times the pass's cost).
     pub final_beam: usize,
     /// Most samples the final pass moves a step's boundary by to keep the robot off a
-    /// wall that something holds it clear of ([`super::final_pass`]): a handoff (the next
+    /// wall that something holds it clear of (the final pass, `plan::final_pass`): a handoff (the next
     /// step made from up to this many samples earlier, where a step ends on such a wall)
     /// or a hold (the step held up to this many samples longer, where the move into the
     /// next puts the robot on one). 0: neither.
