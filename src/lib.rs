@@ -53,7 +53,7 @@
 //!     planned.worst_min_clearance() * 1e3
 //! );
 //!
-//! // plan.json, in mm and degrees (SPEC §6).
+//! // plan.json, in mm and degrees (docs/formats.md describes every key).
 //! let info = PhantomInfo::of(&phantom, &image.display().to_string());
 //! let file = to_plan_file(&planned, &info, &robot, &rig);
 //! let out = std::env::temp_dir().join("magplan_doc_plan.json");
