@@ -125,9 +125,9 @@ impl SampledSeeder {
         // also sets the first magnet's radius coordinate (base 2: i even, u[0] >= 0.5), so
         // arm 1's singles lie in the outer half of the annulus (by area) and arm 2's in the
         // inner half, and with the electromagnet on the first magnet is in the inner half.
-        // Giving both choices their own Halton coordinates was measured (BENCHMARKS, tenth
-        // round): no better in mean, and more contact on every phantom that has any; so
-        // this sampling stays as it is.
+        // Giving both choices their own Halton coordinates was measured (BENCHMARKS.md,
+        // "Defaults chosen by measurement"): no better in mean, and more contact on every
+        // phantom that has any; so this sampling stays as it is.
         let holders: Vec<usize> = match arms {
             0 => vec![],
             1 => vec![i % rig.arms.len().min(2)],
