@@ -311,9 +311,40 @@ fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> f
     0.5 * (a + b)
 }
 
+/// Each point of `p` (working pixels) moved along its normal (from the chord to the points
+/// `k` either side) to where the distance to the walls is largest within
+/// `settings.search_px`.
+fn onto_ridge(p: &[[f64; 2]], ridge: &Ridge, settings: &RefineSettings) -> Vec<[f64; 2]> {
+    let n = p.len();
+    let k = 3;
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i.saturating_sub(k)], p[(i + k).min(n - 1)]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let tl = tx.hypot(ty);
+            if tl == 0.0 {
+                return p[i];
+            }
+            let nrm = [-ty / tl, tx / tl];
+            let at = |t: f64| [p[i][0] + t * nrm[0], p[i][1] + t * nrm[1]];
+            // 30 golden-section steps narrow the ±3 px bracket to 1e-5 px
+            // (0.618^30 · 6 px), far below the ridge's own sub-pixel accuracy.
+            let t = golden_max(
+                |t| ridge.signed(at(t)),
+                -settings.search_px,
+                settings.search_px,
+                30,
+            );
+            at(t)
+        })
+        .collect()
+}
+
 /// Moves a coarse skeleton path (working pixels) onto the medial ridge: along each
 /// point's normal, to where the distance to the walls is largest; then smooths and
-/// resamples. Repeated `settings.iterations` times.
+/// resamples. Repeated `settings.iterations` times, then once more without smoothing: where
+/// the ridge turns sharply (a wide bulge, where it bends round the widening), smoothing
+/// cuts the corner off the ridge, and the last search puts the points back on it.
 pub(crate) fn refine(
     coarse: &[[f64; 2]],
     ridge: &Ridge,
@@ -333,32 +364,12 @@ pub(crate) fn refine(
     let len = *arc_lengths(&p).last().unwrap();
     p = resample(&p, 0.0, len, settings.work_spacing_px);
     for _ in 0..settings.iterations {
-        let n = p.len();
-        let k = 3;
-        let moved: Vec<[f64; 2]> = (0..n)
-            .map(|i| {
-                let (a, b) = (p[i.saturating_sub(k)], p[(i + k).min(n - 1)]);
-                let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-                let tl = tx.hypot(ty);
-                if tl == 0.0 {
-                    return p[i];
-                }
-                let nrm = [-ty / tl, tx / tl];
-                let at = |t: f64| [p[i][0] + t * nrm[0], p[i][1] + t * nrm[1]];
-                // 30 golden-section steps narrow the ±3 px bracket to 1e-5 px
-                // (0.618^30 · 6 px), far below the ridge's own sub-pixel accuracy.
-                let t = golden_max(
-                    |t| ridge.signed(at(t)),
-                    -settings.search_px,
-                    settings.search_px,
-                    30,
-                );
-                at(t)
-            })
-            .collect();
-        p = smooth_sg(&moved);
+        p = smooth_sg(&onto_ridge(&p, ridge, settings));
         let len = *arc_lengths(&p).last().unwrap();
         p = resample(&p, 0.0, len, settings.work_spacing_px);
+    }
+    if settings.iterations > 0 {
+        p = onto_ridge(&p, ridge, settings);
     }
     p
 }
