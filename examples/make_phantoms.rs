@@ -53,6 +53,17 @@ fn main() -> anyhow::Result<()> {
         serde_json::json!({ "mm_per_px": 0.1 }),
     )?;
 
+    // A short tortuous segment that lies inside the electromagnet's sphere; entry and
+    // target where the centerline crosses the left and right borders.
+    let tort = shipped::tortuous();
+    let first = tort.tubes[0].centerline_mm[0];
+    let last = *tort.tubes[0].centerline_mm.last().unwrap();
+    tort.render().save(dir.join("tortuous.png"))?;
+    write_sidecar(
+        &dir.join("tortuous.json"),
+        serde_json::json!({ "mm_per_px": 0.1, "entry_mm": [-19.95, first[1]], "target_mm": [19.95, last[1]] }),
+    )?;
+
     // Camera photo of the printed serpentine: ink lumen on paper, lamp falloff, blur,
     // noise, JPEG.
     let print = shipped::photo_print().render();
@@ -66,7 +77,7 @@ fn main() -> anyhow::Result<()> {
         serde_json::json!({ "mm_per_px": 0.125 }),
     )?;
     println!(
-        "wrote phantoms/{{serpentine.png,bifurcation.png,narrowing.png,photo.jpg}} and sidecars"
+        "wrote phantoms/{{serpentine.png,bifurcation.png,narrowing.png,tortuous.png,photo.jpg}} and sidecars"
     );
     Ok(())
 }

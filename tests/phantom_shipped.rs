@@ -38,6 +38,11 @@ fn offsets(ph: &Phantom, tube: &Tube) -> (f64, f64, f64) {
         max = max.max(near.distance_mm);
         max_w = max_w.max((hw * 1e3 - near.half_width_mm).abs());
     }
+    eprintln!(
+        "{}: offset mean {:.4} mm, max {max:.4} mm, half-width {max_w:.4} mm",
+        ph.name(),
+        sum / n as f64
+    );
     (sum / n as f64, max, max_w)
 }
 
@@ -154,4 +159,42 @@ fn camera_photo_finds_the_printed_serpentine() {
         "mean {mean} max {max} half-width {w}"
     );
     assert!(ph.skeleton().free_ends.is_empty() && ph.skeleton().junctions.is_empty());
+}
+
+#[test]
+fn tortuous_segment_matches_its_geometry_and_fits_the_electromagnet_sphere() {
+    let ph = load("tortuous.png");
+    let tube = shipped::tortuous_tube();
+    assert_eq!(ph.size_px(), (400, 300));
+    let (mean, max, w) = offsets(&ph, &tube);
+    assert!(
+        mean <= 0.02 && max <= 0.1 && w <= 0.03,
+        "mean {mean} max {max} half-width {w}"
+    );
+    let true_len = tube.length_inside_mm(19.95, 15.0);
+    let len = ph.centerline().length() * 1e3;
+    assert!(
+        (len - true_len).abs() / true_len < 0.005,
+        "{len} vs {true_len}"
+    );
+    assert!(ph.skeleton().free_ends.is_empty() && ph.skeleton().junctions.is_empty());
+    // The longest stretch of the extracted centerline within the default electromagnet's
+    // sphere less the planner's 1 mm margin holds the 25 mm free part with room to move.
+    let rig = magplan::rig::Rig::default();
+    let (centre, r) = (
+        rig.electromagnet.center(),
+        rig.electromagnet.radius() - 1e-3,
+    );
+    let inside = |p: &Point2<f64>| (nalgebra::Point3::new(p.x, p.y, 0.0) - centre).norm() <= r;
+    let c = ph.centerline();
+    let (mut run, mut best) = (0.0f64, 0.0f64);
+    for i in 1..c.len() {
+        if inside(&c.points()[i]) && inside(&c.points()[i - 1]) {
+            run += c.s()[i] - c.s()[i - 1];
+            best = best.max(run);
+        } else {
+            run = 0.0;
+        }
+    }
+    assert!(best > 45e-3, "{best} m inside the sphere");
 }

@@ -546,6 +546,47 @@ pub mod shipped {
         }
     }
 
+    /// The short tortuous segment: straight in from the left border, three 6 mm bends
+    /// (−120°, +240°, −120°), straight out through the right border; a 5 mm lumen. About
+    /// 50 mm of it lies within 14 mm of the image centre, so the default robot's whole
+    /// 25 mm free part fits inside the default electromagnet's 15 mm sphere (less its
+    /// 1 mm margin) over some 25 mm of insertion.
+    pub fn tortuous_tube() -> Tube {
+        let r = 6.0;
+        Tube::from_pieces(
+            [-23.0, 9.0],
+            0.0,
+            &[
+                Piece::Straight(13.0),
+                Piece::Arc {
+                    radius_mm: r,
+                    turn_deg: -120.0,
+                },
+                Piece::Arc {
+                    radius_mm: r,
+                    turn_deg: 240.0,
+                },
+                Piece::Arc {
+                    radius_mm: r,
+                    turn_deg: -120.0,
+                },
+                Piece::Straight(13.0),
+            ],
+            2.5,
+        )
+    }
+
+    /// The tortuous segment in a 40 mm × 30 mm, 0.1 mm/px image (`tortuous.png`).
+    pub fn tortuous() -> SyntheticPhantom {
+        SyntheticPhantom {
+            width_px: 400,
+            height_px: 300,
+            mm_per_px: 0.1,
+            tubes: vec![tortuous_tube()],
+            lumen_bright: true,
+        }
+    }
+
     /// The print photographed for `photo.jpg`: the serpentine at 0.125 mm/px (960 px).
     pub fn photo_print() -> SyntheticPhantom {
         SyntheticPhantom {

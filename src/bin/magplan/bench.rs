@@ -19,7 +19,9 @@ pub struct Args {
     /// Directory of phantom images (PNG or JPEG, each with an optional sidecar .json);
     /// default: the shipped phantoms/.
     dir: Option<PathBuf>,
-    /// Strategies to compare, comma-separated, in table order.
+    /// Strategies to compare, comma-separated, in table order. em steers, and hybrid
+    /// differs from pm2, only on phantoms whose path keeps the whole free part inside the
+    /// electromagnet's sphere (shipped: phantoms/tortuous.png; see `magplan plan --help`).
     #[arg(long, value_name = "LIST", default_value = "em,pm1,pm2,hybrid", value_parser = parse_strategies)]
     strategies: Strategies,
     /// Output directory (default: out/bench/).

@@ -31,7 +31,12 @@ pub struct Args {
     /// `--robot` and `--rig`.
     #[command(flatten)]
     inputs: RobotRigArgs,
-    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
+    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em. The
+    /// electromagnet may only be on while the whole free part (the 25 mm tip by default)
+    /// lies inside its uniform sphere (15 mm radius by default, rig.json `electromagnet`):
+    /// on a phantom whose path never stays that long inside it (the default serpentine),
+    /// hybrid plans with the two magnets alone and em cannot steer; phantoms/tortuous.png
+    /// is small enough to show what the electromagnet adds.
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
     /// `--max-steps` and `--beam`.
@@ -254,6 +259,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
             snaps.len()
         );
     }
+    if let Some(note) = em_off_note(&planned, &robot, &rig, &settings) {
+        eprintln!("{note}");
+    }
     let sm = &file.summary;
     println!(
         "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
@@ -266,6 +274,44 @@ pub fn run(args: Args) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+/// Why a plan that may use the electromagnet kept it off at every step, as one line; `None`
+/// when the strategy has no electromagnet or some step switches it on.
+fn em_off_note(
+    planned: &magplan::plan::Plan,
+    robot: &magplan::rod::Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+) -> Option<String> {
+    let steps = &planned.steps;
+    if !settings.strategy.uses_em() || steps.iter().any(|s| s.condition.em.norm() > 0.0) {
+        return None;
+    }
+    let em = &rig.electromagnet;
+    let allowed = steps.iter().filter(|s| s.em_allowed).count();
+    let why = if em.max_field_mt <= 0.0 {
+        "the rig's electromagnet has max_field_mT 0".to_string()
+    } else if allowed == 0 {
+        let free_mm = magplan::plan::insertion::distal_magnetised_length(robot) * 1e3;
+        let c = em.center();
+        format!(
+            "the {free_mm:.0} mm free part never lies wholly inside its uniform sphere ({:.0} mm \
+             radius about ({:.0}, {:.0}) mm, less a {:.0} mm margin), and it may only be on while \
+             it does; phantoms/tortuous.png is small enough to fit",
+            em.radius() * 1e3,
+            c.x * 1e3,
+            c.y * 1e3,
+            settings.em_margin * 1e3
+        )
+    } else {
+        format!(
+            "at the {allowed} of {} steps whose free part lies inside its uniform sphere the \
+             permanent magnets alone held the robot clearer",
+            steps.len()
+        )
+    };
+    Some(format!("note: the electromagnet stayed off: {why}"))
 }
 
 /// The in-plane field (mT) of a plan step at a point (mm), for the pictures' arrows.
