@@ -197,6 +197,12 @@ pub struct RefineSettings {
     pub work_spacing_px: f64,
     /// How far along the normal the ridge is searched, pixels.
     pub search_px: f64,
+    /// After the smoothing, points farther than this from the ridge (along their normal,
+    /// pixels) are moved to this distance from it; nearer ones stay where the smoothing put
+    /// them. The ridge search's own scatter on a smooth ridge is below it (at most 0.025 px
+    /// on the shipped clean phantoms), so only corners the smoothing cut off the ridge
+    /// move: in wide bulges, up to 1.3 px.
+    pub ridge_tolerance_px: f64,
 }
 
 impl Default for RefineSettings {
@@ -205,6 +211,7 @@ impl Default for RefineSettings {
             iterations: 2,
             work_spacing_px: 1.5,
             search_px: 3.0,
+            ridge_tolerance_px: 0.05,
         }
     }
 }
@@ -344,7 +351,8 @@ fn onto_ridge(p: &[[f64; 2]], ridge: &Ridge, settings: &RefineSettings) -> Vec<[
 /// point's normal, to where the distance to the walls is largest; then smooths and
 /// resamples. Repeated `settings.iterations` times, then once more without smoothing: where
 /// the ridge turns sharply (a wide bulge, where it bends round the widening), smoothing
-/// cuts the corner off the ridge, and the last search puts the points back on it.
+/// cuts the corner off the ridge, and the last search puts the points back within
+/// `settings.ridge_tolerance_px` of it.
 pub(crate) fn refine(
     coarse: &[[f64; 2]],
     ridge: &Ridge,
@@ -369,7 +377,19 @@ pub(crate) fn refine(
         p = resample(&p, 0.0, len, settings.work_spacing_px);
     }
     if settings.iterations > 0 {
-        p = onto_ridge(&p, ridge, settings);
+        let tol = settings.ridge_tolerance_px;
+        p = p
+            .iter()
+            .zip(onto_ridge(&p, ridge, settings))
+            .map(|(a, b)| {
+                let off = (b[0] - a[0]).hypot(b[1] - a[1]);
+                if off <= tol {
+                    return *a;
+                }
+                let f = 1.0 - tol / off;
+                [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+            })
+            .collect();
     }
     p
 }
