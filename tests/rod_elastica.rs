@@ -2,6 +2,7 @@
 //! shooting (tests/rod_support), its convergence order, the tip-magnet formula and the
 //! antiparallel buckling load.
 
+mod common;
 mod rod_support;
 
 use std::f64::consts::PI;
@@ -185,4 +186,56 @@ fn energy_never_increases_along_accepted_steps() {
     }
     let (first, last) = (eq.energy_history_j[0], *eq.energy_history_j.last().unwrap());
     assert!(last < first);
+}
+
+#[test]
+fn shape_reports_the_elastica_tip_angle_to_a_hundredth_of_a_degree_at_its_default() {
+    // `magplan shape` as a user runs it (its default discretisation), on a uniform 25 mm
+    // rod in a uniform 10 mT field at φ to the base tangent; the tip angle it reports,
+    // measured on its centerline, against the shooting reference.
+    let dir = common::Dir::new();
+    let mut worst = (0.0f64, 0.0, 0.0);
+    for &q in &[0.3, 2.0, 8.0, 25.0, 60.0] {
+        let robot = dir.file(
+            "robot.json",
+            &serde_json::to_string(&uniform_rod(q, B)).unwrap(),
+        );
+        for &phi_deg in &[30.0f64, 90.0, 135.0, 175.0] {
+            let phi = phi_deg.to_radians();
+            let sources = dir.file(
+                "sources.json",
+                &format!(
+                    r#"{{"magnets": [], "em_field_mT": [{}, {}, 0.0]}}"#,
+                    B * 1e3 * phi.cos(),
+                    B * 1e3 * phi.sin()
+                ),
+            );
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_magplan"))
+                .args(["shape", "--base", "10,-20,0", "--free-length", "25"])
+                .arg("--sources")
+                .arg(&sources)
+                .arg("--robot")
+                .arg(&robot)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert_eq!(v["converged"], true);
+            assert_eq!(v["stable"], true);
+            let got = v["tip_angle_deg"].as_f64().unwrap();
+            let err = (got - elastica_tip_angle(q, phi).to_degrees()).abs();
+            if err > worst.0 {
+                worst = (err, q, phi_deg);
+            }
+        }
+    }
+    eprintln!(
+        "worst tip-angle error {:.4} deg at q = {}, phi = {} deg",
+        worst.0, worst.1, worst.2
+    );
+    assert!(worst.0 <= 0.01, "off by {worst:?}");
 }

@@ -68,6 +68,20 @@ impl Default for Discretisation {
     }
 }
 
+impl Discretisation {
+    /// The finer cut for reporting a single shape (`magplan shape`): 0.2 mm elements. The
+    /// tip angle of a 25 mm uniform-field elastica measured on the centerline, as `shape`
+    /// reports it, is then within 0.01° of the continuum for q ≤ 60 and φ ≤ 175° (about
+    /// 0.006° at worst; at the default 0.5 mm it is up to 0.04°, tests/rod_elastica.rs);
+    /// the cost, 2.5 times the elements, is paid once per shape, not in the planner.
+    pub fn single_shape() -> Self {
+        Self {
+            max_element_length_m: 0.2e-3,
+            ..Self::default()
+        }
+    }
+}
+
 /// A field, the base clamp and a load scale: what the rod is loaded by.
 #[derive(Debug, Clone, Copy)]
 pub struct Loading<'a> {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use magplan::field::{FieldModel, Sources, SourcesSpec, SourcesSpecError};
 use magplan::rod::seed::{SeedModel, seed_shape};
-use magplan::rod::{BasePose, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{BasePose, Discretisation, RodProblem, SolverSettings, Start, solve};
 use magplan::shape::describe;
 use magplan::units::{m_to_mm, mm_to_m};
 use nalgebra::{Point2, Point3};
@@ -71,7 +71,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 field: &sources,
                 contact: None,
             };
-            let eq = solve(&problem, &SolverSettings::default(), Start::Straight);
+            let settings = SolverSettings {
+                discretisation: Discretisation::single_shape(),
+                ..SolverSettings::default()
+            };
+            let eq = solve(&problem, &settings, Start::Straight);
             if !eq.converged {
                 eprintln!(
                     "warning: the rod solver did not converge (residual {:e} rad after {} \
