@@ -7,12 +7,11 @@ mod measure_support;
 
 use image::GrayImage;
 use magplan::measure::{
-    Base, FnVessel, Homography, MeasureError, MeasureInput, MeasureSettings, Measurement,
-    PixelFrame, measure,
+    Base, FnVessel, MeasureError, MeasureInput, MeasureSettings, Measurement, PixelFrame, measure,
 };
 use magplan::shape::ShapeClass;
 use measure_support::*;
-use nalgebra::{Matrix3, Point2};
+use nalgebra::Point2;
 
 const W: u32 = 400;
 const H: u32 = 240;
@@ -270,48 +269,7 @@ fn registered_by_four_corners() {
     let look = Look::default();
     let scene = c.scene.render(&look, true);
     let phantom = c.scene.render(&look, false);
-    // Phantom pixel → camera pixel: a slight rotation, scale, shift and tilt.
-    let (a, k) = (0.05f64, 1.08);
-    let m = Matrix3::new(
-        k * a.cos(),
-        -k * a.sin(),
-        25.0,
-        k * a.sin(),
-        k * a.cos(),
-        8.0,
-        4e-5,
-        -3e-5,
-        1.0,
-    );
-    let inv = m.try_inverse().unwrap();
-    let map = |m: &Matrix3<f64>, p: [f64; 2]| {
-        let v = m * nalgebra::Vector3::new(p[0], p[1], 1.0);
-        [v.x / v.z, v.y / v.z]
-    };
-    let bilinear = |img: &GrayImage, u: f64, v: f64| {
-        let (c0, r0) = (
-            u.floor().clamp(0.0, W as f64 - 2.0),
-            v.floor().clamp(0.0, H as f64 - 2.0),
-        );
-        let (fu, fv) = ((u - c0).clamp(0.0, 1.0), (v - r0).clamp(0.0, 1.0));
-        let g = |dc: f64, dr: f64| f64::from(img.get_pixel((c0 + dc) as u32, (r0 + dr) as u32)[0]);
-        (g(0.0, 0.0) * (1.0 - fu) + g(1.0, 0.0) * fu) * (1.0 - fv)
-            + (g(0.0, 1.0) * (1.0 - fu) + g(1.0, 1.0) * fu) * fv
-    };
-    let camera = GrayImage::from_fn(500, 320, |cc, rr| {
-        let [u, v] = map(&inv, [f64::from(cc), f64::from(rr)]);
-        image::Luma([bilinear(&scene, u, v).round() as u8])
-    });
-    let corners = [
-        [0.0, 0.0],
-        [W as f64 - 1.0, 0.0],
-        [W as f64 - 1.0, H as f64 - 1.0],
-        [0.0, H as f64 - 1.0],
-    ];
-    let marked = corners.map(|p| map(&m, p));
-    let h = Homography::from_points(&corners, &marked).unwrap();
-    let (registered, outside) = h.warp(&camera, W, H);
-    assert_eq!(outside, 0);
+    let registered = through_tilted_camera(&scene);
     let r = run(&c, &registered, Some(&phantom), true);
     check(
         &c,

@@ -66,16 +66,69 @@ fn farthest(dist: &[u32]) -> usize {
         .expect("the start pixel is reachable")
 }
 
+/// What tells the introducer's end of the traced body from its tip (pixel coordinates).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Introducer {
+    /// The lumen's entry, where the introducer pushes the robot in.
+    pub entry: Option<[f64; 2]>,
+    /// The clamp the free part leaves, and the unit direction it leaves in (pixel axes,
+    /// rows down), if known.
+    pub base: Option<([f64; 2], Option<[f64; 2]>)>,
+}
+
+/// An end of the pixel path closer than this to the picture's edge runs off it, pixels.
+const AT_BORDER_PX: f64 = 1.5;
+
+/// A base farther than this from the pixel path says nothing about its direction, pixels.
+const BASE_NEAR_PX: f64 = 30.0;
+
+/// Path points on each side of the base's projection over which its direction is taken.
+const TANGENT_HALF_SPAN: usize = 6;
+
+/// Whether the last point of `path` is the introducer's end (the first being the tip).
+///
+/// In order: the one end that runs off the picture's edge (the robot enters the lumen
+/// there); the end the free part leaves the base away from (the path's direction at the
+/// base against the base heading); the end nearer the lumen's entry; the end nearer the
+/// picture's edge. Never the end nearest the base: once the body behind the base is
+/// longer than the free part, that end is the tip.
+fn last_is_introducer(path: &[[f64; 2]], w: usize, h: usize, clues: &Introducer) -> bool {
+    let (first, last) = (path[0], path[path.len() - 1]);
+    let (bf, bl) = (border(first, w, h), border(last, w, h));
+    if (bl <= AT_BORDER_PX) != (bf <= AT_BORDER_PX) {
+        return bl <= AT_BORDER_PX;
+    }
+    if let Some((point, Some(dir))) = clues.base {
+        let i = (0..path.len())
+            .min_by(|&i, &j| d2(path[i], point).total_cmp(&d2(path[j], point)))
+            .expect("the path is not empty");
+        let (lo, hi) = (
+            i.saturating_sub(TANGENT_HALF_SPAN),
+            (i + TANGENT_HALF_SPAN).min(path.len() - 1),
+        );
+        let t = [path[hi][0] - path[lo][0], path[hi][1] - path[lo][1]];
+        let along = (t[0] * dir[0] + t[1] * dir[1]) / t[0].hypot(t[1]).max(1e-12);
+        if d2(path[i], point) <= BASE_NEAR_PX * BASE_NEAR_PX && along.abs() > 0.5 {
+            // The path runs first → last; the free part leaves the base along `dir`, so
+            // the path along `dir` runs toward the tip: the last point is the tip.
+            return along < 0.0;
+        }
+    }
+    match clues.entry {
+        Some(q) => d2(last, q) <= d2(first, q),
+        None => bl <= bf,
+    }
+}
+
 /// Segments the robot and traces it. `lumen` (pixel index → inside?) limits the search
-/// and is asked only about pixels dark enough to matter;
-/// `introducer_hint` (pixels) picks which end is the introducer's, else the end nearer
-/// the image border.
+/// and is asked only about pixels dark enough to matter; `introducer` tells which end of
+/// the body is the introducer's (see [`last_is_introducer`]).
 pub(crate) fn trace(
     contrast: &FloatImage,
     lumen: Option<&dyn Fn(usize) -> bool>,
     min_contrast: f64,
     threshold_fraction: f64,
-    introducer_hint: Option<[f64; 2]>,
+    introducer: &Introducer,
 ) -> Result<BodyPixels, MeasureError> {
     let (w, h) = (contrast.width() as usize, contrast.height() as usize);
     let raw = contrast.as_raw();
@@ -136,14 +189,8 @@ pub(crate) fn trace(
         .iter()
         .map(|i| [(i % w) as f64, (i / w) as f64])
         .collect();
-    // `path` runs b → a; decide which end is the introducer's.
-    let end_a = path[path.len() - 1];
-    let end_b = path[0];
-    let a_is_introducer = match introducer_hint {
-        Some(q) => d2(end_a, q) <= d2(end_b, q),
-        None => border(end_a, w, h) <= border(end_b, w, h),
-    };
-    if a_is_introducer {
+    // `path` runs b → a; the introducer's end goes first.
+    if last_is_introducer(&path, w, h, introducer) {
         path.reverse();
     }
     Ok(BodyPixels {
@@ -174,7 +221,7 @@ mod tests {
                 || ((36..40).contains(&c) && (10..35).contains(&r));
             Luma([if on { 0.8 } else { 0.0 }])
         });
-        let body = trace(&k, None, 0.1, 0.4, None).unwrap();
+        let body = trace(&k, None, 0.1, 0.4, &Introducer::default()).unwrap();
         let (first, last) = (body.path[0], *body.path.last().unwrap());
         assert_eq!(first[0], 0.0);
         assert!(
@@ -188,7 +235,7 @@ mod tests {
     fn a_frame_without_a_dark_body_is_no_robot() {
         let k = FloatImage::from_fn(30, 30, |_, _| Luma([0.01]));
         assert!(matches!(
-            trace(&k, None, 0.1, 0.4, None),
+            trace(&k, None, 0.1, 0.4, &Introducer::default()),
             Err(MeasureError::NoRobot { .. })
         ));
     }

@@ -47,7 +47,7 @@ mod vessel;
 
 pub use comparison::{Comparison, choose_sample};
 pub use contrast::Background;
-pub use deviation::{Deviation, project};
+pub use deviation::{Deviation, project, project_along};
 pub use picture::picture;
 pub use pixels::PixelFrame;
 pub use polynomial::ArcPolynomial;
@@ -329,8 +329,10 @@ pub fn measure(
     describe_free(trace(input, settings)?, input.base, input.vessel, settings)
 }
 
-/// Finds the robot in the frame and its sub-pixel centerline (`input.base`, or else the
-/// vessel's entry, tells which end is the introducer's).
+/// Finds the robot in the frame and its sub-pixel centerline, introducer end first: the end
+/// that runs off the picture's edge, else the end the free part leaves `input.base` away
+/// from (along its heading), else the end nearer the vessel's entry, else the end nearer
+/// the edge (never merely the end nearest the base).
 pub fn trace(
     input: &MeasureInput<'_>,
     settings: &MeasureSettings,
@@ -355,17 +357,20 @@ pub fn trace(
     let lumen = input
         .vessel
         .map(|v| move |i: usize| v.in_lumen(&px.to_m((i % w) as f64, (i / w) as f64)));
-    let hint = input
-        .base
-        .map(|b| b.point)
-        .or_else(|| input.vessel.and_then(|v| v.entry()))
-        .map(|p| px.to_px(&p));
+    let introducer = body::Introducer {
+        entry: input.vessel.and_then(|v| v.entry()).map(|p| px.to_px(&p)),
+        base: input.base.map(|b| {
+            // Pixel rows run down: the heading's direction has its y negated.
+            let dir = b.heading_rad.map(|h| [h.cos(), -h.sin()]);
+            (px.to_px(&b.point), dir)
+        }),
+    };
     let body = body::trace(
         &k,
         lumen.as_ref().map(|f| f as &dyn Fn(usize) -> bool),
         settings.min_contrast,
         settings.threshold_fraction,
-        hint,
+        &introducer,
     )?;
     let ridge = ridge::refine(
         &k,
@@ -406,7 +411,10 @@ pub fn describe_free(
     let centerline = &robot.centerline;
     let (base_s, base_offset) = match base {
         Some(b) => {
-            let (s, d, _) = project(centerline, &b.point);
+            let (s, d, _) = match b.heading_rad {
+                Some(h) => project_along(centerline, &b.point, h),
+                None => project(centerline, &b.point),
+            };
             (s, d)
         }
         None => (0.0, 0.0),

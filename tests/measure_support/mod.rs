@@ -258,6 +258,14 @@ pub struct SerpentineCase {
 }
 
 pub fn serpentine_case() -> SerpentineCase {
+    serpentine_case_at(None, 1.2)
+}
+
+/// The robot in the shipped serpentine with its base at arc length `s_base` along the
+/// lumen (default: 5 mm before the first bend) and a free part bending `overshoot` times
+/// as much as the lumen there; the body behind the base lies on the lumen's centerline
+/// back to the image's edge.
+pub fn serpentine_case_at(s_base: Option<f64>, overshoot: f64) -> SerpentineCase {
     let tube = shipped::serpentine_tube(3.0);
     let lumen: Vec<Point2<f64>> = tube
         .centerline_mm
@@ -273,15 +281,16 @@ pub fn serpentine_case() -> SerpentineCase {
         let a = heading_at(s + 0.5 * MM) - heading_at(s - 0.5 * MM);
         a.sin().atan2(a.cos()) / (1.0 * MM)
     };
-    let s_bend = (0..)
-        .map(|i| 2.0 * MM + i as f64 * 0.1 * MM)
-        .find(|&s| kappa_lumen(s).abs() > 10.0)
-        .unwrap();
-    // Base 5 mm before the first bend; the free part bends 20 % more than the lumen.
-    let s_base = s_bend - 5.0 * MM;
+    let s_bend = || {
+        (0..)
+            .map(|i| 2.0 * MM + i as f64 * 0.1 * MM)
+            .find(|&s| kappa_lumen(s).abs() > 10.0)
+            .unwrap()
+    };
+    let s_base = s_base.unwrap_or_else(|| s_bend() - 5.0 * MM);
     let base = point_at(&lumen, s_base);
     let heading = heading_at(s_base);
-    let free = integrate(base, heading, FREE, |s| 1.2 * kappa_lumen(s_base + s));
+    let free = integrate(base, heading, FREE, |s| overshoot * kappa_lumen(s_base + s));
     // The robot lies on the lumen's centerline up to the base (clamped by the introducer).
     let mut s_acc = 0.0;
     let mut robot = vec![lumen[0]];
@@ -318,4 +327,64 @@ pub fn serpentine_case() -> SerpentineCase {
         free,
         tube,
     }
+}
+
+/// What a camera `width` × `height` sees of `img` through the projective map `m` (image
+/// pixel → camera pixel, continuous coordinates), bilinear, edges clamped.
+pub fn photograph(
+    img: &GrayImage,
+    m: &nalgebra::Matrix3<f64>,
+    width: u32,
+    height: u32,
+) -> GrayImage {
+    let inv = m.try_inverse().unwrap();
+    let (w, h) = (f64::from(img.width()), f64::from(img.height()));
+    let bilinear = |u: f64, v: f64| {
+        let (c0, r0) = (u.floor().clamp(0.0, w - 2.0), v.floor().clamp(0.0, h - 2.0));
+        let (fu, fv) = ((u - c0).clamp(0.0, 1.0), (v - r0).clamp(0.0, 1.0));
+        let g = |dc: f64, dr: f64| f64::from(img.get_pixel((c0 + dc) as u32, (r0 + dr) as u32)[0]);
+        (g(0.0, 0.0) * (1.0 - fu) + g(1.0, 0.0) * fu) * (1.0 - fv)
+            + (g(0.0, 1.0) * (1.0 - fu) + g(1.0, 1.0) * fu) * fv
+    };
+    GrayImage::from_fn(width, height, |cc, rr| {
+        let v = inv * nalgebra::Vector3::new(f64::from(cc), f64::from(rr), 1.0);
+        Luma([bilinear(v.x / v.z, v.y / v.z).round() as u8])
+    })
+}
+
+/// A slight rotation, scale, shift and tilt: phantom-image pixel → camera pixel.
+pub fn camera_tilt() -> nalgebra::Matrix3<f64> {
+    let (a, k) = (0.05f64, 1.08);
+    nalgebra::Matrix3::new(
+        k * a.cos(),
+        -k * a.sin(),
+        25.0,
+        k * a.sin(),
+        k * a.cos(),
+        8.0,
+        4e-5,
+        -3e-5,
+        1.0,
+    )
+}
+
+/// `frame` photographed through [`camera_tilt`] by a 500 × 320 camera and registered back
+/// onto its own grid by its four corners (every pixel lands inside the photograph).
+pub fn through_tilted_camera(frame: &GrayImage) -> GrayImage {
+    let m = camera_tilt();
+    let camera = photograph(frame, &m, 500, 320);
+    let (w, h) = (
+        f64::from(frame.width()) - 1.0,
+        f64::from(frame.height()) - 1.0,
+    );
+    let corners = [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]];
+    let marked = corners.map(|p| {
+        let v = m * nalgebra::Vector3::new(p[0], p[1], 1.0);
+        [v.x / v.z, v.y / v.z]
+    });
+    let (registered, outside) = magplan::measure::Homography::from_points(&corners, &marked)
+        .unwrap()
+        .warp(&camera, frame.width(), frame.height());
+    assert_eq!(outside, 0, "the tilted camera sees the whole frame");
+    registered
 }

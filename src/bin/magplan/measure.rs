@@ -276,10 +276,22 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let given_base = args
         .base
         .map(|(point, heading_rad)| Base { point, heading_rad });
+    // Which end is the introducer's: the given base, else the base of the sample at the
+    // given insertion (else the step's first; the body behind a base runs through it too).
     let hint = given_base.or_else(|| {
-        samples.map(|s| Base {
-            point: s[0].base,
-            heading_rad: Some(s[0].base_heading_rad),
+        let s = samples?;
+        let at = args.insertion.map_or(&s[0], |d| {
+            s.iter()
+                .min_by(|a, b| {
+                    (a.insertion - d * 1e-3)
+                        .abs()
+                        .total_cmp(&(b.insertion - d * 1e-3).abs())
+                })
+                .expect("a step has samples")
+        });
+        Some(Base {
+            point: at.base,
+            heading_rad: Some(at.base_heading_rad),
         })
     });
     let input = MeasureInput {
