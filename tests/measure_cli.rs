@@ -232,3 +232,110 @@ fn bad_input_exits_2_naming_it() {
     assert!(stderr(&o).contains("small.json"), "{}", stderr(&o));
     assert!(!dir.path().join("m.json").exists());
 }
+
+/// frames.csv listing frame.png and a second exposure (another noise draw) in frames/,
+/// both the robot at 25 mm of step 3; `extra` lines are appended.
+fn write_run(dir: &Path, extra: &str) {
+    let (scene, ..) = scene();
+    std::fs::create_dir_all(dir.join("frames")).unwrap();
+    let look = Look {
+        seed: 11,
+        ..Look::default()
+    };
+    scene
+        .render(&look, true)
+        .save(dir.join("frames/b.png"))
+        .unwrap();
+    std::fs::write(
+        dir.join("frames.csv"),
+        format!("frame,step,insertion_mm\nframe.png,3,25\nframes/b.png,3,25\n{extra}"),
+    )
+    .unwrap();
+}
+
+const RUN: [&str; 6] = ["--run", "frames.csv", "--plan", "plan.json", "--out", "out"];
+
+#[test]
+fn a_whole_run_is_measured_into_run_csv_and_run_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let (free, truth_tda) = write_inputs(dir.path());
+    write_run(dir.path(), "");
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    std::fs::write(dir.path().join("out/notes.txt"), "mine").unwrap();
+    let o = magplan(&RUN, dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.path().join("out/run.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    let col = |row: &[&str], name: &str| -> f64 {
+        let i = header.iter().position(|h| *h == name).unwrap();
+        row[i]
+            .parse()
+            .unwrap_or_else(|_| panic!("{name}: {:?}", row[i]))
+    };
+    let (scene, ..) = scene();
+    let truth_wall = free
+        .iter()
+        .map(|p| scene.tube.wall_distance(p))
+        .fold(f64::INFINITY, f64::min)
+        / MM;
+    for (row, name) in rows.iter().zip(["frame.png", "frames/b.png"]) {
+        assert_eq!(row[0], name);
+        assert_eq!(col(row, "step"), 3.0);
+        assert!((col(row, "tda_deg") - truth_tda).abs() < 1.0, "{row:?}");
+        assert_eq!(col(row, "shape_class"), 6.0);
+        assert_eq!(col(row, "planned_shape_class"), 6.0);
+        assert!(col(row, "shape_class_margin") > 0.0);
+        let wall = col(row, "free_min_wall_distance_mm");
+        assert!((wall - truth_wall).abs() < 0.05, "{wall} vs {truth_wall}");
+        assert!(col(row, "robot_min_wall_distance_mm") <= wall + 1e-12);
+        assert_eq!(col(row, "planned_min_wall_distance_mm"), 1.0);
+        assert!(col(row, "deviation_max_mm") < 0.1, "{row:?}");
+    }
+    let png = image::open(dir.path().join("out/run.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (900, 520));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("out/notes.txt")).unwrap(),
+        "mine"
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("2 frames") && out.contains("class as planned in 2"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_bad_run_exits_2_naming_the_frame_and_leaves_the_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    write_inputs(dir.path());
+    write_run(dir.path(), "");
+    assert!(magplan(&RUN, dir.path()).status.success());
+    let before = std::fs::read(dir.path().join("out/run.csv")).unwrap();
+    image::GrayImage::new(100, 80)
+        .save(dir.path().join("small.png"))
+        .unwrap();
+    let cases = [
+        ("gone.png,3,25\n", "gone.png"),
+        ("frame.png,9,25\n", "no step 9"),
+        ("small.png,3,25\n", "100x80"),
+        ("frame.png,3,x\n", "insertion_mm"),
+    ];
+    for (extra, needle) in cases {
+        write_run(dir.path(), extra);
+        let o = magplan(&RUN, dir.path());
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra}: {e}");
+        assert!(e.contains(needle) && e.contains("line 4"), "{extra}: {e}");
+        assert_eq!(
+            std::fs::read(dir.path().join("out/run.csv")).unwrap(),
+            before,
+            "{extra}"
+        );
+    }
+    let o = magplan(&["--run", "frames.csv", "--plan", "plan.json"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+}

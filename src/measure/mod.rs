@@ -34,6 +34,7 @@
 pub mod contrast;
 
 mod body;
+mod class_margin;
 mod comparison;
 mod deviation;
 mod picture;
@@ -43,17 +44,25 @@ mod predicted;
 mod registration;
 mod report;
 mod ridge;
+mod run;
 mod vessel;
 
+pub use class_margin::{ClassMargin, class_margin};
 pub use comparison::{Comparison, choose_sample};
 pub use contrast::Background;
 pub use deviation::{Deviation, project, project_along};
 pub use picture::picture;
 pub use pixels::PixelFrame;
 pub use polynomial::ArcPolynomial;
-pub use predicted::{PlanPhantom, PlanReadError, PredictedSample, read_plan_step};
+pub use predicted::{
+    PlanPhantom, PlanReadError, PredictedPlan, PredictedSample, read_plan, read_plan_step,
+};
 pub use registration::Homography;
 pub use report::{MEASURE_FORMAT, MeasureReport, PolynomialReport, PredictedReport, ReportSources};
+pub use run::{
+    FRAMES_HEADER, RUN_CSV_HEADER, RunFrame, RunFramesError, RunRow, read_run_frames, run_csv,
+    run_picture,
+};
 pub use vessel::{FnVessel, Vessel};
 
 use image::GrayImage;
@@ -217,6 +226,8 @@ pub struct FreePart {
     pub fitted: Vec<Point2<f64>>,
     /// TDA, tip angle and class of the fit.
     pub descriptors: ShapeDescriptors,
+    /// How close the fit's class is to the next class.
+    pub class_margin: ClassMargin,
     /// TDA of the measured points themselves (no fit), rad.
     pub raw_tda_rad: f64,
 }
@@ -436,6 +447,7 @@ pub fn describe_free(
         }
     };
     let descriptors = describe(&fitted, heading)?;
+    let class_margin = class_margin(&fitted, heading, descriptors.class)?;
     let raw_tda_rad = tda_rad(&free_line, heading)?;
     let wall = vessel.map(|v| {
         let (min_distance, at, at_s) = min_wall(v, centerline, settings.wall_step);
@@ -458,6 +470,7 @@ pub fn describe_free(
             polynomial,
             fitted,
             descriptors,
+            class_margin,
             raw_tda_rad,
         },
         wall,

@@ -113,11 +113,53 @@ pub struct PredictedSample {
     pub min_wall_distance: Option<f64>,
 }
 
+/// A plan's predicted shapes, every step's (read by [`read_plan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictedPlan {
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// The plan's phantom.
+    pub phantom: Option<PlanPhantom>,
+    /// (step index, its samples with a centerline), in the file's order.
+    pub steps: Vec<(usize, Vec<PredictedSample>)>,
+}
+
+impl PredictedPlan {
+    /// The samples of step `step`: an error naming the plan if it has no such step, or
+    /// no sample with a centerline in it.
+    pub fn step(&self, step: usize) -> Result<&[PredictedSample], PlanReadError> {
+        let Some((_, samples)) = self.steps.iter().find(|(k, _)| *k == step) else {
+            let first = self.steps.iter().map(|s| s.0).min().unwrap_or(0);
+            let last = self.steps.iter().map(|s| s.0).max().unwrap_or(0);
+            return Err(PlanReadError::NoStep {
+                path: self.path.clone(),
+                step,
+                first,
+                last,
+            });
+        };
+        if samples.is_empty() {
+            return Err(PlanReadError::NoSamples {
+                path: self.path.clone(),
+                step,
+            });
+        }
+        Ok(samples)
+    }
+}
+
 /// The samples of step `step` of a plan, and the plan's phantom.
 pub fn read_plan_step(
     path: &Path,
     step: usize,
 ) -> Result<(Option<PlanPhantom>, Vec<PredictedSample>), PlanReadError> {
+    let plan = read_plan(path)?;
+    let samples = plan.step(step)?.to_vec();
+    Ok((plan.phantom, samples))
+}
+
+/// Every step's predicted samples of a plan (`magplan.plan/1`).
+pub fn read_plan(path: &Path) -> Result<PredictedPlan, PlanReadError> {
     let text = std::fs::read_to_string(path).map_err(|source| PlanReadError::Read {
         path: path.to_path_buf(),
         source,
@@ -133,16 +175,24 @@ pub fn read_plan_step(
             plan.format
         )));
     }
-    let Some(st) = plan.steps.iter().find(|s| s.index == step) else {
-        let first = plan.steps.iter().map(|s| s.index).min().unwrap_or(0);
-        let last = plan.steps.iter().map(|s| s.index).max().unwrap_or(0);
-        return Err(PlanReadError::NoStep {
-            path: path.to_path_buf(),
-            step,
-            first,
-            last,
-        });
-    };
+    let steps = plan
+        .steps
+        .iter()
+        .map(|st| Ok((st.index, step_samples(st, &format)?)))
+        .collect::<Result<_, PlanReadError>>()?;
+    Ok(PredictedPlan {
+        path: path.to_path_buf(),
+        phantom: plan.phantom,
+        steps,
+    })
+}
+
+/// A step's samples with a centerline (at least two points), SI.
+fn step_samples(
+    st: &PlanStep,
+    format: &dyn Fn(String) -> PlanReadError,
+) -> Result<Vec<PredictedSample>, PlanReadError> {
+    let step = st.index;
     let mm = |p: &[f64; 2]| Point2::new(p[0] * 1e-3, p[1] * 1e-3);
     let mut samples = Vec::new();
     for (i, s) in st.samples.iter().enumerate() {
@@ -170,11 +220,5 @@ pub fn read_plan_step(
             min_wall_distance: s.min_wall_distance_mm.map(|v| v * 1e-3),
         });
     }
-    if samples.is_empty() {
-        return Err(PlanReadError::NoSamples {
-            path: path.to_path_buf(),
-            step,
-        });
-    }
-    Ok((plan.phantom, samples))
+    Ok(samples)
 }

@@ -111,6 +111,13 @@ pub struct MeasureReport {
     pub shape_class: u8,
     /// Its pattern, e.g. `"L C"`.
     pub shape_pattern: String,
+    /// How borderline the class is: the smallest relative change of the free part's
+    /// curvature (0.05 = 5 %) that changes it; `None` if none up to ×2 or ÷2 does.
+    pub shape_class_margin: Option<f64>,
+    /// The class that change gives.
+    pub shape_class_nearest: Option<u8>,
+    /// Whether that change is more bending (true) or less (false).
+    pub shape_class_nearest_more_bending: Option<bool>,
     /// The seed's polynomial shape fit.
     pub polynomial: PolynomialReport,
     /// Minimum centerline-to-wall distance over the whole visible robot, mm.
@@ -166,6 +173,9 @@ impl MeasureReport {
             tda_raw_deg: m.free.raw_tda_rad.to_degrees(),
             shape_class: d.class.number(),
             shape_pattern: d.pattern(),
+            shape_class_margin: m.free.class_margin.relative_curvature,
+            shape_class_nearest: m.free.class_margin.nearest.map(|c| c.number()),
+            shape_class_nearest_more_bending: m.free.class_margin.more_bending,
             polynomial: PolynomialReport {
                 degree: poly.degree,
                 basis: "chebyshev",
