@@ -313,3 +313,46 @@ fn long_bodies_in_the_shipped_serpentine_with_and_without_the_phantom() {
         }
     }
 }
+
+/// A robot running out of the picture at both ends: the visible end on the far edge is
+/// not a tip, so no rounded end is taken off it; the free part reaches the edge.
+#[test]
+fn a_robot_running_off_the_far_edge_keeps_its_end_on_the_edge() {
+    let base = Point2::new(-10.0 * MM, 0.5 * MM);
+    let free = integrate(base, 0.0, 40.0 * MM, |_| 0.0);
+    let mut robot = vec![Point2::new(-30.0 * MM, 0.5 * MM)];
+    robot.extend_from_slice(&free);
+    let scene = Scene {
+        width: W,
+        height: H,
+        mm_per_px: 0.1,
+        tube: Tube {
+            pieces: vec![Piece::Line(
+                Point2::new(-40.0 * MM, 0.0),
+                Point2::new(40.0 * MM, 0.0),
+            )],
+            half_width: 6.0 * MM,
+        },
+        robot,
+        radius: 0.3 * MM,
+    };
+    let look = Look::default();
+    let (frame, phantom) = (scene.render(&look, true), scene.render(&look, false));
+    let vessel = FnVessel(|p: &Point2<f64>| 6.0 * MM - p.y.abs());
+    let input = MeasureInput {
+        background: Some(&phantom),
+        vessel: Some(&vessel),
+        base: Some(Base {
+            point: base,
+            heading_rad: Some(0.0),
+        }),
+        ..MeasureInput::new(&frame, pixels())
+    };
+    let m = measure(&input, &MeasureSettings::default()).unwrap();
+    // The last pixel column's centre is at x = 19.95 mm.
+    let end = m.tip();
+    assert!(
+        (end.x - 19.95 * MM).abs() < 0.1 * MM && (end.y - 0.5 * MM).abs() < 0.05 * MM,
+        "the measured end is at {end:?}"
+    );
+}
