@@ -218,13 +218,9 @@ pub(crate) fn refine(k: &FloatImage, path: &[P], s: &RidgeSettings) -> Ridge {
     ridge
 }
 
-/// An end closer than this to the picture's edge (pixel centres) runs off it, pixels.
-const AT_EDGE_PX: f64 = 1.0;
-
 /// Replaces the last body width of the ridge by a straight run along the tangent to where
 /// the axial profile drops to half the ridge level. At the tip (`tip`), the body's
-/// rounded end is taken off: the centerline ends one half-width r short of the extremity,
-/// unless the extremity is on the picture's edge (the robot runs out of the picture).
+/// rounded end is taken off: the centerline ends one half-width r short of the extremity.
 /// Blur pulls the half level of a rounded end of radius r in by σ²/(2r) (the curvature
 /// term of a blurred disk's edge), which is added back.
 fn place_end(k: &FloatImage, ridge: &mut Ridge, h: f64, tip: bool) {
@@ -242,15 +238,7 @@ fn place_end(k: &FloatImage, ridge: &mut Ridge, h: f64, tip: bool) {
     let Some((t_end, _)) = crossing(&ts, &v, 0, 1, 0.5 * ridge.level) else {
         return;
     };
-    // A tip whose end lies on the picture's edge runs off it: no rounded end is seen.
-    let seen_end = add(pts[anchor], dir, t_end);
-    let (w, hgt) = (f64::from(k.width()) - 1.0, f64::from(k.height()) - 1.0);
-    let off_edge = seen_end[0]
-        .min(seen_end[1])
-        .min(w - seen_end[0])
-        .min(hgt - seen_end[1])
-        < AT_EDGE_PX;
-    let t_end = if tip && !off_edge {
+    let t_end = if tip {
         let r = 0.5 * ridge.width_px;
         (t_end - r + ridge.sigma_px.powi(2) / (2.0 * r)).max(h)
     } else {
