@@ -8,7 +8,7 @@
 //! (tests/measure_support: a 0.6 mm anti-aliased capsule, uneven light, Gaussian blur
 //! 1.2 px, noise σ 3 grey levels) over the plan's phantom: the body behind the base along
 //! the phantom's centerline from 20 mm before the entry, the free part the sample's
-//! centerline. One frame of each plan goes through a JPEG (quality 85). Each frame is
+//! centerline. The truth is the part of it in the picture. One frame of each plan goes through a JPEG (quality 85). Each frame is
 //! measured with the phantom (walls and background) and the sample's base, and compared
 //! with the truth: shape (largest distance either way and at the tip), TDA, free-part wall
 //! distance, class. Prints a line per plan and the totals against the targets (shape
@@ -117,7 +117,8 @@ fn frame_errors(
             },
         )
     };
-    let truth = &sample.centerline;
+    // Nothing past the picture's edge can be measured: the truth is the part in view.
+    let truth = &in_view(&sample.centerline, phantom);
     let heading = sample.base_heading_rad;
     let Ok(m) = measure(&input, &MeasureSettings::default()) else {
         return Errors {
@@ -187,6 +188,42 @@ fn write_frames(
         csv.push_str(&format!("{name},{step},{}\n", s.insertion * 1e3));
     }
     std::fs::write(dir.join("frames.csv"), csv).expect("frames.csv");
+}
+
+/// The polyline up to where it first leaves the picture (the rectangle through the edge
+/// pixels' centres), cut there.
+fn in_view(line: &[Point2<f64>], phantom: &Phantom) -> Vec<Point2<f64>> {
+    let (w, h) = phantom.size_px();
+    let px = PixelFrame {
+        width: w,
+        height: h,
+        mm_per_px: phantom.mm_per_px(),
+    };
+    let (lo, hi) = (
+        px.to_m(0.0, f64::from(h) - 1.0),
+        px.to_m(f64::from(w) - 1.0, 0.0),
+    );
+    let inside = |p: &Point2<f64>| p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y;
+    let mut out = vec![line[0]];
+    for seg in line.windows(2) {
+        if inside(&seg[1]) {
+            out.push(seg[1]);
+            continue;
+        }
+        // Bisect for the crossing.
+        let (mut a, mut b) = (0.0, 1.0);
+        for _ in 0..50 {
+            let m = 0.5 * (a + b);
+            if inside(&(seg[0] + (seg[1] - seg[0]) * m)) {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        out.push(seg[0] + (seg[1] - seg[0]) * a);
+        break;
+    }
+    out
 }
 
 /// The phantom as a mask (lumen 255, walls 0, anti-aliased by the wall distance).
