@@ -68,7 +68,13 @@ fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     // Contact: at 64-66 mm insertion every condition found touches; nowhere else does the
     // robot.
     let info = PhantomInfo::of(&phantom, &path.display().to_string());
-    let file = to_plan_file(&planned, &info, &Robot::default(), &Rig::default());
+    let file = to_plan_file(
+        &planned,
+        &info,
+        &Robot::default(),
+        &Rig::default(),
+        &PlanSettings::default(),
+    );
     let contact = file
         .contact(CLEAR_ALONE_MARGIN_MM)
         .expect("it touches at 64-66 mm");

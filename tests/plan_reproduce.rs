@@ -109,7 +109,7 @@ fn reproduces(settings: &PlanSettings) {
     let planned = plan(&phantom, &robot, &rig, settings, &NoProgress).unwrap();
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let path = dir.path().join("plan.json");
-    to_plan_file(&planned, &info, &robot, &rig)
+    to_plan_file(&planned, &info, &robot, &rig, settings)
         .write(&path)
         .unwrap();
     drop(phantom);
@@ -416,7 +416,7 @@ fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
     )
     .unwrap();
     let info = PhantomInfo::of(&phantom, &path.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig);
+    let file = to_plan_file(&planned, &info, &robot, &rig, &PlanSettings::default());
     let contact = file
         .contact(CLEAR_ALONE_MARGIN_MM)
         .expect("the narrowing's bends are too tight to pass without touching");

@@ -4,11 +4,11 @@ use nalgebra::Point2;
 
 use super::bound::on_avoidable_wall;
 use super::condition::Condition;
-use super::planner::Plan;
+use super::planner::{Plan, PlanSettings};
 use super::transition::{Mover, TransitionResult};
 use crate::report::{
-    PLAN_FORMAT, PlanFile, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep,
-    PlanSummary, PlanTransition, PlanWitness,
+    PLAN_FORMAT, PlanFile, PlanFileSettings, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom,
+    PlanSample, PlanStep, PlanSummary, PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
 use crate::rod::Robot;
@@ -103,8 +103,28 @@ fn em_mt(c: &Condition) -> [f64; 3] {
     [t_to_mt(c.em.x), t_to_mt(c.em.y), 0.0]
 }
 
-/// The plan as `plan.json`'s model.
-pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig) -> PlanFile {
+/// The settings as `summary.settings` records them.
+pub fn file_settings(s: &PlanSettings) -> PlanFileSettings {
+    PlanFileSettings {
+        strategy: s.strategy.name().into(),
+        // The planner maximises the nominal clearance (the model as given); a robust
+        // objective setting is named here when it exists.
+        objective: "nominal".into(),
+        step_mean: s.step_mean.to_string(),
+        beam: s.final_beam,
+        thorough: s.evolve.is_some(),
+        max_steps: s.max_steps,
+    }
+}
+
+/// The plan, made with `settings`, as `plan.json`'s model.
+pub fn to_plan_file(
+    plan: &Plan,
+    phantom: &PhantomInfo,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+) -> PlanFile {
     let steps = plan
         .steps
         .iter()
@@ -178,7 +198,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             }
         })
         .collect();
-    PlanFile {
+    let mut file = PlanFile {
         format: PLAN_FORMAT.into(),
         phantom: PlanPhantom {
             image: phantom.image.clone(),
@@ -199,6 +219,13 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             bound_mean_min_wall_distance_mm: plan.bound_mean_min_clearance().map(m_to_mm),
             bound_worst_min_wall_distance_mm: plan.bound_worst_min_clearance().map(m_to_mm),
             planning_time_s: plan.planning_time_s,
+            run_min_wall_distance_mm: None,
+            moves_touching: None,
+            settings: Some(file_settings(settings)),
         },
-    }
+    };
+    // The whole run's figures, by the file's own definitions.
+    file.summary.run_min_wall_distance_mm = Some(file.run_min_wall_distance_mm());
+    file.summary.moves_touching = Some(file.moves_touching());
+    file
 }

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
 use super::{
-    CLEAR_ALONE_MARGIN_MM, PlanContact, WriteError, write_atomic, write_atomic_bytes, write_png,
+    CLEAR_ALONE_MARGIN_MM, PlanFile, WriteError, write_atomic, write_atomic_bytes, write_png,
 };
 use crate::phantom::{Phantom, PhantomOverrides};
 use crate::plan::export::{PhantomInfo, to_plan_file};
@@ -207,6 +207,13 @@ pub struct BenchRow {
     /// The largest jump of any robot point between increments, over all moves, mm.
     #[serde(default)]
     pub largest_jump_mm: Option<f64>,
+    /// The whole run's minimum wall distance, over every sample and every move, mm
+    /// (`summary.run_min_wall_distance_mm` of plan.json).
+    #[serde(default)]
+    pub run_min_wall_distance_mm: Option<f64>,
+    /// Moves during which the robot touches a wall (`summary.moves_touching`).
+    #[serde(default)]
+    pub moves_touching: Option<usize>,
     /// Wall-clock planning time, s (jobs run in parallel, so they share the cores).
     pub planning_time_s: Option<f64>,
     /// Every step, in insertion order.
@@ -236,22 +243,25 @@ impl BenchRow {
             moves: None,
             snap_throughs: None,
             largest_jump_mm: None,
+            run_min_wall_distance_mm: None,
+            moves_touching: None,
             planning_time_s: None,
             per_step: Vec::new(),
             error: Some(error),
         }
     }
 
-    /// The row of a finished plan, made with the move settings `moves` (which say what
-    /// snaps through); `contact` is its plan file's ([`super::PlanFile::contact`] with
-    /// [`CLEAR_ALONE_MARGIN_MM`], as `magplan plan` warns of it).
+    /// The row of a finished plan and its plan file `file`, made with the move settings
+    /// `moves` (which say what snaps through); contact is counted as `magplan plan` warns
+    /// of it ([`PlanFile::contact`] with [`CLEAR_ALONE_MARGIN_MM`]).
     pub fn of_plan(
         phantom: &str,
         image: &str,
         p: &Plan,
-        contact: Option<PlanContact>,
+        file: &PlanFile,
         moves: &TransitionSettings,
     ) -> Self {
+        let contact = file.contact(CLEAR_ALONE_MARGIN_MM);
         let mean = m_to_mm(p.mean_min_clearance());
         let ideal = m_to_mm(p.ideal_mean_min_clearance());
         let samples = p.steps.iter().map(|s| s.samples.len()).sum();
@@ -310,6 +320,8 @@ impl BenchRow {
             moves: Some(made.len()),
             snap_throughs: Some(made.iter().filter(|t| t.snaps_through(moves)).count()),
             largest_jump_mm: Some(m_to_mm(made.iter().map(|t| t.max_jump).fold(0.0, f64::max))),
+            run_min_wall_distance_mm: Some(file.run_min_wall_distance_mm()),
+            moves_touching: Some(file.moves_touching()),
             planning_time_s: Some(p.planning_time_s),
             per_step,
             error: None,
@@ -363,8 +375,8 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone, and from the robot's state) | max wall force (mN) | snap-throughs (largest jump mm) | planning time (s) | error |\n\
-             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone, and from the robot's state) | max wall force (mN) | snap-throughs (largest jump mm) | run min, samples and moves (mm) | moves touching | planning time (s) | error |\n\
+             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
             |v: Option<f64>, digits: usize| v.map_or("–".into(), |x| format!("{x:.digits$}"));
@@ -396,8 +408,12 @@ impl BenchReport {
                 (Some(k), Some(n), Some(j)) => format!("{k}/{n} ({j:.2})"),
                 _ => "–".into(),
             };
+            let touching_moves = match (r.moves_touching, r.moves) {
+                (Some(k), Some(n)) => format!("{k}/{n}"),
+                _ => "–".into(),
+            };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.phantom,
                 r.strategy,
                 r.steps.map_or("–".into(), |n| n.to_string()),
@@ -410,6 +426,8 @@ impl BenchReport {
                 touching,
                 num(r.max_wall_force_mn, 3),
                 snaps,
+                num(r.run_min_wall_distance_mm, 3),
+                touching_moves,
                 num(r.planning_time_s, 2),
                 error
             ));
@@ -496,9 +514,14 @@ fn bench_phantom(
             }));
             let row = match outcome {
                 Ok(Ok(p)) => {
-                    let file = to_plan_file(&p, &PhantomInfo::of(&phantom, &shown), robot, rig);
-                    let contact = file.contact(CLEAR_ALONE_MARGIN_MM);
-                    BenchRow::of_plan(&name, &shown, &p, contact, &plan_settings.transition)
+                    let file = to_plan_file(
+                        &p,
+                        &PhantomInfo::of(&phantom, &shown),
+                        robot,
+                        rig,
+                        &plan_settings,
+                    );
+                    BenchRow::of_plan(&name, &shown, &p, &file, &plan_settings.transition)
                 }
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
                 Err(panic) => {
@@ -775,6 +798,8 @@ mod tests {
             moves: Some(1),
             snap_throughs: Some(0),
             largest_jump_mm: Some(0.4),
+            run_min_wall_distance_mm: Some(0.3),
+            moves_touching: Some(1),
             planning_time_s: Some(0.5),
             per_step: steps
                 .iter()
@@ -813,7 +838,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(lines[2].starts_with(
-            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1, 0) | 0.020 | 0/1 (0.40) | 0.50 |"
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1, 0) | 0.020 | 0/1 (0.40) | 0.300 | 1/1 | 0.50 |"
         ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.

@@ -11,7 +11,7 @@ pub use atomic::{WriteError, write_atomic, write_atomic_bytes, write_png};
 pub use number::{push_f64, push_f64_mm_from_m};
 pub use plan_csv::{ArmFrame, plan_csv, write_plan_csv};
 pub use plan_file::{
-    CLEAR_ALONE_MARGIN_MM, PLAN_FORMAT, PlanContact, PlanFile, PlanFileError, PlanFromRobot,
-    PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary, PlanTransition,
-    PlanWitness,
+    CLEAR_ALONE_MARGIN_MM, PLAN_FORMAT, PlanContact, PlanFile, PlanFileError, PlanFileSettings,
+    PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
+    PlanTransition, PlanWitness,
 };

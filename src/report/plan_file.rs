@@ -189,6 +189,18 @@ pub struct PlanTransition {
     pub legs: Vec<PlanLeg>,
 }
 
+impl PlanTransition {
+    /// Whether the robot touches a wall during the move: the walls push on it, or, where
+    /// the file does not give the force, its minimum wall distance is below `radius_mm`
+    /// (the robot's radius).
+    pub fn touches_wall(&self, radius_mm: f64) -> bool {
+        match self.max_wall_force_mn {
+            Some(f) => f > 0.0,
+            None => self.min_wall_distance_mm < radius_mm,
+        }
+    }
+}
+
 /// One leg of a move: where the sources go and in which order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -250,6 +262,39 @@ pub struct PlanSummary {
     pub bound_worst_min_wall_distance_mm: Option<f64>,
     /// Wall-clock planning time.
     pub planning_time_s: f64,
+    /// The whole run's minimum wall distance: over every sample and every move
+    /// ([`PlanFile::run_min_wall_distance_mm`]); absent in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_min_wall_distance_mm: Option<f64>,
+    /// Moves between steps during which the robot touches a wall
+    /// ([`PlanFile::moves_touching`]); absent in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moves_touching: Option<usize>,
+    /// The planner's settings that made the plan (SPEC §8); absent in files that do not
+    /// say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<PlanFileSettings>,
+}
+
+/// The planner's settings a plan was made with, as `summary.settings` records them, so a
+/// reader knows what made the plan (the command-line options' names and values).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFileSettings {
+    /// `em`, `pm1`, `pm2` or `hybrid` (`--strategy`).
+    pub strategy: String,
+    /// What the planner maximised: `nominal` (the clearance in the model as given) or
+    /// `robust` (the smallest over the uncertainty set) (`--objective`).
+    pub objective: String,
+    /// How the step layout's mean weighs the steps: `by-length` or `per-step`
+    /// (`--step-mean`).
+    pub step_mean: String,
+    /// Partial plans carried through the final pass (`--beam`).
+    pub beam: usize,
+    /// Whether each weak step was also searched by differential evolution (`--thorough`).
+    pub thorough: bool,
+    /// The largest number of steps allowed (`--max-steps`).
+    pub max_steps: usize,
 }
 
 /// Failure to read a plan file.
@@ -346,6 +391,43 @@ impl PlanFile {
                 })
                 .count(),
         })
+    }
+
+    /// The smallest wall distance of the whole run, mm: over every sample of every step and
+    /// every move between steps (`+∞` for a plan with neither).
+    pub fn run_min_wall_distance_mm(&self) -> f64 {
+        self.steps
+            .iter()
+            .flat_map(|s| {
+                s.samples
+                    .iter()
+                    .map(|x| x.min_wall_distance_mm)
+                    .chain(s.transition.as_ref().map(|t| t.min_wall_distance_mm))
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// How many of the moves between steps put the robot on a wall: by the samples'
+    /// criterion, the walls push on it (`max_wall_force_mN` > 0); in a file that does not
+    /// give a move's wall force, its minimum wall distance is below the robot's radius
+    /// ([`PlanFile::robot_radius_mm`]).
+    pub fn moves_touching(&self) -> usize {
+        let radius = self.robot_radius_mm();
+        self.steps
+            .iter()
+            .filter_map(|s| s.transition.as_ref())
+            .filter(|t| t.touches_wall(radius))
+            .count()
+    }
+
+    /// The radius of the robot's tip section, mm, from the embedded robot (`NaN` when the
+    /// file's robot does not give it).
+    pub fn robot_radius_mm(&self) -> f64 {
+        self.robot["sections"]
+            .as_array()
+            .and_then(|s| s.last())
+            .and_then(|s| s["diameter_mm"].as_f64())
+            .map_or(f64::NAN, |d| 0.5 * d)
     }
 
     /// The plan as pretty JSON (every number at full precision).
@@ -484,6 +566,16 @@ pub(crate) mod tests {
                 bound_mean_min_wall_distance_mm: Some(2.8),
                 bound_worst_min_wall_distance_mm: Some(2.7),
                 planning_time_s: 1.9,
+                run_min_wall_distance_mm: Some(2.5),
+                moves_touching: Some(1),
+                settings: Some(PlanFileSettings {
+                    strategy: "hybrid".into(),
+                    objective: "nominal".into(),
+                    step_mean: "by-length".into(),
+                    beam: 1,
+                    thorough: false,
+                    max_steps: 20,
+                }),
             },
         }
     }
@@ -516,6 +608,41 @@ pub(crate) mod tests {
             s.samples[0].wall_force_mn = None;
         }
         assert_eq!(plan.contact(0.05), None);
+    }
+
+    #[test]
+    fn the_run_minimum_covers_samples_and_moves_and_touching_moves_are_counted() {
+        let mut plan = example();
+        // Samples at 2.71 mm, the one move at 2.5 mm pressing on a wall (1/3 mN).
+        assert_eq!(plan.run_min_wall_distance_mm(), 2.5);
+        assert_eq!(plan.moves_touching(), 1);
+        assert!(
+            plan.robot_radius_mm().is_nan(),
+            "the example robot gives no diameter"
+        );
+        let t = plan.steps[0].transition.as_mut().unwrap();
+        t.max_wall_force_mn = Some(0.0);
+        t.min_wall_distance_mm = 2.9;
+        assert_eq!(
+            (plan.run_min_wall_distance_mm(), plan.moves_touching()),
+            (2.71, 0)
+        );
+        // A file without the force: the distance against the robot's radius decides.
+        plan.robot = serde_json::json!({"sections": [{"diameter_mm": 0.6}]});
+        assert_eq!(plan.robot_radius_mm(), 0.3);
+        let t = plan.steps[0].transition.as_mut().unwrap();
+        t.max_wall_force_mn = None;
+        t.min_wall_distance_mm = 0.29;
+        assert_eq!(
+            (plan.run_min_wall_distance_mm(), plan.moves_touching()),
+            (0.29, 1)
+        );
+        plan.steps[0]
+            .transition
+            .as_mut()
+            .unwrap()
+            .min_wall_distance_mm = 0.31;
+        assert_eq!(plan.moves_touching(), 0);
     }
 
     #[test]
@@ -624,9 +751,23 @@ pub(crate) mod tests {
                 "bound_worst_min_wall_distance_mm",
                 "ideal_mean_min_wall_distance_mm",
                 "mean_min_wall_distance_mm",
+                "moves_touching",
                 "planning_time_s",
+                "run_min_wall_distance_mm",
+                "settings",
                 "steps",
                 "worst_min_wall_distance_mm"
+            ]
+        );
+        assert_eq!(
+            keys(&v["summary"]["settings"]),
+            [
+                "beam",
+                "max_steps",
+                "objective",
+                "step_mean",
+                "strategy",
+                "thorough"
             ]
         );
         assert_eq!(

@@ -116,7 +116,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig);
+    let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
 
     let out = args.out.clone().unwrap_or_else(|| {
         let stem = image
@@ -255,13 +255,16 @@ pub fn run(args: Args) -> Result<(), Failure> {
         );
     }
     let sm = &file.summary;
+    let moves = file.steps.iter().filter(|s| s.transition.is_some()).count();
     println!(
-        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
+        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm; whole run (samples and moves) min {:.2} mm, {} of {moves} moves touch a wall; planned in {:.1} s; wrote {}",
         sm.steps,
         file.strategy,
         sm.mean_min_wall_distance_mm,
         sm.ideal_mean_min_wall_distance_mm,
         sm.worst_min_wall_distance_mm,
+        file.run_min_wall_distance_mm(),
+        file.moves_touching(),
         sm.planning_time_s,
         out.display()
     );
