@@ -9,6 +9,7 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::plan::Strategy;
 use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
+use magplan::report::{BENCH_FILES, OutputDir, OwnFiles};
 
 use crate::exit::{Failure, bad_input, internal};
 use crate::inputs::{PlannerArgs, RobotRigArgs};
@@ -104,6 +105,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/bench"));
+    if out.exists() && !out.is_dir() {
+        return Err(bad_input(anyhow!(
+            "--out {} is a file; give a directory (it is written as a whole: bench.json, bench.md and bench.png)",
+            out.display()
+        )));
+    }
 
     let total = (images.len() * settings.strategies.len()) as u64;
     let bar = ProgressBar::new(total);
@@ -118,7 +125,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
     };
     let report = run_bench(&images, &robot, &rig, &settings, &progress);
     progress.bar.finish_and_clear();
-    report.write(&out).map_err(internal)?;
+    // Staged and swapped into place: `out` is either as it was or holds this bench whole.
+    let staged = OutputDir::stage(&out, OwnFiles::new(BENCH_FILES)).map_err(internal)?;
+    report.write(staged.path()).map_err(internal)?;
+    staged.commit().map_err(internal)?;
 
     print!("{}", report.to_markdown());
     println!(

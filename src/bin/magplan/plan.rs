@@ -1,5 +1,6 @@
 //! `magplan plan` (SPEC §7): parse, validate (bad input → exit 2, nothing written), plan,
-//! then write plan.json, plan.csv and the pictures, and print a table.
+//! then write plan.json, plan.csv, program.csv and the pictures (the directory as a set,
+//! [`OutputDir`]), and print a table.
 
 use std::path::{Path, PathBuf};
 
@@ -12,8 +13,10 @@ use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
     Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
 };
+use magplan::report::program::{ProgramSettings, write_program_csv};
 use magplan::report::{
-    ArmFrame, CLEAR_ALONE_MARGIN_MM, PlanStep, write_atomic_bytes, write_plan_csv,
+    ArmFrame, CLEAR_ALONE_MARGIN_MM, OutputDir, OwnFiles, PLAN_FILES, PlanStep, write_atomic_bytes,
+    write_plan_csv,
 };
 use magplan::rig::Rig;
 
@@ -88,6 +91,18 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
     }
     let image = args.image.clone().unwrap_or_else(default_image);
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stem = image
+            .file_stem()
+            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from("out").join(stem)
+    });
+    if out.exists() && !out.is_dir() {
+        return Err(bad_input(anyhow!(
+            "--out {} is a file; give a directory (it is written as a whole: plan.json, plan.csv, program.csv and the pictures)",
+            out.display()
+        )));
+    }
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
     let overrides = PhantomOverrides {
@@ -118,14 +133,16 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
 
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = image
-            .file_stem()
-            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("out").join(stem)
-    });
+    // Everything is written into a staged directory and swapped into place at the end:
+    // `out` is either as it was or holds this plan whole.
+    let dir = OutputDir::stage(&out, OwnFiles::new(PLAN_FILES)).map_err(internal)?;
+    let staged = dir.path();
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
-    write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
+    write_plan_csv(&staged.join("plan.csv"), &file, &arms).map_err(internal)?;
+    let program = ProgramSettings {
+        park_height_mm: settings.transition.park_height * 1e3,
+    };
+    write_program_csv(&staged.join("program.csv"), &file, &arms, &program).map_err(internal)?;
     let gray = image::open(&image)
         .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?
         .to_luma8();
@@ -142,25 +159,25 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .collect();
     let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
     write_atomic_bytes(
-        &out.join("overview.png"),
+        &staged.join("overview.png"),
         &png(overview_picture(&backdrop, &file, &field_at, &pics))?,
     )
     .map_err(internal)?;
     write_atomic_bytes(
-        &out.join("clearance.png"),
+        &staged.join("clearance.png"),
         &png(clearance_picture(&file, &ideal))?,
     )
     .map_err(internal)?;
     for k in 0..file.steps.len() {
         let name = format!("step_{:02}.png", k + 1);
         write_atomic_bytes(
-            &out.join(name),
+            &staged.join(name),
             &png(step_picture(&backdrop, &file, k, &field_at, &pics))?,
         )
         .map_err(internal)?;
     }
-    // plan.json last: its presence means the whole output is there.
-    file.write(&out.join("plan.json")).map_err(internal)?;
+    file.write(&staged.join("plan.json")).map_err(internal)?;
+    dir.commit().map_err(internal)?;
 
     println!(
         "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN"
