@@ -48,6 +48,10 @@ pub struct MagnetSpec {
     /// Remanence B_r, T.
     #[serde(rename = "remanence_T")]
     pub remanence_t: f64,
+    /// The footprint's distance from the lumen as plan.json records it (accepted so that
+    /// a plan step's magnets are a sources file; the field does not use it), mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnet_lumen_clearance_mm: Option<f64>,
 }
 
 /// A sources file that cannot be used.

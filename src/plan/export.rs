@@ -4,6 +4,7 @@ use nalgebra::Point2;
 
 use super::bound::on_avoidable_wall;
 use super::condition::Condition;
+use super::keep_out::magnet_clearance;
 use super::planner::{Plan, PlanSettings};
 use super::transition::{Mover, TransitionResult};
 use crate::report::{
@@ -11,7 +12,7 @@ use crate::report::{
     PlanSample, PlanStep, PlanSummary, PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
-use crate::rod::Robot;
+use crate::rod::{Robot, Walls};
 use crate::shape::describe;
 use crate::units::{m_to_mm, n_to_mn, t_to_mt};
 
@@ -23,6 +24,11 @@ fn plan_transition(t: &TransitionResult, rig: &Rig) -> PlanTransition {
         max_jump_mm: m_to_mm(t.max_jump),
         min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
         max_wall_force_mn: Some(n_to_mn(t.max_wall_force)),
+        // The margin is the clearance less the wall.
+        min_magnet_lumen_clearance_mm: t
+            .lumen_margin
+            .is_finite()
+            .then(|| m_to_mm(t.lumen_margin + rig.wall_thickness())),
         legs: t
             .legs
             .iter()
@@ -93,6 +99,7 @@ fn plan_magnets(c: &Condition, rig: &Rig) -> Vec<PlanMagnet> {
                 diameter_mm: arm.magnet.diameter_mm,
                 length_mm: arm.magnet.length_mm,
                 remanence_t: arm.magnet.remanence_t,
+                magnet_lumen_clearance_mm: None,
             }
         })
         .collect()
@@ -101,6 +108,21 @@ fn plan_magnets(c: &Condition, rig: &Rig) -> Vec<PlanMagnet> {
 /// A condition's electromagnet field, mT.
 fn em_mt(c: &Condition) -> [f64; 3] {
     [t_to_mt(c.em.x), t_to_mt(c.em.y), 0.0]
+}
+
+/// Records each step magnet's distance from the lumen in `file` (made from `plan` by
+/// [`to_plan_file`]), `magnet_lumen_clearance_mm`: the exact signed distance of its
+/// footprint ([`magnet_clearance`] without a cap), for every magnet the rig's keep-out
+/// rule holds (its lowest point below the phantom's top); the others stay absent.
+pub fn record_lumen_clearances(file: &mut PlanFile, plan: &Plan, rig: &Rig, lumen: &dyn Walls) {
+    for (written, step) in file.steps.iter_mut().zip(&plan.steps) {
+        for (m, placed) in written.magnets.iter_mut().zip(&step.condition.magnets) {
+            let body = placed.body(&rig.arms[placed.arm]);
+            m.magnet_lumen_clearance_mm = rig
+                .keeps_out_of_lumen(&body)
+                .then(|| m_to_mm(magnet_clearance(lumen, &body, f64::INFINITY)));
+        }
+    }
 }
 
 /// The settings as `summary.settings` records them.

@@ -18,10 +18,11 @@ use serde::{Deserialize, Serialize};
 
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
 use super::{
-    CLEAR_ALONE_MARGIN_MM, PlanFile, WriteError, write_atomic, write_atomic_bytes, write_png,
+    CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, PlanFile, WriteError, write_atomic,
+    write_atomic_bytes, write_png,
 };
 use crate::phantom::{Phantom, PhantomOverrides};
-use crate::plan::export::{PhantomInfo, to_plan_file};
+use crate::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use crate::plan::transition::{TransitionResult, TransitionSettings};
 use crate::plan::{Plan, PlanSettings, Progress, Strategy, plan};
 use crate::rig::Rig;
@@ -214,6 +215,10 @@ pub struct BenchRow {
     /// Moves during which the robot touches a wall (`summary.moves_touching`).
     #[serde(default)]
     pub moves_touching: Option<usize>,
+    /// Placements that break the rig's keep-out rule, at steps and along moves
+    /// ([`PlanFile::keep_out_violations`] with [`KEEP_OUT_TOLERANCE_MM`]).
+    #[serde(default)]
+    pub keep_out_violations: Option<usize>,
     /// Wall-clock planning time, s (jobs run in parallel, so they share the cores).
     pub planning_time_s: Option<f64>,
     /// Every step, in insertion order.
@@ -245,6 +250,7 @@ impl BenchRow {
             largest_jump_mm: None,
             run_min_wall_distance_mm: None,
             moves_touching: None,
+            keep_out_violations: None,
             planning_time_s: None,
             per_step: Vec::new(),
             error: Some(error),
@@ -322,6 +328,7 @@ impl BenchRow {
             largest_jump_mm: Some(m_to_mm(made.iter().map(|t| t.max_jump).fold(0.0, f64::max))),
             run_min_wall_distance_mm: Some(file.run_min_wall_distance_mm()),
             moves_touching: Some(file.moves_touching()),
+            keep_out_violations: Some(file.keep_out_violations(KEEP_OUT_TOLERANCE_MM)),
             planning_time_s: Some(p.planning_time_s),
             per_step,
             error: None,
@@ -375,8 +382,8 @@ impl BenchReport {
     /// ```
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone, and from the robot's state) | max wall force (mN) | snap-throughs (largest jump mm) | run min, samples and moves (mm) | moves touching | planning time (s) | error |\n\
-             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
+            "| phantom | strategy | steps | mean min wall distance (mm) | worst (mm) | ideal mean (mm) | share of ideal | solver failures | touching samples (clear at their depth alone, and from the robot's state) | max wall force (mN) | snap-throughs (largest jump mm) | run min, samples and moves (mm) | moves touching | keep-out violations | planning time (s) | error |\n\
+             |---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|\n",
         );
         let num =
             |v: Option<f64>, digits: usize| v.map_or("–".into(), |x| format!("{x:.digits$}"));
@@ -413,7 +420,7 @@ impl BenchReport {
                 _ => "–".into(),
             };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.phantom,
                 r.strategy,
                 r.steps.map_or("–".into(), |n| n.to_string()),
@@ -428,6 +435,7 @@ impl BenchReport {
                 snaps,
                 num(r.run_min_wall_distance_mm, 3),
                 touching_moves,
+                r.keep_out_violations.map_or("–".into(), |n| n.to_string()),
                 num(r.planning_time_s, 2),
                 error
             ));
@@ -514,13 +522,14 @@ fn bench_phantom(
             }));
             let row = match outcome {
                 Ok(Ok(p)) => {
-                    let file = to_plan_file(
+                    let mut file = to_plan_file(
                         &p,
                         &PhantomInfo::of(&phantom, &shown),
                         robot,
                         rig,
                         &plan_settings,
                     );
+                    record_lumen_clearances(&mut file, &p, rig, &phantom);
                     BenchRow::of_plan(&name, &shown, &p, &file, &plan_settings.transition)
                 }
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
@@ -800,6 +809,7 @@ mod tests {
             largest_jump_mm: Some(0.4),
             run_min_wall_distance_mm: Some(0.3),
             moves_touching: Some(1),
+            keep_out_violations: Some(0),
             planning_time_s: Some(0.5),
             per_step: steps
                 .iter()
@@ -838,7 +848,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 3);
         assert!(lines[2].starts_with(
-            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1, 0) | 0.020 | 0/1 (0.40) | 0.300 | 1/1 | 0.50 |"
+            "| a | em | 2 | 2.000 | 1.500 | 2.500 | 80.0% | 1/10 | 3/10 (1, 0) | 0.020 | 0/1 (0.40) | 0.300 | 1/1 | 0 | 0.50 |"
         ));
         assert!(lines[4].contains("not an image \\| bad"), "{}", lines[4]);
         // Every row has the header's number of cells.

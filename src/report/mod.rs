@@ -15,7 +15,7 @@ pub use number::{push_f64, push_f64_mm_from_m};
 pub use output_dir::{BENCH_FILES, OutputDir, OwnFiles, PLAN_FILES};
 pub use plan_csv::{ArmFrame, plan_csv, write_plan_csv};
 pub use plan_file::{
-    CLEAR_ALONE_MARGIN_MM, PLAN_FORMAT, PlanContact, PlanFile, PlanFileError, PlanFileSettings,
-    PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep, PlanSummary,
-    PlanTransition, PlanWitness,
+    CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, PLAN_FORMAT, PlanContact, PlanFile,
+    PlanFileError, PlanFileSettings, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample,
+    PlanStep, PlanSummary, PlanTransition, PlanWitness,
 };

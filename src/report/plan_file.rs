@@ -64,6 +64,12 @@ pub struct PlanMagnet {
     /// Remanence.
     #[serde(rename = "remanence_T")]
     pub remanence_t: f64,
+    /// Signed distance of the magnet's footprint in the plane from the lumen (negative:
+    /// how deep it reaches in), where the rig's keep-out rule holds it (its lowest point
+    /// below `phantom_top_mm`), mm; the rule asks for at least `wall_thickness_mm`. Absent
+    /// above the phantom, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnet_lumen_clearance_mm: Option<f64>,
 }
 
 /// One predicted equilibrium.
@@ -183,6 +189,12 @@ pub struct PlanTransition {
         skip_serializing_if = "Option::is_none"
     )]
     pub max_wall_force_mn: Option<f64>,
+    /// The smallest footprint distance from the lumen of any magnet the keep-out rule
+    /// holds, at any point of the magnets' paths during the move, mm (exact up to 2 mm
+    /// beyond `wall_thickness_mm`, a lower bound beyond); absent when no magnet is below
+    /// the phantom's top, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_magnet_lumen_clearance_mm: Option<f64>,
     /// How the rig makes the move: one leg, or two through a waypoint; the last leg ends
     /// at the next step's condition. Absent in files that do not say.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -333,6 +345,12 @@ pub enum PlanFileError {
 /// spread about the contact distance, about 3 µm).
 pub const CLEAR_ALONE_MARGIN_MM: f64 = 0.05;
 
+/// The shortfall below the rig's wall thickness that [`PlanFile::keep_out_violations`]
+/// tolerates, mm: the planner's tolerance for moves
+/// ([`crate::plan::transition::TransitionSettings::gap_tolerance`], a coarser rod than the
+/// steps', whose conditions may sit exactly at the limit).
+pub const KEEP_OUT_TOLERANCE_MM: f64 = 0.05;
+
 /// Where a plan's robot rests on a wall: what `magplan plan` warns of.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanContact {
@@ -420,6 +438,27 @@ impl PlanFile {
             .count()
     }
 
+    /// Placements that break the rig's keep-out rule by more than `tolerance_mm`: step
+    /// magnets whose `magnet_lumen_clearance_mm` is below the rig's `wall_thickness_mm`,
+    /// and moves whose `min_magnet_lumen_clearance_mm` is (the rig's default thickness,
+    /// 1.5 mm, where the embedded rig does not give it).
+    pub fn keep_out_violations(&self, tolerance_mm: f64) -> usize {
+        let thickness = self.rig["wall_thickness_mm"].as_f64().unwrap_or(1.5);
+        let low = |c: Option<f64>| c.is_some_and(|c| c < thickness - tolerance_mm);
+        self.steps
+            .iter()
+            .map(|s| {
+                s.magnets
+                    .iter()
+                    .filter(|m| low(m.magnet_lumen_clearance_mm))
+                    .count()
+                    + s.transition
+                        .as_ref()
+                        .map_or(0, |t| usize::from(low(t.min_magnet_lumen_clearance_mm)))
+            })
+            .sum()
+    }
+
     /// The radius of the robot's tip section, mm, from the embedded robot (`NaN` when the
     /// file's robot does not give it).
     pub fn robot_radius_mm(&self) -> f64 {
@@ -504,6 +543,7 @@ pub(crate) mod tests {
                     max_jump_mm: 1.5,
                     min_gap_margin_mm: Some(-0.25),
                     max_wall_force_mn: Some(0.01),
+                    min_magnet_lumen_clearance_mm: None,
                     legs: vec![],
                 }),
             }),
@@ -540,6 +580,7 @@ pub(crate) mod tests {
                         max_jump_mm: 0.12,
                         min_gap_margin_mm: Some(4.5),
                         max_wall_force_mn: Some(1.0 / 3.0),
+                        min_magnet_lumen_clearance_mm: Some(1.25),
                         legs: vec![PlanLeg {
                             magnets: vec![],
                             em_field_mt: [0.0, 0.0, 0.0],
@@ -646,6 +687,29 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn keep_out_violations_count_placements_and_moves_below_the_wall() {
+        let mut plan = example();
+        plan.rig = serde_json::json!({"wall_thickness_mm": 2.0});
+        // The step's magnet at 9.5 mm, the move's closest at 1.25 mm.
+        assert_eq!(plan.keep_out_violations(0.05), 1);
+        assert_eq!(plan.keep_out_violations(0.8), 0);
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = Some(-0.4);
+        assert_eq!(plan.keep_out_violations(0.05), 2);
+        // Above the phantom (absent): no rule.
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = None;
+        plan.steps[0]
+            .transition
+            .as_mut()
+            .unwrap()
+            .min_magnet_lumen_clearance_mm = None;
+        assert_eq!(plan.keep_out_violations(0.05), 0);
+        // Without the rig's thickness, the default 1.5 mm.
+        plan.rig = serde_json::json!({});
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = Some(1.4);
+        assert_eq!(plan.keep_out_violations(0.05), 1);
+    }
+
+    #[test]
     fn round_trips_bit_for_bit() {
         let plan = example();
         let back = PlanFile::from_json(&plan.to_json(), "test").unwrap();
@@ -691,6 +755,7 @@ pub(crate) mod tests {
                 "diameter_mm",
                 "direction",
                 "length_mm",
+                "magnet_lumen_clearance_mm",
                 "remanence_T"
             ]
         );
@@ -721,6 +786,7 @@ pub(crate) mod tests {
                 "max_jump_mm",
                 "max_wall_force_mN",
                 "min_gap_margin_mm",
+                "min_magnet_lumen_clearance_mm",
                 "min_wall_distance_mm"
             ]
         );

@@ -495,6 +495,7 @@ mod tests {
             diameter_mm: 3.5,
             length_mm: 7.0,
             remanence_t: 1.42,
+            magnet_lumen_clearance_mm: None,
         }
     }
 
@@ -688,6 +689,7 @@ mod tests {
                 max_jump_mm: 0.1,
                 min_gap_margin_mm: None,
                 max_wall_force_mn: None,
+                min_magnet_lumen_clearance_mm: None,
                 legs,
             });
         }

@@ -8,15 +8,15 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evolve::EvolveSettings;
-use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
     Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
 };
 use magplan::report::program::{ProgramSettings, write_program_csv};
 use magplan::report::{
-    ArmFrame, CLEAR_ALONE_MARGIN_MM, OutputDir, OwnFiles, PLAN_FILES, PlanStep, write_atomic_bytes,
-    write_plan_csv,
+    ArmFrame, CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, OutputDir, OwnFiles, PLAN_FILES,
+    PlanStep, write_atomic_bytes, write_plan_csv,
 };
 use magplan::rig::Rig;
 
@@ -131,7 +131,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    record_lumen_clearances(&mut file, &planned, &rig, &phantom);
 
     // Everything is written into a staged directory and swapped into place at the end:
     // `out` is either as it was or holds this plan whole.
@@ -269,6 +270,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         eprintln!(
             "warning: {} move(s) snap through: a point of the robot jumps up to {most:.2} mm between increments (max_jump_mm > {limit_mm:.1} in plan.json); no candidate found avoids it",
             snaps.len()
+        );
+    }
+    let keep_out = file.keep_out_violations(KEEP_OUT_TOLERANCE_MM);
+    if keep_out > 0 {
+        eprintln!(
+            "warning: {keep_out} placement(s) bring a magnet's body within the rig's wall_thickness_mm of the lumen (magnet_lumen_clearance_mm on the steps' magnets, min_magnet_lumen_clearance_mm on the moves in plan.json); no condition found keeps them out"
         );
     }
     let sm = &file.summary;
