@@ -11,7 +11,6 @@ use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::Evaluator;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::search::SampledSeedSettings;
 use magplan::plan::transition::{Leg, Mover, replay};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
 use magplan::report::{CLEAR_ALONE_MARGIN_MM, PlanFile, PlanMagnet, PlanSample};
@@ -22,64 +21,11 @@ use magplan::rod::{
 };
 use nalgebra::Point2;
 
-/// A short S-shaped 6 mm lumen in an 80 × 50 mm image (fast enough for a test).
-fn write_phantom(dir: &Path) -> std::path::PathBuf {
-    let tube = Tube::from_pieces(
-        [-43.0, -4.0],
-        0.0,
-        &[
-            Piece::Straight(18.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: 35.0,
-            },
-            Piece::Straight(8.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: -35.0,
-            },
-            Piece::Straight(45.0),
-        ],
-        3.0,
-    );
-    let img = SyntheticPhantom {
-        width_px: 800,
-        height_px: 500,
-        mm_per_px: 0.1,
-        tubes: vec![tube],
-        lumen_bright: true,
-    }
-    .render();
-    let path = dir.join("s.png");
-    img.save(&path).unwrap();
-    path
-}
-
-/// Small, fast planner settings.
-fn quick(strategy: Strategy) -> PlanSettings {
-    PlanSettings {
-        strategy,
-        max_steps: 4,
-        anchor_every: 8,
-        window: 8,
-        breakpoint_every: 4,
-        seeds: SampledSeedSettings {
-            samples: 120,
-            keep: 2,
-            ..SampledSeedSettings::default()
-        },
-        anchor_refine_count: 1,
-        refine: magplan::plan::refine::RefineSettings {
-            max_iterations: 2,
-            ..Default::default()
-        },
-        ..PlanSettings::default()
-    }
-}
+mod common;
 
 #[test]
 fn plan_json_alone_reproduces_shapes_and_wall_distances() {
-    reproduces(&quick(Strategy::Pm2));
+    reproduces(&common::quick_plan_settings(Strategy::Pm2));
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
@@ -94,7 +40,7 @@ fn a_thorough_plan_reproduces_too() {
             below: f64::INFINITY,
             ..Default::default()
         }),
-        ..quick(Strategy::Pm2)
+        ..common::quick_plan_settings(Strategy::Pm2)
     });
 }
 
@@ -102,7 +48,7 @@ fn a_thorough_plan_reproduces_too() {
 /// witness and move from plan.json alone.
 fn reproduces(settings: &PlanSettings) {
     let dir = tempfile::tempdir().unwrap();
-    let image = write_phantom(dir.path());
+    let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
     let robot = Robot::default();
     let rig = Rig::default();
@@ -566,7 +512,7 @@ fn a_lumen_narrower_than_the_robot_is_refused() {
         &phantom,
         &robot,
         &Rig::default(),
-        &quick(Strategy::Pm1),
+        &common::quick_plan_settings(Strategy::Pm1),
         &NoProgress,
     )
     .unwrap_err();
@@ -576,7 +522,7 @@ fn a_lumen_narrower_than_the_robot_is_refused() {
 #[test]
 fn a_rig_that_cannot_reach_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let image = write_phantom(dir.path());
+    let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
     let mut rig = Rig::default();
     for a in &mut rig.arms {
@@ -586,7 +532,7 @@ fn a_rig_that_cannot_reach_is_refused() {
         &phantom,
         &Robot::default(),
         &rig,
-        &quick(Strategy::Pm2),
+        &common::quick_plan_settings(Strategy::Pm2),
         &NoProgress,
     )
     .unwrap_err();

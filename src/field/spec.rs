@@ -163,6 +163,7 @@ impl MagnetSpec {
             diameter_mm: m_to_mm(magnet.diameter()),
             length_mm: m_to_mm(magnet.length()),
             remanence_t: magnet.remanence(),
+            magnet_lumen_clearance_mm: None,
         }
     }
 

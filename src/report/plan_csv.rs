@@ -63,9 +63,9 @@ pub fn wrap_deg(a: f64) -> f64 {
     x
 }
 
-/// The CSV header for these arms.
-pub fn plan_csv_header(arms: &[ArmFrame]) -> String {
-    let mut h = String::from("step,insertion_start_mm,insertion_end_mm");
+/// Each arm's columns, `,<name>_x_mm,<name>_y_mm,<name>_z_mm,<name>_r_deg` (plan.csv and
+/// program.csv).
+pub(crate) fn push_arm_header(h: &mut String, arms: &[ArmFrame]) {
     for a in arms {
         for c in ["x_mm", "y_mm", "z_mm", "r_deg"] {
             h.push(',');
@@ -74,6 +74,12 @@ pub fn plan_csv_header(arms: &[ArmFrame]) -> String {
             h.push_str(c);
         }
     }
+}
+
+/// The CSV header for these arms.
+pub fn plan_csv_header(arms: &[ArmFrame]) -> String {
+    let mut h = String::from("step,insertion_start_mm,insertion_end_mm");
+    push_arm_header(&mut h, arms);
     h.push_str(",em_bx_mT,em_by_mT,em_bz_mT,shape_class,tda_deg,min_wall_distance_mm");
     h
 }

@@ -571,6 +571,7 @@ pub(crate) mod tests {
                         diameter_mm: 3.5,
                         length_mm: 7.0,
                         remanence_t: 1.42,
+                        magnet_lumen_clearance_mm: Some(9.5),
                     }],
                     em_field_mt: [2.0, 0.0, 0.0],
                     samples: vec![sample.clone()],

@@ -19,7 +19,7 @@
 
 use std::path::Path;
 
-use super::plan_csv::{ArmFrame, wrap_deg};
+use super::plan_csv::{ArmFrame, push_arm_header, wrap_deg};
 use super::plan_file::{PlanFile, PlanLeg, PlanMagnet};
 use super::{WriteError, push_f64, write_atomic_bytes};
 
@@ -399,14 +399,7 @@ pub fn program_rows(
 /// `em_bx_mT,em_by_mT,em_bz_mT,step,kind`.
 pub fn program_csv_header(arms: &[ArmFrame]) -> String {
     let mut h = String::from("seq,insertion_mm");
-    for a in arms {
-        for c in ["x_mm", "y_mm", "z_mm", "r_deg"] {
-            h.push(',');
-            h.push_str(&a.name);
-            h.push('_');
-            h.push_str(c);
-        }
-    }
+    push_arm_header(&mut h, arms);
     h.push_str(",em_bx_mT,em_by_mT,em_bz_mT,step,kind");
     h
 }
@@ -736,7 +729,7 @@ mod tests {
                     .all(|r| r.kind == RowKind::Move)
             );
             let mut from = condition(&a.magnets, a.em_field_mt);
-            let mut path = Vec::new();
+            let mut path = vec![point_of_condition(&from)];
             for l in &a.transition.as_ref().unwrap().legs {
                 let to = condition(&l.magnets, l.em_field_mt);
                 let tr = Transition::new(&from, &to, park).lifted(l.lift_mm.unwrap_or(0.0) * 1e-3);
@@ -762,7 +755,7 @@ mod tests {
                 }
             }
             // Every point of the planner's path lies on the rows' polyline…
-            for p in &path {
+            for p in &path[1..] {
                 let d = to_polyline(p, &poly);
                 assert!(
                     d < 1e-9,
@@ -771,8 +764,7 @@ mod tests {
                 );
             }
             // …and every row on the planner's path (a corner too many or too few shows).
-            let mut full = vec![point_of_condition(&condition(&a.magnets, a.em_field_mt))];
-            full.extend(path);
+            let full = path;
             for (i, p) in poly.iter().enumerate() {
                 let near = full
                     .iter()
@@ -830,13 +822,16 @@ mod tests {
         let recs: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
         assert_eq!(recs.len(), rows.len());
         let mut prev: [Option<f64>; 2] = [None; 2];
+        let mut first = [true; 2];
         for (i, (rec, row)) in recs.iter().zip(&rows).enumerate() {
             assert_eq!(rec[0].parse::<usize>().unwrap(), i + 1);
-            assert_eq!(&rec[15], row.kind.name());
+            assert_eq!(&rec[14], row.kind.name());
             for (k, arm) in arms.iter().enumerate() {
                 let cells: Vec<&str> = (0..4).map(|j| &rec[2 + 4 * k + j]).collect();
                 let Some(m) = row.magnets[k] else {
                     assert!(cells.iter().all(|c| c.is_empty()));
+                    // An arm that holds none is not moved to the next one's angle.
+                    prev[k] = None;
                     continue;
                 };
                 let v: Vec<f64> = cells.iter().map(|c| c.parse().unwrap()).collect();
@@ -847,11 +842,13 @@ mod tests {
                 assert!((x - m.center_mm[0]).abs() < 1e-9 && (y - m.center_mm[1]).abs() < 1e-9);
                 let r = v[3];
                 assert!((wrap_deg(r + arm.base_yaw_deg - m.angle_deg)).abs() < 1e-9);
-                // Continuous: no row turns an arm by more than half a turn.
+                // Continuous: no row turns an arm by more than half a turn; each arm's first
+                // angle in (−180, 180].
                 if let Some(p) = prev[k] {
                     assert!((r - p).abs() <= 180.0, "row {}: {p} -> {r}", i + 1);
-                } else {
+                } else if first[k] {
                     assert!(r > -180.0 && r <= 180.0);
+                    first[k] = false;
                 }
                 prev[k] = Some(r);
             }
