@@ -25,28 +25,32 @@ mod common;
 
 #[test]
 fn plan_json_alone_reproduces_shapes_and_wall_distances() {
-    reproduces(&common::quick_plan_settings(Strategy::Pm2));
+    reproduces(&common::quick_plan_settings(Strategy::Pm2), true);
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
 /// are ranked on their moves both straight and lifted, so lifted legs are replayed too.
 #[test]
 fn a_thorough_plan_reproduces_too() {
-    reproduces(&PlanSettings {
-        evolve: Some(magplan::plan::evolve::EvolveSettings {
-            population: 12,
-            generations: 25,
-            runs: 1,
-            below: f64::INFINITY,
-            ..Default::default()
-        }),
-        ..common::quick_plan_settings(Strategy::Pm2)
-    });
+    reproduces(
+        &PlanSettings {
+            evolve: Some(magplan::plan::evolve::EvolveSettings {
+                population: 12,
+                generations: 25,
+                runs: 1,
+                below: f64::INFINITY,
+                ..Default::default()
+            }),
+            ..common::quick_plan_settings(Strategy::Pm2)
+        },
+        false,
+    );
 }
 
 /// Plans the test phantom with `settings`, writes plan.json, and re-solves every sample,
-/// witness and move from plan.json alone.
-fn reproduces(settings: &PlanSettings) {
+/// witness and move from plan.json alone; `moves_touch`: at least one move must press on a
+/// wall (so that the wall-force check is exercised).
+fn reproduces(settings: &PlanSettings, moves_touch: bool) {
     let dir = tempfile::tempdir().unwrap();
     let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
@@ -152,9 +156,11 @@ fn reproduces(settings: &PlanSettings) {
     }
     assert!(moves >= 1, "no move was checked");
     eprintln!("{moves} moves, {touching} touching the walls");
-    // The wall force is checked where there is one (this plan's moves press on a wall).
+    // The wall force is checked where there is one (the quick plan's moves press on a
+    // wall; the thorough plan's may all stay clear, where a force replayed is still
+    // caught against the 0 reported).
     assert!(
-        touching >= 1,
+        !moves_touch || touching >= 1,
         "no move touched a wall: the force check proves nothing"
     );
     // The summary is the steps' own numbers.
