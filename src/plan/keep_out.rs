@@ -93,34 +93,30 @@ fn edge_deepest(lumen: &dyn Walls, a: Point2<f64>, b: Point2<f64>, known: f64) -
 }
 
 /// Signed distance of a magnet body's footprint from the lumen, m
-/// ([`footprint_clearance`]), or a lower bound of it where that is at least `cap`: every
-/// footprint point lies within half its diagonal of the centre and the wall distance is
-/// 1-Lipschitz, so a centre far enough out needs no edge samples. Planner searches call
-/// this for every sample; `cap` is where the rule stops mattering to them.
-pub fn magnet_clearance(lumen: &dyn Walls, body: &Cylinder, cap: f64) -> f64 {
-    let centre = Point2::new(body.center.x, body.center.y);
-    let half_diagonal = body.half_length.hypot(body.radius);
-    let bound = -lumen.wall_distance(&centre) - half_diagonal;
-    if bound >= cap {
-        return bound;
-    }
+/// ([`footprint_clearance`] of [`Cylinder::footprint`]).
+///
+/// The footprint is always walked, never bounded from its centre alone: beyond the image's
+/// border the phantom's wall distance is the distance to the walls inside the image, signed
+/// by the lumen's continuation, so a centre just outside the continued lumen can read tens
+/// of millimetres clear while the footprint's edge lies in it.
+pub fn magnet_clearance(lumen: &dyn Walls, body: &Cylinder) -> f64 {
     footprint_clearance(lumen, &body.footprint())
 }
 
-/// Beyond this, [`lumen_margin`] may return a lower bound instead of the exact margin, m.
+/// The SCP refinement carries the keep-out as a constraint where a condition's margin is
+/// below half this, m.
 pub const MARGIN_CAP: f64 = 2e-3;
 
 /// The keep-out margin of a condition, m: the smallest footprint clearance from the lumen
 /// less the rig's wall thickness over its magnets that must keep out (lowest point below
-/// the phantom's top); negative where the rule is broken; +∞ with none. Exact up to
-/// [`MARGIN_CAP`], a lower bound at least that large beyond it.
+/// the phantom's top); negative where the rule is broken; +∞ with none.
 pub fn lumen_margin(rig: &Rig, lumen: &dyn Walls, cond: &Condition) -> f64 {
     let thickness = rig.wall_thickness();
     cond.magnets
         .iter()
         .map(|m| m.body(&rig.arms[m.arm]))
         .filter(|body| rig.keeps_out_of_lumen(body))
-        .map(|body| magnet_clearance(lumen, &body, thickness + MARGIN_CAP) - thickness)
+        .map(|body| magnet_clearance(lumen, &body) - thickness)
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -183,13 +179,15 @@ mod tests {
     }
 
     #[test]
-    fn far_magnets_get_a_bound_not_below_the_cap() {
+    fn far_magnets_get_their_exact_margin() {
         let rig = Rig::default();
         let far = magnet_at(40e-3, 0.3, 0.0);
         let m = lumen_margin(&rig, &Band, &far);
-        let exact = footprint_clearance(&Band, &far.magnets[0].body(&rig.arms[0]).footprint())
-            - rig.wall_thickness();
-        assert!(m >= MARGIN_CAP && m <= exact + 1e-12, "{m} {exact}");
+        // Turned 0.3 rad: the footprint's lowest corner is below the centre by half the
+        // length times sin 0.3 plus half the diameter times cos 0.3.
+        let low = 3.5e-3 * 0.3f64.sin() + 1.75e-3 * 0.3f64.cos();
+        let exact = 40e-3 - low - 3e-3 - rig.wall_thickness();
+        assert!((m - exact).abs() < 0.5 * EDGE_SPACING, "{m} {exact}");
     }
 
     /// A wavy channel: |y − 1 mm·sin(x / 2 mm)| < 3 mm (signed distance approximated by

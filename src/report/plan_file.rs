@@ -64,6 +64,12 @@ pub struct PlanMagnet {
     /// Remanence.
     #[serde(rename = "remanence_T")]
     pub remanence_t: f64,
+    /// Signed distance of the magnet's footprint in the plane from the lumen (negative:
+    /// how deep it reaches in), where the rig's keep-out rule holds it (its lowest point
+    /// below `phantom_top_mm`), mm; the rule asks for at least `wall_thickness_mm`. Absent
+    /// above the phantom, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnet_lumen_clearance_mm: Option<f64>,
 }
 
 /// One predicted equilibrium.
@@ -183,10 +189,28 @@ pub struct PlanTransition {
         skip_serializing_if = "Option::is_none"
     )]
     pub max_wall_force_mn: Option<f64>,
+    /// The smallest footprint distance from the lumen of any magnet the keep-out rule
+    /// holds, at any point of the magnets' paths during the move, mm (exact up to 2 mm
+    /// beyond `wall_thickness_mm`, a lower bound beyond); absent when no magnet is below
+    /// the phantom's top, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_magnet_lumen_clearance_mm: Option<f64>,
     /// How the rig makes the move: one leg, or two through a waypoint; the last leg ends
     /// at the next step's condition. Absent in files that do not say.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub legs: Vec<PlanLeg>,
+}
+
+impl PlanTransition {
+    /// Whether the robot touches a wall during the move: the walls push on it, or, where
+    /// the file does not give the force, its minimum wall distance is below `radius_mm`
+    /// (the robot's radius).
+    pub fn touches_wall(&self, radius_mm: f64) -> bool {
+        match self.max_wall_force_mn {
+            Some(f) => f > 0.0,
+            None => self.min_wall_distance_mm < radius_mm,
+        }
+    }
 }
 
 /// One leg of a move: where the sources go and in which order.
@@ -250,6 +274,39 @@ pub struct PlanSummary {
     pub bound_worst_min_wall_distance_mm: Option<f64>,
     /// Wall-clock planning time.
     pub planning_time_s: f64,
+    /// The whole run's minimum wall distance: over every sample and every move
+    /// ([`PlanFile::run_min_wall_distance_mm`]); absent in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_min_wall_distance_mm: Option<f64>,
+    /// Moves between steps during which the robot touches a wall
+    /// ([`PlanFile::moves_touching`]); absent in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moves_touching: Option<usize>,
+    /// The planner's settings that made the plan (SPEC §8); absent in files that do not
+    /// say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<PlanFileSettings>,
+}
+
+/// The planner's settings a plan was made with, as `summary.settings` records them, so a
+/// reader knows what made the plan (the command-line options' names and values).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFileSettings {
+    /// `em`, `pm1`, `pm2` or `hybrid` (`--strategy`).
+    pub strategy: String,
+    /// What the planner maximised: `nominal` (the clearance in the model as given) or
+    /// `robust` (the smallest over the uncertainty set) (`--objective`).
+    pub objective: String,
+    /// How the step layout's mean weighs the steps: `by-length` or `per-step`
+    /// (`--step-mean`).
+    pub step_mean: String,
+    /// Partial plans carried through the final pass (`--beam`).
+    pub beam: usize,
+    /// Whether each weak step was also searched by differential evolution (`--thorough`).
+    pub thorough: bool,
+    /// The largest number of steps allowed (`--max-steps`).
+    pub max_steps: usize,
 }
 
 /// Failure to read a plan file.
@@ -287,6 +344,12 @@ pub enum PlanFileError {
 /// lies at least this much further from the wall, mm (well above the contact solver's
 /// spread about the contact distance, about 3 µm).
 pub const CLEAR_ALONE_MARGIN_MM: f64 = 0.05;
+
+/// The shortfall below the rig's wall thickness that [`PlanFile::keep_out_violations`]
+/// tolerates, mm: the planner's tolerance for moves
+/// ([`crate::plan::transition::TransitionSettings::gap_tolerance`], a coarser rod than the
+/// steps', whose conditions may sit exactly at the limit).
+pub const KEEP_OUT_TOLERANCE_MM: f64 = 0.05;
 
 /// Where a plan's robot rests on a wall: what `magplan plan` warns of.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -346,6 +409,64 @@ impl PlanFile {
                 })
                 .count(),
         })
+    }
+
+    /// The smallest wall distance of the whole run, mm: over every sample of every step and
+    /// every move between steps (`+∞` for a plan with neither).
+    pub fn run_min_wall_distance_mm(&self) -> f64 {
+        self.steps
+            .iter()
+            .flat_map(|s| {
+                s.samples
+                    .iter()
+                    .map(|x| x.min_wall_distance_mm)
+                    .chain(s.transition.as_ref().map(|t| t.min_wall_distance_mm))
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// How many of the moves between steps put the robot on a wall: by the samples'
+    /// criterion, the walls push on it (`max_wall_force_mN` > 0); in a file that does not
+    /// give a move's wall force, its minimum wall distance is below the robot's radius
+    /// ([`PlanFile::robot_radius_mm`]).
+    pub fn moves_touching(&self) -> usize {
+        let radius = self.robot_radius_mm();
+        self.steps
+            .iter()
+            .filter_map(|s| s.transition.as_ref())
+            .filter(|t| t.touches_wall(radius))
+            .count()
+    }
+
+    /// Placements that break the rig's keep-out rule by more than `tolerance_mm`: step
+    /// magnets whose `magnet_lumen_clearance_mm` is below the rig's `wall_thickness_mm`,
+    /// and moves whose `min_magnet_lumen_clearance_mm` is (the rig's default thickness,
+    /// 1.5 mm, where the embedded rig does not give it).
+    pub fn keep_out_violations(&self, tolerance_mm: f64) -> usize {
+        let thickness = self.rig["wall_thickness_mm"].as_f64().unwrap_or(1.5);
+        let low = |c: Option<f64>| c.is_some_and(|c| c < thickness - tolerance_mm);
+        self.steps
+            .iter()
+            .map(|s| {
+                s.magnets
+                    .iter()
+                    .filter(|m| low(m.magnet_lumen_clearance_mm))
+                    .count()
+                    + s.transition
+                        .as_ref()
+                        .map_or(0, |t| usize::from(low(t.min_magnet_lumen_clearance_mm)))
+            })
+            .sum()
+    }
+
+    /// The radius of the robot's tip section, mm, from the embedded robot (`NaN` when the
+    /// file's robot does not give it).
+    pub fn robot_radius_mm(&self) -> f64 {
+        self.robot["sections"]
+            .as_array()
+            .and_then(|s| s.last())
+            .and_then(|s| s["diameter_mm"].as_f64())
+            .map_or(f64::NAN, |d| 0.5 * d)
     }
 
     /// The plan as pretty JSON (every number at full precision).
@@ -422,6 +543,7 @@ pub(crate) mod tests {
                     max_jump_mm: 1.5,
                     min_gap_margin_mm: Some(-0.25),
                     max_wall_force_mn: Some(0.01),
+                    min_magnet_lumen_clearance_mm: None,
                     legs: vec![],
                 }),
             }),
@@ -449,6 +571,7 @@ pub(crate) mod tests {
                         diameter_mm: 3.5,
                         length_mm: 7.0,
                         remanence_t: 1.42,
+                        magnet_lumen_clearance_mm: Some(9.5),
                     }],
                     em_field_mt: [2.0, 0.0, 0.0],
                     samples: vec![sample.clone()],
@@ -458,6 +581,7 @@ pub(crate) mod tests {
                         max_jump_mm: 0.12,
                         min_gap_margin_mm: Some(4.5),
                         max_wall_force_mn: Some(1.0 / 3.0),
+                        min_magnet_lumen_clearance_mm: Some(1.25),
                         legs: vec![PlanLeg {
                             magnets: vec![],
                             em_field_mt: [0.0, 0.0, 0.0],
@@ -484,6 +608,16 @@ pub(crate) mod tests {
                 bound_mean_min_wall_distance_mm: Some(2.8),
                 bound_worst_min_wall_distance_mm: Some(2.7),
                 planning_time_s: 1.9,
+                run_min_wall_distance_mm: Some(2.5),
+                moves_touching: Some(1),
+                settings: Some(PlanFileSettings {
+                    strategy: "hybrid".into(),
+                    objective: "nominal".into(),
+                    step_mean: "by-length".into(),
+                    beam: 1,
+                    thorough: false,
+                    max_steps: 20,
+                }),
             },
         }
     }
@@ -516,6 +650,64 @@ pub(crate) mod tests {
             s.samples[0].wall_force_mn = None;
         }
         assert_eq!(plan.contact(0.05), None);
+    }
+
+    #[test]
+    fn the_run_minimum_covers_samples_and_moves_and_touching_moves_are_counted() {
+        let mut plan = example();
+        // Samples at 2.71 mm, the one move at 2.5 mm pressing on a wall (1/3 mN).
+        assert_eq!(plan.run_min_wall_distance_mm(), 2.5);
+        assert_eq!(plan.moves_touching(), 1);
+        assert!(
+            plan.robot_radius_mm().is_nan(),
+            "the example robot gives no diameter"
+        );
+        let t = plan.steps[0].transition.as_mut().unwrap();
+        t.max_wall_force_mn = Some(0.0);
+        t.min_wall_distance_mm = 2.9;
+        assert_eq!(
+            (plan.run_min_wall_distance_mm(), plan.moves_touching()),
+            (2.71, 0)
+        );
+        // A file without the force: the distance against the robot's radius decides.
+        plan.robot = serde_json::json!({"sections": [{"diameter_mm": 0.6}]});
+        assert_eq!(plan.robot_radius_mm(), 0.3);
+        let t = plan.steps[0].transition.as_mut().unwrap();
+        t.max_wall_force_mn = None;
+        t.min_wall_distance_mm = 0.29;
+        assert_eq!(
+            (plan.run_min_wall_distance_mm(), plan.moves_touching()),
+            (0.29, 1)
+        );
+        plan.steps[0]
+            .transition
+            .as_mut()
+            .unwrap()
+            .min_wall_distance_mm = 0.31;
+        assert_eq!(plan.moves_touching(), 0);
+    }
+
+    #[test]
+    fn keep_out_violations_count_placements_and_moves_below_the_wall() {
+        let mut plan = example();
+        plan.rig = serde_json::json!({"wall_thickness_mm": 2.0});
+        // The step's magnet at 9.5 mm, the move's closest at 1.25 mm.
+        assert_eq!(plan.keep_out_violations(0.05), 1);
+        assert_eq!(plan.keep_out_violations(0.8), 0);
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = Some(-0.4);
+        assert_eq!(plan.keep_out_violations(0.05), 2);
+        // Above the phantom (absent): no rule.
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = None;
+        plan.steps[0]
+            .transition
+            .as_mut()
+            .unwrap()
+            .min_magnet_lumen_clearance_mm = None;
+        assert_eq!(plan.keep_out_violations(0.05), 0);
+        // Without the rig's thickness, the default 1.5 mm.
+        plan.rig = serde_json::json!({});
+        plan.steps[0].magnets[0].magnet_lumen_clearance_mm = Some(1.4);
+        assert_eq!(plan.keep_out_violations(0.05), 1);
     }
 
     #[test]
@@ -564,6 +756,7 @@ pub(crate) mod tests {
                 "diameter_mm",
                 "direction",
                 "length_mm",
+                "magnet_lumen_clearance_mm",
                 "remanence_T"
             ]
         );
@@ -594,6 +787,7 @@ pub(crate) mod tests {
                 "max_jump_mm",
                 "max_wall_force_mN",
                 "min_gap_margin_mm",
+                "min_magnet_lumen_clearance_mm",
                 "min_wall_distance_mm"
             ]
         );
@@ -624,9 +818,23 @@ pub(crate) mod tests {
                 "bound_worst_min_wall_distance_mm",
                 "ideal_mean_min_wall_distance_mm",
                 "mean_min_wall_distance_mm",
+                "moves_touching",
                 "planning_time_s",
+                "run_min_wall_distance_mm",
+                "settings",
                 "steps",
                 "worst_min_wall_distance_mm"
+            ]
+        );
+        assert_eq!(
+            keys(&v["summary"]["settings"]),
+            [
+                "beam",
+                "max_steps",
+                "objective",
+                "step_mean",
+                "strategy",
+                "thorough"
             ]
         );
         assert_eq!(

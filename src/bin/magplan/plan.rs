@@ -1,5 +1,6 @@
 //! `magplan plan` (SPEC §7): parse, validate (bad input → exit 2, nothing written), plan,
-//! then write plan.json, plan.csv and the pictures, and print a table.
+//! then write plan.json, plan.csv, program.csv and the pictures (the directory as a set,
+//! [`OutputDir`]), and print a table.
 
 use std::path::{Path, PathBuf};
 
@@ -8,14 +9,16 @@ use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides, builtin};
 use magplan::plan::evolve::EvolveSettings;
-use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
     Backdrop, PictureSettings, clearance_picture, hatch_keep_out, overview_picture, png_bytes,
     step_picture,
 };
+use magplan::report::program::{ProgramSettings, write_program_csv};
 use magplan::report::{
-    ArmFrame, CLEAR_ALONE_MARGIN_MM, PlanStep, write_atomic_bytes, write_plan_csv,
+    ArmFrame, CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, OutputDir, OwnFiles, PLAN_FILES,
+    PlanStep, write_atomic_bytes, write_plan_csv,
 };
 use magplan::rig::Rig;
 
@@ -112,6 +115,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
             )));
         }
     }
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = args.image.as_deref().unwrap_or(Path::new(builtin::NAME));
+        let stem = name
+            .file_stem()
+            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from("out").join(stem)
+    });
+    if out.exists() && !out.is_dir() {
+        return Err(bad_input(anyhow!(
+            "--out {} is a file; give a directory (it is written as a whole: plan.json, plan.csv, program.csv and the pictures)",
+            out.display()
+        )));
+    }
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
     let overrides = PhantomOverrides {
@@ -146,16 +162,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig);
+    let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    record_lumen_clearances(&mut file, &planned, &rig, &phantom);
 
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = image
-            .file_stem()
-            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("out").join(stem)
-    });
+    // Everything is written into a staged directory and swapped into place at the end:
+    // `out` is either as it was or holds this plan whole.
+    let dir = OutputDir::stage(&out, OwnFiles::new(PLAN_FILES)).map_err(internal)?;
+    let staged = dir.path();
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
-    write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
+    write_plan_csv(&staged.join("plan.csv"), &file, &arms).map_err(internal)?;
+    let program = ProgramSettings {
+        park_height_mm: settings.transition.park_height * 1e3,
+    };
+    write_program_csv(&staged.join("program.csv"), &file, &arms, &program).map_err(internal)?;
     hatch_keep_out(&mut gray, phantom.mm_per_px(), rig.wall_thickness(), &|p| {
         phantom.wall_distance(p)
     });
@@ -172,25 +191,25 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .collect();
     let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
     write_atomic_bytes(
-        &out.join("overview.png"),
+        &staged.join("overview.png"),
         &png(overview_picture(&backdrop, &file, &field_at, &pics))?,
     )
     .map_err(internal)?;
     write_atomic_bytes(
-        &out.join("clearance.png"),
+        &staged.join("clearance.png"),
         &png(clearance_picture(&file, &ideal))?,
     )
     .map_err(internal)?;
     for k in 0..file.steps.len() {
         let name = format!("step_{:02}.png", k + 1);
         write_atomic_bytes(
-            &out.join(name),
+            &staged.join(name),
             &png(step_picture(&backdrop, &file, k, &field_at, &pics))?,
         )
         .map_err(internal)?;
     }
-    // plan.json last: its presence means the whole output is there.
-    file.write(&out.join("plan.json")).map_err(internal)?;
+    file.write(&staged.join("plan.json")).map_err(internal)?;
+    dir.commit().map_err(internal)?;
 
     println!(
         "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN"
@@ -287,14 +306,23 @@ pub fn run(args: Args) -> Result<(), Failure> {
     if let Some(note) = em_off_note(&planned, &robot, &rig, &settings) {
         eprintln!("{note}");
     }
+    let keep_out = file.keep_out_violations(KEEP_OUT_TOLERANCE_MM);
+    if keep_out > 0 {
+        eprintln!(
+            "warning: {keep_out} placement(s) bring a magnet's body within the rig's wall_thickness_mm of the lumen (magnet_lumen_clearance_mm on the steps' magnets, min_magnet_lumen_clearance_mm on the moves in plan.json); no condition found keeps them out"
+        );
+    }
     let sm = &file.summary;
+    let moves = file.steps.iter().filter(|s| s.transition.is_some()).count();
     println!(
-        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
+        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm; whole run (samples and moves) min {:.2} mm, {} of {moves} moves touch a wall; planned in {:.1} s; wrote {}",
         sm.steps,
         file.strategy,
         sm.mean_min_wall_distance_mm,
         sm.ideal_mean_min_wall_distance_mm,
         sm.worst_min_wall_distance_mm,
+        file.run_min_wall_distance_mm(),
+        file.moves_touching(),
         sm.planning_time_s,
         out.display()
     );
