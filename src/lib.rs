@@ -14,6 +14,7 @@
 //! | [`rig`] | arms, magnets and the electromagnet the plan must respect |
 //! | [`plan`] | insertion model, steps and the clearance optimiser |
 //! | [`robust`] | the uncertainty set and the clearance that survives it |
+//! | [`check`] | a plan run again under random draws from the uncertainty set |
 //! | [`measure`] | camera frames → measured robot centerline, TDA, class, wall distance |
 //! | [`report`] | plan files, CSV, pictures, full-precision output |
 //!
@@ -21,6 +22,7 @@
 //! command line use mm, mT and degrees; values that cross that boundary carry the unit in
 //! their name (`length_mm`, `field_mT`). See [`units`].
 
+pub mod check;
 pub mod database;
 pub mod field;
 pub mod measure;

@@ -64,6 +64,11 @@ fn conditions() -> Vec<Measurement> {
 /// Measurements made with a robot `stiffness` times stiffer than nominal and the first
 /// magnet `strength` times its nominal remanence, with 0.3° of TDA noise.
 fn synthetic(stiffness: f64, strength: f64) -> Vec<Measurement> {
+    synthetic_with_noise(stiffness, strength, 0x9E37_79B9_7F4A_7C15)
+}
+
+/// [`synthetic`] with the noise drawn from `seed`.
+fn synthetic_with_noise(stiffness: f64, strength: f64, seed: u64) -> Vec<Measurement> {
     let truth = scaled_robot(&Robot::default(), stiffness, 1.0);
     let mut m = conditions();
     let tdas = predicted_tdas(
@@ -74,7 +79,7 @@ fn synthetic(stiffness: f64, strength: f64) -> Vec<Measurement> {
         &[strength, 1.0],
     )
     .expect("every synthetic condition solves");
-    let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
+    let mut noise = Noise(seed);
     for (meas, t) in m.iter_mut().zip(tdas) {
         meas.tda_deg = t + 0.3 * noise.normal();
     }
@@ -154,4 +159,59 @@ fn stiffness_and_magnetisation_alone_are_a_ratio_and_the_fit_says_so() {
     eprintln!("calibration: {}", serde_json::to_string(&report).unwrap());
     let ratio = report.stiffness_factor / report.magnetization_factor;
     assert!((ratio / 1.25 - 1.0).abs() < 0.02, "{report:?}");
+}
+
+/// A robot 10% stiffer than nominal: the fitted factor lies within two of its standard
+/// errors of the truth; those errors match the spread of fits over independent noise
+/// draws; and the uncertainty set the calibration writes is narrower than the default.
+#[test]
+fn a_stiffer_robot_is_found_within_its_standard_errors_and_narrows_the_set() {
+    let (robot, rig, build) = (Robot::default(), Rig::default(), BuildSettings::default());
+    let only_stiffness = CalibrationSettings {
+        magnetization: false,
+        ..CalibrationSettings::default()
+    };
+    let fits: Vec<(f64, f64)> = (1..=6u64)
+        .map(|seed| {
+            let m = synthetic_with_noise(1.1, 1.0, seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
+            let r = calibrate(&robot, &rig, &build, &m, &only_stiffness).unwrap();
+            (r.stiffness_factor, r.stiffness_factor_se.expect("fitted"))
+        })
+        .collect();
+    eprintln!("stiffness fits (factor, standard error): {fits:?}");
+    for &(k, se) in &fits {
+        assert!(se > 0.0 && se < 0.02, "{k} ± {se}");
+        assert!((k - 1.1).abs() <= 2.0 * se + 1e-4, "{k} ± {se} misses 1.1");
+    }
+    let n = fits.len() as f64;
+    let mean = fits.iter().map(|f| f.0).sum::<f64>() / n;
+    let spread = (fits.iter().map(|f| (f.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let se = fits.iter().map(|f| f.1).sum::<f64>() / n;
+    assert!(
+        spread < 2.5 * se && spread > se / 2.5,
+        "spread of the fits {spread} vs their standard error {se}"
+    );
+
+    // The default fit (stiffness and magnetisation: only their ratio is identifiable).
+    let m = synthetic(1.1, 1.0);
+    let report = calibrate(&robot, &rig, &build, &m, &CalibrationSettings::default()).unwrap();
+    assert!(report.ratio_only, "{report:?}");
+    let set = report.uncertainty();
+    let default = magplan::robust::Uncertainty::default();
+    eprintln!("calibrated set: {}", serde_json::to_string(&set).unwrap());
+    assert!(set.stiffness_rel < default.stiffness_rel / 3.0, "{set:?}");
+    assert!(
+        set.magnetization_rel < default.magnetization_rel / 3.0,
+        "{set:?}"
+    );
+    assert_eq!(set.remanence_rel, default.remanence_rel);
+    assert_eq!(set.magnet_position_mm, default.magnet_position_mm);
+    set.validate().unwrap();
+    // The ratio's corners span its two standard errors.
+    let ratio_se = report.stiffness_factor_se.unwrap() / report.stiffness_factor;
+    let corner = (1.0 + set.stiffness_rel) / (1.0 - set.magnetization_rel) - 1.0;
+    assert!(
+        (corner - 2.0 * ratio_se).abs() < 0.1 * 2.0 * ratio_se,
+        "{corner} vs {ratio_se}"
+    );
 }

@@ -31,6 +31,11 @@ pub struct BuildSettings {
     /// Straight body behind the base included in the gap check, mm (default 20). The
     /// planner re-checks the gap against the body as it really lies along its path.
     pub body_gap_check_mm: f64,
+    /// The room's known uniform background field, mT, in the base frame (the phantom's
+    /// frame for a base heading along +x), added to every actuation's field
+    /// (`background_field_mT` of `uncertainty.json`, SPEC §8; default none). Not recorded
+    /// in the database file.
+    pub background_field_mt: [f64; 3],
 }
 
 impl Default for BuildSettings {
@@ -55,6 +60,7 @@ impl Default for BuildSettings {
             },
             free_length_mm: 25.0,
             body_gap_check_mm: 20.0,
+            background_field_mt: [0.0; 3],
         }
     }
 }
@@ -155,7 +161,8 @@ impl<'a> Simulator<'a> {
             magnets.push(magnet);
         }
         let em = UniformField::everywhere(Vector3::new(mt_to_t(bx), mt_to_t(by), 0.0));
-        Ok(Sources::new(magnets, em, self.settings.field_model))
+        let background = Vector3::from(self.settings.background_field_mt.map(mt_to_t));
+        Ok(Sources::new(magnets, em, self.settings.field_model).with_background(background))
     }
 
     fn magnet_center(&self, position_mm: [f64; 2]) -> Point3<f64> {
@@ -347,4 +354,52 @@ pub fn build(
 /// The rig as rig.json text (what a database records).
 pub fn rig_json(rig: &Rig) -> String {
     serde_json::to_string_pretty(rig).expect("a rig always serialises")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::database::MagnetPose;
+
+    /// A uniform background is, for the robot, the same field added to the electromagnet's:
+    /// the sweep's entries agree, and the background does change them.
+    #[test]
+    fn a_background_is_the_same_field_added_to_the_electromagnet() {
+        let (robot, rig) = (Robot::default(), Rig::default());
+        let plain = BuildSettings::default();
+        let room = BuildSettings {
+            background_field_mt: [0.8, -1.2, 0.0],
+            ..BuildSettings::default()
+        };
+        let magnet = MagnetPose {
+            position_mm: [12.0, 24.0],
+            direction_deg: -90.0,
+        };
+        let actuation = |em: [f64; 2]| Actuation {
+            magnets: vec![magnet],
+            em_field_mt: em,
+        };
+        let with_room = Simulator::new(&robot, &rig, &room).unwrap();
+        let without = Simulator::new(&robot, &rig, &plain).unwrap();
+        let family = Family::HybridEm0;
+        let a = with_room
+            .step(family, &actuation([1.0, 2.0]), None)
+            .outcome
+            .unwrap();
+        let b = without
+            .step(family, &actuation([1.8, 0.8]), None)
+            .outcome
+            .unwrap();
+        let c = without
+            .step(family, &actuation([1.0, 2.0]), None)
+            .outcome
+            .unwrap();
+        assert!(
+            (a.tda_deg - b.tda_deg).abs() < 1e-6,
+            "{} vs {}",
+            a.tda_deg,
+            b.tda_deg
+        );
+        assert!((a.tip_angle_deg - c.tip_angle_deg).abs() > 1.0);
+    }
 }

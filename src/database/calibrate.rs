@@ -18,6 +18,7 @@ use super::entry::normalise_deg;
 use super::fit::{FitError, FitSettings, least_squares};
 use super::import::Measurement;
 use crate::rig::Rig;
+use crate::robust::Uncertainty;
 use crate::rod::{Magnetization, Robot, Stiffness};
 
 /// What to fit.
@@ -71,10 +72,61 @@ pub struct CalibrationReport {
     pub residuals_deg: Vec<f64>,
     /// What the fit could not determine, and what it did about it.
     pub notes: Vec<String>,
+    /// One standard error of the fitted stiffness factor (absent where not fitted).
+    pub stiffness_factor_se: Option<f64>,
+    /// One standard error of the fitted magnetisation factor (absent where not fitted or
+    /// held at its nominal value).
+    pub magnetization_factor_se: Option<f64>,
+    /// One standard error of each magnet slot's fitted factor (absent where not fitted).
+    pub magnet_strength_se: Vec<Option<f64>>,
+    /// Whether the magnetisation was held because only the stiffness-to-magnetisation
+    /// ratio is identifiable (the stiffness factor and its error then carry the ratio).
+    pub ratio_only: bool,
     /// The calibrated robot.
     #[serde(skip)]
     pub robot: Robot,
 }
+
+impl CalibrationReport {
+    /// The uncertainty set this calibration leaves (SPEC §8): two standard errors of each
+    /// fitted factor as its relative half-range, the defaults where a parameter was not
+    /// fitted. Where only the ratio was identifiable its two standard errors are shared
+    /// evenly by stiffness and magnetisation (their set's corners span the ratio's
+    /// range). Every half-range stays below 1.
+    pub fn uncertainty(&self) -> Uncertainty {
+        let default = Uncertainty::default();
+        let rel = |se: f64| (2.0 * se).clamp(0.0, MAX_REL);
+        let mut set = default.clone();
+        match (self.stiffness_factor_se, self.magnetization_factor_se) {
+            (Some(k), _) if self.ratio_only => {
+                set.stiffness_rel = rel(k / self.stiffness_factor / 2.0);
+                set.magnetization_rel = set.stiffness_rel;
+            }
+            (k, m) => {
+                if let Some(k) = k {
+                    set.stiffness_rel = rel(k / self.stiffness_factor);
+                }
+                if let Some(m) = m {
+                    set.magnetization_rel = rel(m / self.magnetization_factor);
+                }
+            }
+        }
+        let fitted: Vec<f64> = self
+            .magnet_strength_se
+            .iter()
+            .zip(&self.magnet_strength)
+            .filter_map(|(se, f)| se.map(|se| se / f))
+            .collect();
+        if !fitted.is_empty() {
+            set.remanence_rel = rel(fitted.iter().copied().fold(0.0, f64::max));
+        }
+        set
+    }
+}
+
+/// The largest relative half-range written (a fit too poor to bound a factor below 100%
+/// is written as this, still a valid set).
+const MAX_REL: f64 = 0.95;
 
 /// Why a calibration cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -227,6 +279,7 @@ pub fn calibrate(
         return Err(CalibrationError::NothingToFit);
     }
     let mut notes = Vec::new();
+    let mut ratio_only = false;
     let residuals_for = |layout: Layout| {
         move |p: &[f64]| -> Option<Vec<f64>> {
             let (k, m, magnets) = layout.factors(p, slots);
@@ -255,6 +308,7 @@ pub fn calibrate(
             "stiffness and magnetisation are not separately identifiable from these measurements (the equilibrium depends on their ratio); magnetisation held at its nominal value, the stiffness factor carries the ratio".into(),
         );
         layout.magnetization = false;
+        ratio_only = layout.stiffness;
         report = least_squares(
             residuals_for(layout),
             &vec![0.0; layout.len()],
@@ -265,7 +319,22 @@ pub fn calibrate(
         notes.push("some fitted factors are poorly determined by these measurements (near-singular Jacobian); add electromagnet-only and single-magnet conditions".into());
     }
     let (k, m, magnet_strength) = layout.factors(&report.params, slots);
+    // The parameters are log-factors: a factor's standard error is the factor times its
+    // log's.
+    let mut se = report
+        .standard_errors
+        .iter()
+        .zip(&report.params)
+        .map(|(e, p)| e * p.exp());
+    let stiffness_factor_se = layout.stiffness.then(|| se.next()).flatten();
+    let magnetization_factor_se = layout.magnetization.then(|| se.next()).flatten();
+    let mut magnet_strength_se: Vec<Option<f64>> = se.map(Some).collect();
+    magnet_strength_se.resize(slots, None);
     Ok(CalibrationReport {
+        stiffness_factor_se,
+        magnetization_factor_se,
+        magnet_strength_se,
+        ratio_only,
         measurements: measurements.len(),
         stiffness_factor: k,
         magnetization_factor: m,

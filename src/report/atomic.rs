@@ -98,6 +98,76 @@ pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic(path, |w| w.write_all(bytes))
 }
 
+/// Writes `files` (name, contents) into the directory `dir` as one set: a reader sees the
+/// old set or the new one, never a mix or a part. The files are written into a sibling
+/// directory staged beside `dir`, which then takes its place; whatever else the user keeps
+/// in `dir` is carried over (files hard-linked or copied, directories moved). On any
+/// failure `dir` is left as it was.
+pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), WriteError> {
+    let io_err = |source| WriteError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let parent = match dir.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(parent).map_err(io_err)?;
+    let stage = tempfile::Builder::new()
+        .prefix(".magplan-set-")
+        .tempdir_in(parent)
+        .map_err(io_err)?;
+    for (name, bytes) in files {
+        std::fs::write(stage.path().join(name), bytes).map_err(io_err)?;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = 0o777 & !current_umask();
+        std::fs::set_permissions(stage.path(), std::fs::Permissions::from_mode(mode))
+            .map_err(io_err)?;
+    }
+    if !dir.exists() {
+        return std::fs::rename(stage.path(), dir).map_err(io_err);
+    }
+    // Carry over the user's other entries; directories are moved, so they go back if the
+    // swap fails.
+    let mut moved: Vec<PathBuf> = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io_err)? {
+        let entry = entry.map_err(io_err)?;
+        let name = entry.file_name();
+        if files.iter().any(|(n, _)| std::ffi::OsStr::new(n) == name) {
+            continue;
+        }
+        let (from, to) = (entry.path(), stage.path().join(&name));
+        if entry.file_type().map_err(io_err)?.is_dir() {
+            std::fs::rename(&from, &to).map_err(io_err)?;
+            moved.push(name.into());
+        } else if std::fs::hard_link(&from, &to).is_err() {
+            std::fs::copy(&from, &to).map_err(io_err)?;
+        }
+    }
+    let old = tempfile::Builder::new()
+        .prefix(".magplan-old-")
+        .tempdir_in(parent)
+        .map_err(io_err)?;
+    let backup = old.path().join("set");
+    let swapped = std::fs::rename(dir, &backup).and_then(|()| {
+        std::fs::rename(stage.path(), dir).inspect_err(|_| {
+            let _ = std::fs::rename(&backup, dir);
+        })
+    });
+    if let Err(e) = swapped {
+        for name in &moved {
+            let _ = std::fs::rename(stage.path().join(name), dir.join(name));
+        }
+        return Err(io_err(e));
+    }
+    // The stage is now `dir`: keep it; the old set goes with `old`.
+    let _ = stage.keep();
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,5 +215,34 @@ mod tests {
         write_atomic_bytes(&path, b"old").unwrap();
         write_atomic_bytes(&path, b"new contents").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"new contents");
+    }
+    #[test]
+    fn a_set_replaces_its_files_and_keeps_the_users_others() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        write_set(&dir, &[("a.json", b"1"), ("b.png", b"2")]).unwrap();
+        assert_eq!(std::fs::read(dir.join("a.json")).unwrap(), b"1");
+        std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
+        std::fs::create_dir(dir.join("sub")).unwrap();
+        std::fs::write(dir.join("sub/x"), b"x").unwrap();
+        write_set(&dir, &[("a.json", b"new"), ("b.png", b"new2")]).unwrap();
+        assert_eq!(std::fs::read(dir.join("a.json")).unwrap(), b"new");
+        assert_eq!(std::fs::read(dir.join("b.png")).unwrap(), b"new2");
+        assert_eq!(std::fs::read(dir.join("notes.txt")).unwrap(), b"mine");
+        assert_eq!(std::fs::read(dir.join("sub/x")).unwrap(), b"x");
+        // Nothing staged is left beside it.
+        let names: Vec<_> = std::fs::read_dir(root.path()).unwrap().collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    #[test]
+    fn a_set_that_cannot_be_written_leaves_the_old_one() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        write_set(&dir, &[("a.json", b"1")]).unwrap();
+        // A name that cannot be a file fails the staging, before anything is swapped.
+        assert!(write_set(&dir, &[("a.json", b"2"), ("no/such/dir/b", b"3")]).is_err());
+        assert_eq!(std::fs::read(dir.join("a.json")).unwrap(), b"1");
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
     }
 }

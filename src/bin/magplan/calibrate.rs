@@ -18,7 +18,8 @@ pub struct Args {
     /// What to fit, comma-separated: stiffness, magnetization, magnet-strength.
     #[arg(long, value_delimiter = ',', default_value = "stiffness,magnetization")]
     fit: Vec<String>,
-    /// Write the calibrated robot.json here.
+    /// Write the calibrated robot.json here, and the uncertainty set it leaves
+    /// (uncertainty.json: two standard errors of each fitted factor, SPEC §8) beside it.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
     #[command(flatten)]
@@ -58,12 +59,18 @@ pub fn run(args: Args) -> Result<(), Failure> {
             }
             CalibrationError::Fit(_) => bad_input(anyhow!("{}: {e}", args.measurements.display())),
         })?;
+    let set = report.uncertainty();
+    let set_json = serde_json::to_string_pretty(&set).map_err(internal)?;
     if let Some(out) = &args.out {
         write_atomic_bytes(out, report.robot.to_json_string().as_bytes()).map_err(internal)?;
+        let beside = out.with_file_name("uncertainty.json");
+        write_atomic_bytes(&beside, set_json.as_bytes()).map_err(internal)?;
     }
+    let mut printed = serde_json::to_value(&report).map_err(internal)?;
+    printed["uncertainty"] = serde_json::to_value(&set).map_err(internal)?;
     println!(
         "{}",
-        serde_json::to_string_pretty(&report).map_err(internal)?
+        serde_json::to_string_pretty(&printed).map_err(internal)?
     );
     Ok(())
 }

@@ -15,6 +15,7 @@ use magplan::rig::Rig;
 use magplan::rod::Robot;
 
 use crate::exit::{Failure, bad_input, internal};
+use crate::inputs::read_uncertainty;
 
 /// Arguments of `magplan db`.
 #[derive(Debug, clap::Args)]
@@ -87,6 +88,10 @@ struct BuildArgs {
     /// Output database file.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
+    /// Uncertainty set (uncertainty.json, SPEC §8): its known `background_field_mT` is
+    /// added to every condition's field (in the base frame; not recorded in the file).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
     #[command(flatten)]
     model: ModelArgs,
 }
@@ -177,6 +182,9 @@ fn run_build(args: BuildArgs) -> Result<(), Failure> {
     let robot = args.model.robot()?;
     let rig = args.model.rig()?;
     let mut settings = args.model.build_settings()?;
+    if let Some(path) = &args.uncertainty {
+        settings.background_field_mt = read_uncertainty(Some(path))?.background_field_mt;
+    }
     settings.sweep.strategy = args.strategy;
     settings.sweep.grid_mm = args.grid;
     settings

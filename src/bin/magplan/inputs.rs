@@ -7,6 +7,7 @@ use anyhow::anyhow;
 use magplan::plan::PlanSettings;
 use magplan::plan::segment::StepMean;
 use magplan::rig::Rig;
+use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
 
 use crate::exit::{Failure, bad_input};
@@ -27,6 +28,15 @@ pub fn read_rig(path: Option<&Path>) -> Result<Rig, Failure> {
     match path {
         None => Ok(Rig::default()),
         Some(path) => Rig::from_file(path).map_err(bad_input),
+    }
+}
+
+/// The uncertainty set from `path` (`uncertainty.json`, SPEC §8), or the SPEC defaults;
+/// bad files (unknown keys, negative or non-finite values) are bad input naming the key.
+pub fn read_uncertainty(path: Option<&Path>) -> Result<Uncertainty, Failure> {
+    match path {
+        None => Ok(Uncertainty::default()),
+        Some(path) => Uncertainty::from_file(path).map_err(bad_input),
     }
 }
 

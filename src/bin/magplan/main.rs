@@ -5,6 +5,7 @@
 mod bench;
 mod calibrate;
 mod centerline;
+mod check;
 mod db;
 mod exit;
 mod field;
@@ -39,6 +40,9 @@ enum Command {
     Calibrate(calibrate::Args),
     /// Measure the robot in a camera frame: centerline, TDA, class, wall distance.
     Measure(measure::Args),
+    /// Run a plan again under random draws from the uncertainty set: touching share and
+    /// clearance spread per step and move.
+    Check(check::Args),
     /// Plan every phantom of a directory with every strategy and compare them.
     Bench(bench::Args),
 }
@@ -54,6 +58,7 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Check(a) => check::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

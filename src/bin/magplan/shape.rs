@@ -14,7 +14,7 @@ use nalgebra::{Point2, Point3};
 use serde_json::json;
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::read_robot;
+use crate::inputs::{read_robot, read_uncertainty};
 
 /// Which model predicts the shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -47,6 +47,10 @@ pub struct Args {
     /// `stable` are null and `iterations` is 0.
     #[arg(long, value_enum, default_value_t = Model::Rod)]
     model: Model,
+    /// Uncertainty set (uncertainty.json, SPEC §8): its known `background_field_mT` is
+    /// added to the sources' field everywhere.
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
 }
 
 /// Segments per section for `seed-superposition`.
@@ -60,7 +64,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let free = robot
         .free_part(mm_to_m(free_length_mm))
         .map_err(|e| bad_input(anyhow!("--free-length {}: {e}", args.free_length)))?;
-    let sources = read_sources(&args.sources)?;
+    let background = match &args.uncertainty {
+        Some(path) => read_uncertainty(Some(path))?.background_field(),
+        None => nalgebra::Vector3::zeros(),
+    };
+    let sources = read_sources(&args.sources)?.with_background(background);
     check_base_outside_magnets(&sources, &base)?;
 
     let (centerline, energy, converged, stable, iterations, extra) = match args.model {
@@ -197,7 +205,8 @@ fn check_base_outside_magnets(sources: &Sources, base: &BasePose) -> Result<(), 
         .position(|m| m.surface_distance(&p) <= 0.0)
     {
         Some(i) => Err(bad_input(anyhow!(
-            "--base ({}, {}) mm lies inside magnets[{i}] of the sources file; move the base              or the magnet",
+            "--base ({}, {}) mm lies inside magnets[{i}] of the sources file; move the base \
+             or the magnet",
             m_to_mm(base.position.x),
             m_to_mm(base.position.y)
         ))),

@@ -1,0 +1,270 @@
+//! `magplan check` (SPEC §8): a plan run again from plan.json alone reproduces the plan's
+//! own figures with no uncertainty; the physics of the draws (stiffness and magnetisation
+//! scaled together change no equilibrium); the command's outputs as one set; bad input
+//! exits 2 naming it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use magplan::check::{CheckSettings, Draw, PlanRun, check};
+use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::search::SampledSeedSettings;
+use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
+use magplan::report::PlanFile;
+use magplan::rig::Rig;
+use magplan::robust::Uncertainty;
+use magplan::rod::Robot;
+
+/// A short S-shaped 6 mm lumen, planned quickly once for every test here.
+fn planned() -> &'static (tempfile::TempDir, PathBuf) {
+    static PLAN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let tube = Tube::from_pieces(
+            [-43.0, -4.0],
+            0.0,
+            &[
+                Piece::Straight(18.0),
+                Piece::Arc {
+                    radius_mm: 20.0,
+                    turn_deg: 35.0,
+                },
+                Piece::Straight(8.0),
+                Piece::Arc {
+                    radius_mm: 20.0,
+                    turn_deg: -35.0,
+                },
+                Piece::Straight(45.0),
+            ],
+            3.0,
+        );
+        let image = dir.path().join("s.png");
+        SyntheticPhantom {
+            width_px: 800,
+            height_px: 500,
+            mm_per_px: 0.1,
+            tubes: vec![tube],
+            lumen_bright: true,
+        }
+        .render()
+        .save(&image)
+        .unwrap();
+        let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
+        let settings = PlanSettings {
+            strategy: Strategy::Pm2,
+            max_steps: 4,
+            anchor_every: 8,
+            window: 8,
+            breakpoint_every: 4,
+            seeds: SampledSeedSettings {
+                samples: 120,
+                keep: 2,
+                ..SampledSeedSettings::default()
+            },
+            anchor_refine_count: 1,
+            refine: magplan::plan::refine::RefineSettings {
+                max_iterations: 2,
+                ..Default::default()
+            },
+            ..PlanSettings::default()
+        };
+        let (robot, rig) = (Robot::default(), Rig::default());
+        let made = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
+        let info = PhantomInfo::of(&phantom, &image.display().to_string());
+        let path = dir.path().join("plan.json");
+        to_plan_file(&made, &info, &robot, &rig)
+            .write(&path)
+            .unwrap();
+        (dir, path)
+    })
+}
+
+fn run_of(path: &Path) -> (PlanFile, PlanRun) {
+    let file = PlanFile::read(path).unwrap();
+    let run = PlanRun::new(&file, path, None, None).unwrap();
+    (file, run)
+}
+
+#[test]
+fn with_no_uncertainty_every_draw_is_the_plan_itself() {
+    let (file, run) = run_of(&planned().1);
+    assert!(file.steps.len() >= 2, "the test needs a move");
+    let runs = check(
+        &run,
+        &Uncertainty::none(),
+        &CheckSettings { draws: 2, seed: 3 },
+        &|| {},
+    );
+    for d in &runs.draws {
+        assert_eq!(d, &runs.nominal);
+    }
+    // The nominal run, made from plan.json alone, gives the plan's own figures.
+    for (got, step) in runs.nominal.steps.iter().zip(&file.steps) {
+        let want = step.min_wall_distance_mm;
+        assert!(
+            (got * 1e3 - want).abs() <= 0.05,
+            "step {}: {} vs {want}",
+            step.index,
+            got * 1e3
+        );
+        assert!(want.is_finite());
+    }
+    let moves: Vec<f64> = file
+        .steps
+        .iter()
+        .filter_map(|s| s.transition.as_ref().map(|t| t.min_wall_distance_mm))
+        .collect();
+    assert_eq!(moves.len(), runs.nominal.moves.len());
+    for (got, want) in runs.nominal.moves.iter().zip(&moves) {
+        assert!(
+            (got * 1e3 - want).abs() <= 0.05,
+            "move: {} vs {want}",
+            got * 1e3
+        );
+    }
+    assert_eq!(runs.nominal.unsound, 0);
+}
+
+/// The physics a draw must keep: scaling the tip's stiffness and magnetisation together
+/// changes no equilibrium (the rod's energy is EI/2·∫θ'² − A·M·∫m̂·B: only their ratio
+/// enters), while either alone does.
+#[test]
+fn draws_keep_the_physics_of_the_rod() {
+    let (_, run) = run_of(&planned().1);
+    let set = Uncertainty::none();
+    let (arms, placements) = (run.rig.arms.len(), run.placements());
+    let nominal = run.run(&Draw::nominal(&set, arms, placements));
+    let both = run.run(&Draw {
+        stiffness_factor: 1.12,
+        magnetization_factor: 1.12,
+        ..Draw::nominal(&set, arms, placements)
+    });
+    for (a, b) in nominal.steps.iter().zip(&both.steps) {
+        assert!((a - b).abs() < 2e-6, "{a} vs {b}");
+    }
+    // A softer tip alone does change the run: the comparison above is not vacuous.
+    let softer = run.run(&Draw {
+        stiffness_factor: 0.85,
+        ..Draw::nominal(&set, arms, placements)
+    });
+    let moved = nominal
+        .steps
+        .iter()
+        .zip(&softer.steps)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 0.05e-3,
+        "a 15% softer tip moved no step ({moved} m)"
+    );
+}
+
+fn magplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magplan"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_command_writes_check_json_and_png_as_a_set_and_prints_a_table() {
+    let plan = &planned().1;
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("verdict");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = magplan(&[
+        "check",
+        plan.to_str().unwrap(),
+        "--draws",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("touching") && stdout.contains("step 1"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("check.json")).unwrap()).unwrap();
+    assert_eq!(v["format"], "magplan.check/1");
+    assert_eq!(v["draws"], 3);
+    let file = PlanFile::read(plan).unwrap();
+    assert_eq!(v["steps"].as_array().unwrap().len(), file.steps.len());
+    assert_eq!(v["moves"].as_array().unwrap().len(), file.steps.len() - 1);
+    for s in v["steps"].as_array().unwrap() {
+        let d = &s["min_wall_distance_mm"];
+        let (min, p5, median) = (
+            d["min"].as_f64().unwrap(),
+            d["p5"].as_f64().unwrap(),
+            d["median"].as_f64().unwrap(),
+        );
+        assert!(min <= p5 && p5 <= median, "{s}");
+        let share = s["touching_share"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share));
+    }
+    assert!(image::open(out.join("check.png")).is_ok());
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn bad_input_exits_2_naming_it_and_writes_nothing() {
+    let plan = planned().1.to_str().unwrap().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let other = write("other.json", r#"{"format": "magplan.check/1"}"#);
+    let retagged = write(
+        "retagged.json",
+        &std::fs::read_to_string(&plan)
+            .unwrap()
+            .replacen("magplan.plan/1", "magplan.plan/9", 1),
+    );
+    let negative = write("neg.json", r#"{"magnet_position_mm": -0.2}"#);
+    let nan = write("nan.json", r#"{"em_field_mT": NaN}"#);
+    let unknown = write("unknown.json", r#"{"stifness_rel": 0.03}"#);
+    let o = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (vec![&other], vec!["other.json"]),
+        (
+            vec![&retagged],
+            vec!["retagged.json", "format", "magplan.plan/9"],
+        ),
+        (vec!["/nonexistent/plan.json"], vec!["plan.json"]),
+        (
+            vec![&plan, "--uncertainty", &negative],
+            vec!["neg.json", "magnet_position_mm"],
+        ),
+        (vec![&plan, "--uncertainty", &nan], vec!["nan.json"]),
+        (
+            vec![&plan, "--uncertainty", &unknown],
+            vec!["unknown.json", "stifness_rel"],
+        ),
+        (vec![&plan, "--draws", "0"], vec!["--draws"]),
+    ];
+    for (args, needles) in cases {
+        let mut a = vec!["check"];
+        a.extend(&args);
+        a.extend(["--out", o]);
+        let r = magplan(&a);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: `{n}` not in {err}");
+        }
+        assert!(!out.exists(), "{args:?} left an output");
+    }
+}
