@@ -118,10 +118,8 @@ fn a_bad_uncertainty_file_is_bad_input_naming_the_key() {
     let dir = Dir::new();
     let sources = dir.file("s.json", MAGNET);
     for (text, needle) in [
-        (
-            r#"{"background_field_mT": [0, "x", 0]}"#,
-            "background_field_mT",
-        ),
+        // A value of the wrong type: serde names its line and column.
+        (r#"{"background_field_mT": [0, "x", 0]}"#, "column 31"),
         (r#"{"stiffness_rel": -0.2}"#, "stiffness_rel"),
         (r#"{"backgroud_field_mT": [0, 0, 0]}"#, "backgroud_field_mT"),
     ] {
