@@ -102,8 +102,8 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
     draw_label(&mut img, 30, share_bottom - 9, 14.0, BLACK, "0%");
     let sm = &check.summary;
     let title = format!(
-        "minimum wall distance per step over {} draws [mm]: blue median to 5th percentile, \
-         light to minimum; grey nominal; red: robot radius",
+        "min wall distance per step, {} draws [mm]: blue median to 5th percentile, light to \
+         minimum; grey nominal; red robot radius",
         check.draws
     );
     draw_label(&mut img, 10, 6, 14.0, BLACK, &title);

@@ -168,7 +168,8 @@ impl PlanRun {
         let mut depths: Vec<f64> = step.samples.iter().map(|s| s.insertion_mm).collect();
         if depths.is_empty() {
             let [a, b] = step.insertion_mm;
-            let n = ((b - a) / 1.0).ceil().max(1.0) as usize;
+            // At most 1 mm apart, as plan.json's samples are.
+            let n = (b - a).ceil().max(1.0) as usize;
             depths = (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect();
         }
         if let Some(d) = depths

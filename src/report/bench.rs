@@ -16,15 +16,18 @@ use imageproc::drawing::draw_line_segment_mut;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::PlanFile;
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
 use super::{
     CLEAR_ALONE_MARGIN_MM, PlanContact, WriteError, write_atomic, write_atomic_bytes, write_png,
 };
+use crate::check::{CheckSettings, CheckSummary, PlanRun, check};
 use crate::phantom::{Phantom, PhantomOverrides};
 use crate::plan::export::{PhantomInfo, to_plan_file};
 use crate::plan::transition::{TransitionResult, TransitionSettings};
 use crate::plan::{Plan, PlanSettings, Progress, Strategy, plan};
 use crate::rig::Rig;
+use crate::robust::Uncertainty;
 use crate::rod::Robot;
 use crate::units::{m_to_mm, n_to_mn};
 
@@ -102,6 +105,18 @@ pub struct BenchSettings {
     pub strategies: Vec<Strategy>,
     /// Planner settings for every job (`strategy` is replaced by each job's).
     pub plan: PlanSettings,
+    /// Each plan checked under draws from an uncertainty set (`magplan check`), or not.
+    pub robust: Option<BenchRobust>,
+}
+
+/// The check each bench plan gets: its set and draws (fewer than `magplan check`'s 200
+/// keep a bench's time sane).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchRobust {
+    /// The set drawn from.
+    pub uncertainty: Uncertainty,
+    /// Draws and seed.
+    pub check: CheckSettings,
 }
 
 impl Default for BenchSettings {
@@ -109,6 +124,7 @@ impl Default for BenchSettings {
         Self {
             strategies: vec![Strategy::Em, Strategy::Pm1, Strategy::Pm2, Strategy::Hybrid],
             plan: PlanSettings::default(),
+            robust: None,
         }
     }
 }
@@ -211,6 +227,10 @@ pub struct BenchRow {
     pub planning_time_s: Option<f64>,
     /// Every step, in insertion order.
     pub per_step: Vec<BenchStep>,
+    /// The plan checked under draws from the uncertainty set ([`BenchSettings::robust`]);
+    /// absent when not checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check: Option<CheckSummary>,
     /// Why the phantom could not be loaded or planned.
     pub error: Option<String>,
 }
@@ -238,6 +258,7 @@ impl BenchRow {
             largest_jump_mm: None,
             planning_time_s: None,
             per_step: Vec::new(),
+            check: None,
             error: Some(error),
         }
     }
@@ -312,6 +333,7 @@ impl BenchRow {
             largest_jump_mm: Some(m_to_mm(made.iter().map(|t| t.max_jump).fold(0.0, f64::max))),
             planning_time_s: Some(p.planning_time_s),
             per_step,
+            check: None,
             error: None,
         }
     }
@@ -414,6 +436,37 @@ impl BenchReport {
                 error
             ));
         }
+        s.push_str(&self.robust_markdown());
+        s
+    }
+
+    /// The checked plans' robust figures as a second markdown table (empty when no plan
+    /// was checked): the share of draws that touch a wall anywhere (and in the steps
+    /// alone) and the steps' 5th-percentile clearance, mean and worst.
+    fn robust_markdown(&self) -> String {
+        let checked: Vec<(&BenchRow, &CheckSummary)> = self
+            .results
+            .iter()
+            .filter_map(|r| r.check.as_ref().map(|c| (r, c)))
+            .collect();
+        if checked.is_empty() {
+            return String::new();
+        }
+        let mut s = String::from(
+            "\n| phantom | strategy | draws touching (steps alone) | robust mean (mm) | robust worst (mm) | median mean (mm) |\n|---|---|--:|--:|--:|--:|\n",
+        );
+        for (r, c) in checked {
+            s.push_str(&format!(
+                "| {} | {} | {:.1}% ({:.1}%) | {:.3} | {:.3} | {:.3} |\n",
+                r.phantom,
+                r.strategy,
+                100.0 * c.touching_share,
+                100.0 * c.steps_touching_share,
+                c.robust_mean_min_wall_distance_mm,
+                c.robust_worst_min_wall_distance_mm,
+                c.median_mean_min_wall_distance_mm
+            ));
+        }
         s
     }
 }
@@ -498,7 +551,13 @@ fn bench_phantom(
                 Ok(Ok(p)) => {
                     let file = to_plan_file(&p, &PhantomInfo::of(&phantom, &shown), robot, rig);
                     let contact = file.contact(CLEAR_ALONE_MARGIN_MM);
-                    BenchRow::of_plan(&name, &shown, &p, contact, &plan_settings.transition)
+                    let mut row =
+                        BenchRow::of_plan(&name, &shown, &p, contact, &plan_settings.transition);
+                    row.check = settings.robust.as_ref().and_then(|r| {
+                        progress.stage(&job, "check");
+                        robust_check(&file, image, robot, rig, r)
+                    });
+                    row
                 }
                 Ok(Err(e)) => BenchRow::failed(&name, &shown, strategy, e.to_string()),
                 Err(panic) => {
@@ -519,6 +578,22 @@ fn bench_phantom(
             row
         })
         .collect()
+}
+
+/// The check's summary of a bench plan (`None` if the plan cannot be run again, which the
+/// row's other figures would already show).
+fn robust_check(
+    file: &PlanFile,
+    image: &Path,
+    robot: &Robot,
+    rig: &Rig,
+    robust: &BenchRobust,
+) -> Option<CheckSummary> {
+    let run = PlanRun::new(file, image, Some(robot.clone()), Some(rig.clone())).ok()?;
+    let runs = check(&run, &robust.uncertainty, &robust.check, &|| {});
+    let indices: Vec<usize> = run.steps.iter().map(|s| s.index).collect();
+    let verdict = runs.to_file(image, &indices, &robust.uncertainty, &robust.check, 0.0);
+    Some(verdict.summary)
 }
 
 /// The planner's stage callbacks, forwarded with the job they belong to.
@@ -784,6 +859,7 @@ mod tests {
                     ideal_min_wall_distance_mm: 2.5,
                 })
                 .collect(),
+            check: None,
             error: None,
         }
     }

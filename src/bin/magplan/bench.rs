@@ -7,11 +7,14 @@ use std::sync::Mutex;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
+use magplan::check::CheckSettings;
 use magplan::plan::Strategy;
-use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
+use magplan::report::bench::{
+    BenchJob, BenchProgress, BenchRobust, BenchSettings, find_phantoms, run_bench,
+};
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{PlannerArgs, RobotRigArgs};
+use crate::inputs::{PlannerArgs, RobotRigArgs, read_uncertainty};
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -31,6 +34,13 @@ pub struct Args {
     /// `--max-steps` and `--beam`.
     #[command(flatten)]
     planner: PlannerArgs,
+    /// Uncertainty set each plan is checked under (uncertainty.json; SPEC defaults).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
+    /// Draws of each plan's check (as `magplan check`, with fewer draws to keep the bench
+    /// short); 0: no check.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    check_draws: usize,
 }
 
 /// A parsed `--strategies` list (clap needs one type per argument).
@@ -96,9 +106,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let images = find_phantoms(&dir).map_err(bad_input)?;
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
+    let uncertainty = read_uncertainty(args.uncertainty.as_deref())?;
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
         plan,
+        robust: (args.check_draws > 0).then(|| BenchRobust {
+            uncertainty,
+            check: CheckSettings {
+                draws: args.check_draws,
+                ..CheckSettings::default()
+            },
+        }),
     };
     let out = args
         .out
