@@ -61,13 +61,14 @@ fn bench_rows_carry_the_checks_touching_share_and_robust_clearance() {
             .output()
             .unwrap();
         let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let text = std::fs::read_to_string(out.join("bench.json")).unwrap();
         let report: BenchReport = serde_json::from_str(&text).unwrap();
-        (stdout, report)
+        (stdout, stderr, report)
     };
-    let (stdout, report) = run("a");
-    assert!(stdout.contains("draws touching"), "{stdout}");
+    let (stdout, stderr, report) = run("a");
+    assert!(stdout.contains("draws touching"), "{stdout}\n{stderr}");
     let row = &report.results[0];
     let c = row.check.as_ref().expect("the plan was checked");
     assert!((0.0..=1.0).contains(&c.touching_share));
@@ -81,6 +82,6 @@ fn bench_rows_carry_the_checks_touching_share_and_robust_clearance() {
         "{} vs {mean}",
         c.nominal_mean_min_wall_distance_mm
     );
-    let (_, again) = run("b");
+    let (_, _, again) = run("b");
     assert_eq!(again.results[0].check, row.check);
 }

@@ -332,10 +332,29 @@ fn load_phantom(file: &PlanFile, path: &Path) -> Result<Phantom, CheckError> {
         Some(b) if !image.exists() && image.is_relative() && b.exists() => b,
         _ => image.to_path_buf(),
     };
-    let overrides = PhantomOverrides {
+    // The planner's own load (the image's sidecar or defaults at the plan's scale) gives
+    // the plan's entry and target; a plan edited to others gets them as overrides (the
+    // snapped points of a plan may lie just outside the image, so they are not given
+    // when they are not needed).
+    let scale = PhantomOverrides {
         mm_per_px: Some(file.phantom.mm_per_px),
+        ..PhantomOverrides::default()
+    };
+    if let Ok(p) = Phantom::load(&found, &scale) {
+        let c = p.centerline();
+        let near = |at: nalgebra::Point2<f64>, mm: [f64; 2]| {
+            (at.x * 1e3 - mm[0]).hypot(at.y * 1e3 - mm[1]) <= 0.5
+        };
+        if near(c.point_at(0.0), file.phantom.entry_mm)
+            && near(c.point_at(c.length()), file.phantom.target_mm)
+        {
+            return Ok(p);
+        }
+    }
+    let overrides = PhantomOverrides {
         entry_mm: Some(file.phantom.entry_mm),
         target_mm: Some(file.phantom.target_mm),
+        ..scale
     };
     Phantom::load(&found, &overrides).map_err(|e| CheckError::Phantom {
         plan: path.display().to_string(),

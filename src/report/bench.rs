@@ -436,14 +436,13 @@ impl BenchReport {
                 error
             ));
         }
-        s.push_str(&self.robust_markdown());
         s
     }
 
     /// The checked plans' robust figures as a second markdown table (empty when no plan
     /// was checked): the share of draws that touch a wall anywhere (and in the steps
     /// alone) and the steps' 5th-percentile clearance, mean and worst.
-    fn robust_markdown(&self) -> String {
+    pub fn robust_markdown(&self) -> String {
         let checked: Vec<(&BenchRow, &CheckSummary)> = self
             .results
             .iter()

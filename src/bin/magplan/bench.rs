@@ -139,6 +139,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     report.write(&out).map_err(internal)?;
 
     print!("{}", report.to_markdown());
+    print!("{}", report.robust_markdown());
     println!(
         "{} phantoms x {} strategies in {:.1} s ({} failed); wrote {}",
         images.len(),
