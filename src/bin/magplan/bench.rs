@@ -7,12 +7,15 @@ use std::sync::Mutex;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
+use magplan::check::CheckSettings;
 use magplan::plan::Strategy;
-use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
+use magplan::report::bench::{
+    BenchJob, BenchProgress, BenchRobust, BenchSettings, find_phantoms, run_bench,
+};
 use magplan::report::{BENCH_FILES, OutputDir, OwnFiles};
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{PlannerArgs, RobotRigArgs};
+use crate::inputs::{PlannerArgs, RobotRigArgs, read_uncertainty};
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -34,6 +37,13 @@ pub struct Args {
     /// `--max-steps` and `--beam`.
     #[command(flatten)]
     planner: PlannerArgs,
+    /// Uncertainty set each plan is checked under (uncertainty.json; SPEC defaults).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
+    /// Draws of each plan's check (as `magplan check`, with fewer draws to keep the bench
+    /// short); 0: no check.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    check_draws: usize,
 }
 
 /// A parsed `--strategies` list (clap needs one type per argument).
@@ -99,9 +109,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let images = find_phantoms(&dir).map_err(bad_input)?;
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
+    let uncertainty = read_uncertainty(args.uncertainty.as_deref())?;
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
         plan,
+        robust: (args.check_draws > 0).then(|| BenchRobust {
+            uncertainty,
+            check: CheckSettings {
+                draws: args.check_draws,
+                ..CheckSettings::default()
+            },
+        }),
     };
     let out = args
         .out
@@ -133,6 +151,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     staged.commit().map_err(internal)?;
 
     print!("{}", report.to_markdown());
+    print!("{}", report.robust_markdown());
     println!(
         "{} phantoms x {} strategies in {:.1} s ({} failed); wrote {}",
         images.len(),
