@@ -56,7 +56,7 @@
 //!
 //! // plan.json, in mm and degrees (docs/formats.md describes every key).
 //! let info = PhantomInfo::of(&phantom, &image.display().to_string());
-//! let file = to_plan_file(&planned, &info, &robot, &rig);
+//! let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
 //! let out = std::env::temp_dir().join("magplan_doc_plan.json");
 //! file.write(&out)?;
 //! # std::fs::remove_file(&out).ok();

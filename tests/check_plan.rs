@@ -75,7 +75,7 @@ fn planned() -> &'static (tempfile::TempDir, PathBuf) {
         let made = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
         let info = PhantomInfo::of(&phantom, &image.display().to_string());
         let path = dir.path().join("plan.json");
-        to_plan_file(&made, &info, &robot, &rig)
+        to_plan_file(&made, &info, &robot, &rig, &settings)
             .write(&path)
             .unwrap();
         (dir, path)

@@ -16,7 +16,6 @@ use imageproc::drawing::draw_line_segment_mut;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::PlanFile;
 use super::pictures::{PALETTE, draw_label, draw_thick_segment, label_size};
 use super::{
     CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, PlanFile, WriteError, write_atomic,
