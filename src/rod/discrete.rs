@@ -311,16 +311,7 @@ impl DiscreteRod {
         let kin = self.kinematics(&load.base, theta, load.contact.is_some());
         let mut grad = DVector::zeros(n);
 
-        // Elastic part.
-        let mut prev = load.base.heading_rad;
-        for j in 0..n {
-            let d = self.k[j] * (theta[j] - prev);
-            grad[j] += d;
-            if j > 0 {
-                grad[j - 1] -= d;
-            }
-            prev = theta[j];
-        }
+        spring_gradient(&self.k, load.base.heading_rad, theta, &mut grad);
         let mut energy = self.elastic_energy(load.base.heading_rad, theta);
 
         // Magnetic part: per element m, m·B, m'·B, f = Gᵀm and v = Gᵀm'.
@@ -457,6 +448,59 @@ impl DiscreteRod {
         out
     }
 
+    /// The magnetic part of ∇Π at `theta` at the physical load (`load_scale` 1) in `field`,
+    /// N·m: −∂(Σ_j m_j·B(p_j))/∂θ, torque and force. It is linear in the field, so with
+    /// `field` the derivative of a field in a parameter (a unit uniform field, one magnet
+    /// alone) it is ∂∇Π/∂(that parameter); with the whole field, ∂∇Π/∂(magnetisation
+    /// scale). Computed on request (for sensitivities), not on the solver's path.
+    pub fn magnetic_gradient(
+        &self,
+        field: &dyn FieldSource,
+        base: &BasePose,
+        theta: &[f64],
+    ) -> DVector<f64> {
+        let load = Loading {
+            field,
+            base: *base,
+            load_scale: 1.0,
+            contact: None,
+        };
+        let mut grad = self.sample(&load, theta, None).gradient;
+        let mut elastic = DVector::zeros(self.elements());
+        spring_gradient(&self.k, base.heading_rad, theta, &mut elastic);
+        grad -= elastic;
+        grad
+    }
+
+    /// ∂∇Π/∂s at `theta` (N·m per unit scale) for s scaling the bending stiffness of the
+    /// magnetised elements (the tip, as [`crate::database::scaled_robot`] scales it) at
+    /// s = 1. A spring joining a magnetised and an unmagnetised element is in series, so
+    /// its ∂k/∂s = k²·(the magnetised half's compliance h/2EI).
+    pub fn stiffness_scale_gradient(&self, heading_rad: f64, theta: &[f64]) -> DVector<f64> {
+        let n = self.elements();
+        let magnetised_compliance = |j: usize| {
+            if self.moment[j] != 0.0 {
+                self.h[j] / (2.0 * self.bending[j])
+            } else {
+                0.0
+            }
+        };
+        let dk: Vec<f64> = (0..n)
+            .map(|j| {
+                let c = magnetised_compliance(j)
+                    + if j > 0 {
+                        magnetised_compliance(j - 1)
+                    } else {
+                        0.0
+                    };
+                self.k[j] * self.k[j] * c
+            })
+            .collect();
+        let mut grad = DVector::zeros(n);
+        spring_gradient(&dk, heading_rad, theta, &mut grad);
+        grad
+    }
+
     /// The Hessian at `sample` with the field curvatures `kk` (see [`Self::curvature`]).
     pub(crate) fn hessian(
         &self,
@@ -528,6 +572,19 @@ impl DiscreteRod {
             }
         }
         hm
+    }
+}
+
+/// Adds the gradient of Σ_j k_j/2 (θ_j − θ_{j−1})² (θ_{−1} = `heading`) to `grad`.
+fn spring_gradient(k: &[f64], heading: f64, theta: &[f64], grad: &mut DVector<f64>) {
+    let mut prev = heading;
+    for j in 0..k.len() {
+        let d = k[j] * (theta[j] - prev);
+        grad[j] += d;
+        if j > 0 {
+            grad[j - 1] -= d;
+        }
+        prev = theta[j];
     }
 }
 
