@@ -1,5 +1,5 @@
-//! The rig's sources together: magnets (exact cylinders, tabulated, or their dipoles) plus the
-//! electromagnet's uniform field, superposed.
+//! The rig's sources together: magnets (exact cylinders, tabulated, or their dipoles), the
+//! electromagnet's uniform field and the room's known uniform background, superposed.
 
 use std::sync::Arc;
 
@@ -71,6 +71,8 @@ pub struct Sources {
     /// Each magnet's table, for [`FieldModel::Tabulated`] (empty otherwise).
     tables: Vec<Arc<CylinderTable>>,
     electromagnet: UniformField,
+    /// The room's known uniform background field (T), everywhere (SPEC §8).
+    background: Vector3<f64>,
     model: FieldModel,
 }
 
@@ -87,9 +89,33 @@ impl Sources {
             dipoles,
             tables: Vec::new(),
             electromagnet,
+            background: Vector3::zeros(),
             model: FieldModel::Exact,
         }
         .with_model(model)
+    }
+
+    /// The same sources with a known uniform background field `b` (T) added everywhere,
+    /// not only inside the electromagnet's sphere: the room's field as measured in the lab
+    /// (`background_field_mT` of `uncertainty.json`, SPEC §8). It replaces any background
+    /// set before.
+    ///
+    /// ```
+    /// use magplan::field::{FieldModel, FieldSource, Sources, UniformField};
+    /// use nalgebra::{Point3, Vector3};
+    /// let earth = Vector3::new(20e-6, -15e-6, 0.0);
+    /// let rig = Sources::new(vec![], UniformField::everywhere(Vector3::zeros()), FieldModel::Exact)
+    ///     .with_background(earth);
+    /// assert_eq!(rig.field(&Point3::new(1.0, 0.0, 0.0)), earth);
+    /// ```
+    pub fn with_background(mut self, b: Vector3<f64>) -> Self {
+        self.background = b;
+        self
+    }
+
+    /// The known background field, T.
+    pub fn background(&self) -> Vector3<f64> {
+        self.background
     }
 
     /// The same sources under another magnet model.
@@ -143,7 +169,7 @@ impl Sources {
 
 impl FieldSource for Sources {
     fn field(&self, p: &Point3<f64>) -> Vector3<f64> {
-        let mut b = self.electromagnet.b;
+        let mut b = self.electromagnet.b + self.background;
         match self.model {
             FieldModel::Exact => self.magnets.iter().for_each(|m| b += m.field(p)),
             FieldModel::Dipole => self.dipoles.iter().for_each(|d| b += d.field(p)),
@@ -158,6 +184,7 @@ impl FieldSource for Sources {
 
     fn field_and_gradient(&self, p: &Point3<f64>) -> FieldSample {
         let mut s = self.electromagnet.field_and_gradient(p);
+        s.b += self.background;
         match self.model {
             FieldModel::Exact => self
                 .magnets
@@ -177,7 +204,7 @@ impl FieldSource for Sources {
     }
 
     /// Valid where every magnet's model is valid and, if the electromagnet is on, inside
-    /// its uniform sphere.
+    /// its uniform sphere (the background is valid everywhere).
     fn is_valid_at(&self, p: &Point3<f64>) -> bool {
         let em_ok = self.electromagnet.b == Vector3::zeros() || self.electromagnet.is_valid_at(p);
         em_ok && self.magnet_sources().all(|s| s.is_valid_at(p))
@@ -259,6 +286,40 @@ mod tests {
         )
         .with_electromagnet_region(Point3::origin(), 0.001);
         assert!(em_off.is_valid_at(&Point3::new(0.0, 0.02, 0.0)));
+    }
+
+    #[test]
+    fn a_background_is_the_electromagnets_field_inside_its_sphere_and_acts_outside_it() {
+        let b = Vector3::new(0.04e-3, -0.03e-3, 0.0);
+        let magnets = two_magnets(FieldModel::Exact).magnets().to_vec();
+        let sphere = |field: Vector3<f64>| UniformField {
+            b: field,
+            center: Point3::origin(),
+            radius: 0.015,
+        };
+        let off = Sources::new(magnets.clone(), sphere(Vector3::zeros()), FieldModel::Exact);
+        let with_em = Sources::new(magnets.clone(), sphere(b), FieldModel::Exact);
+        let with_background = off.clone().with_background(b);
+        assert_eq!(with_background.background(), b);
+        let inside = Point3::new(0.002, 0.004, 0.001);
+        let (e, g) = (
+            with_em.field_and_gradient(&inside),
+            with_background.field_and_gradient(&inside),
+        );
+        assert!((e.b - g.b).norm() <= 1e-15 * e.b.norm(), "{e:?} vs {g:?}");
+        assert_eq!(e.gradient, g.gradient);
+        assert!((with_background.field(&inside) - e.b).norm() <= 1e-15 * e.b.norm());
+        // Outside the sphere the background still adds, and the model stays valid there.
+        let outside = Point3::new(0.0, 0.03, 0.0);
+        let delta = with_background.field(&outside) - off.field(&outside);
+        assert!((delta - b).norm() < 1e-18, "{delta:?}");
+        assert!(with_background.is_valid_at(&outside) && !with_em.is_valid_at(&outside));
+        for model in [FieldModel::Dipole, FieldModel::Tabulated] {
+            let plain = off.clone().with_model(model);
+            let shifted = plain.clone().with_background(b);
+            let d = shifted.field_and_gradient(&outside).b - plain.field_and_gradient(&outside).b;
+            assert!((d - b).norm() < 1e-18, "{model}: {d:?}");
+        }
     }
 
     #[test]

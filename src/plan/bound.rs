@@ -150,7 +150,7 @@ pub fn witnesses(
         .into_par_iter()
         .map(|k| {
             let witness = tracked[k].as_ref().and_then(|c| {
-                let s = ev.sample(c, &c.sources(ev.rig, ev.model), &poses[k], None);
+                let s = ev.sample(c, &ev.sources(c), &poses[k], None);
                 feasible(&s, c, em_ok[k]).then(|| (c.clone(), s))
             });
             tick();
@@ -226,7 +226,7 @@ mod tests {
         );
         // The witness is what the plan's solver gives from the centred shape.
         let (c, s) = b0.witness.as_ref().unwrap();
-        let again = ev.sample(c, &c.sources(ev.rig, ev.model), &poses[0], None);
+        let again = ev.sample(c, &ev.sources(c), &poses[0], None);
         assert_eq!(again.clearance, s.clearance);
         assert_eq!(s.clearance, b0.clearance);
         // Sample 2: the plan's own sample is better (an impossible 3.5 mm stands in for it).
@@ -240,7 +240,7 @@ mod tests {
         let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Exact);
         let pose = ev.pose(0.03);
         let none = Condition::none();
-        let w = ev.sample(&none, &none.sources(ev.rig, ev.model), &pose, None);
+        let w = ev.sample(&none, &ev.sources(&none), &pose, None);
         let c = w.clearance;
         let witness = (none, w);
         assert_eq!(better_of(Some(&witness), None), Some((c, true)));

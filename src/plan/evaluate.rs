@@ -1,10 +1,11 @@
 //! Evaluating a condition: equilibria along the insertion (continuation), their clearance
 //! to the walls and the rig limits they meet.
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector3};
 
 use super::condition::Condition;
 use super::insertion::{InsertionModel, Lumen, SamplePose};
+use super::objective::{RobustScoring, SampleContext};
 use crate::field::{FieldModel, Sources};
 use crate::rig::Rig;
 use crate::rod::{
@@ -23,10 +24,14 @@ pub struct SampleState {
     pub pose: SamplePose,
     /// The equilibrium.
     pub eq: Equilibrium,
-    /// Wall distance of each centerline node, m.
+    /// Wall distance of each centerline node, m: under the robust objective
+    /// ([`Evaluator::robust`]), each node's robust wall distance.
     pub node_clearance: Vec<f64>,
-    /// Their minimum, m.
+    /// Their minimum, m: the clearance the planner ranks and optimises.
     pub clearance: f64,
+    /// The nominal equilibrium's clearance (minimum node wall distance), m: what plan.json
+    /// reports; equal to [`SampleState::clearance`] under the nominal objective.
+    pub nominal_clearance: f64,
     /// Smallest magnet-surface-to-robot distance minus the rig's minimum gap, m (≥ 0 is
     /// allowed; +∞ without magnets).
     pub gap_margin: f64,
@@ -73,6 +78,12 @@ pub struct Evaluator<'a> {
     /// passes through walls, which suits the optimiser (the clearance it maximises keeps
     /// its gradient beyond contact) and costs less.
     pub walls: bool,
+    /// The known uniform background field added to every condition's sources, T
+    /// ([`crate::robust::Uncertainty::background_field`]; zero by default).
+    pub background: Vector3<f64>,
+    /// Score samples by their robust clearance over this set ([`super::Objective::Robust`];
+    /// `None`, the default: the nominal clearance).
+    pub robust: Option<&'a RobustScoring>,
 }
 
 impl std::fmt::Debug for Evaluator<'_> {
@@ -102,6 +113,19 @@ impl<'a> Evaluator<'a> {
             model,
             extra_gap: 0.0,
             walls: false,
+            background: Vector3::zeros(),
+            robust: None,
+        }
+    }
+
+    /// The superposed field of `cond` on the rig in this evaluator's magnet model, with the
+    /// known background ([`Evaluator::background`]).
+    pub fn sources(&self, cond: &Condition) -> Sources {
+        let s = cond.sources(self.rig, self.model);
+        if self.background == Vector3::zeros() {
+            s
+        } else {
+            s.with_background(self.background)
         }
     }
 
@@ -173,12 +197,17 @@ impl<'a> Evaluator<'a> {
 
     /// Clearance, gap and EM-sphere facts of an equilibrium.
     pub fn measure(&self, cond: &Condition, pose: &SamplePose, eq: Equilibrium) -> SampleState {
-        let node_clearance: Vec<f64> = eq
+        let mut node_clearance: Vec<f64> = eq
             .centerline
             .iter()
             .map(|p| self.lumen.wall_distance(p))
             .collect();
-        let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
+        let nominal_clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut clearance = nominal_clearance;
+        if let Some(score) = self.robust_score(cond, pose, &eq) {
+            node_clearance = score.node_clearance;
+            clearance = score.clearance;
+        }
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
         let lumen_margin = self.lumen_margin(cond);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
@@ -192,11 +221,35 @@ impl<'a> Evaluator<'a> {
             eq,
             node_clearance,
             clearance,
+            nominal_clearance,
             gap_margin,
             lumen_margin,
             inside_em,
             off_route,
         }
+    }
+
+    /// The robust score of a sound equilibrium under [`Evaluator::robust`].
+    fn robust_score(
+        &self,
+        cond: &Condition,
+        pose: &SamplePose,
+        eq: &Equilibrium,
+    ) -> Option<super::objective::RobustScore> {
+        let scoring = self.robust?;
+        if !(eq.converged && eq.stable) {
+            return None;
+        }
+        let (free, _) = self.rod(pose);
+        let sources = self.sources(cond);
+        let at = SampleContext {
+            robot: &free,
+            pose,
+            sources: &sources,
+            contact: self.contact(),
+            solver: self.solver,
+        };
+        scoring.score(&at, self.lumen, eq)
     }
 
     /// Whether a node inside the lumen (`clearance > 0`) lies farther from the route than
@@ -283,7 +336,7 @@ impl<'a> Evaluator<'a> {
         first: Option<&Equilibrium>,
         walls: bool,
     ) -> Vec<SampleState> {
-        let sources = cond.sources(self.rig, self.model);
+        let sources = self.sources(cond);
         let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
         for pose in poses {
             let start = out.last().map(|s| &s.eq).or(first);

@@ -242,7 +242,7 @@ pub fn evolve(
         let Some(c) = genome.decode(x, ev) else {
             return (f64::NEG_INFINITY, None);
         };
-        let sources = c.sources(ev.rig, ev.model);
+        let sources = ev.sources(&c);
         let mut min = f64::INFINITY;
         let mut last: Option<Equilibrium> = None;
         for pose in poses {

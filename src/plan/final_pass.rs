@@ -1253,7 +1253,7 @@ mod tests {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
         let none = Condition::none();
-        let base = ev.sample(&none, &none.sources(ev.rig, ev.model), &ev.pose(0.05), None);
+        let base = ev.sample(&none, &ev.sources(&none), &ev.pose(0.05), None);
         assert!(base.is_sound());
         at.iter()
             .map(|&(c, f)| SampleState {

@@ -10,6 +10,7 @@ pub mod export;
 mod final_pass;
 pub mod insertion;
 pub mod keep_out;
+pub mod objective;
 pub mod planner;
 pub mod refine;
 pub mod search;
@@ -19,6 +20,7 @@ mod test_lumen;
 pub mod transition;
 
 pub use condition::{Condition, PlacedMagnet, Strategy};
+pub use objective::Objective;
 pub use planner::{
     NoProgress, Plan, PlanError, PlanSettings, PlannedStep, Progress, plan, plan_with_seeder,
 };

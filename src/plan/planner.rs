@@ -21,6 +21,7 @@ use super::evaluate::{Evaluator, SampleState};
 use super::evolve::EvolveSettings;
 use super::final_pass::{FinalPass, StepCandidates};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
+use super::objective::{Objective, RobustScoring};
 use super::refine::{RefineSettings, refine};
 use super::search::{
     SampledSeedSettings, SampledSeeder, Seeder, WindowSearchSettings, feasible, window_search,
@@ -29,6 +30,7 @@ use super::segment::{Interval, SegmentError, SegmentSettings, StepMean, StepScor
 use super::transition::{TransitionResult, TransitionSettings};
 use crate::field::FieldModel;
 use crate::rig::Rig;
+use crate::robust::Uncertainty;
 use crate::rod::{Discretisation, Robot, SolverSettings};
 
 /// Settings of [`plan`] (lengths in m).
@@ -36,6 +38,13 @@ use crate::rod::{Discretisation, Robot, SolverSettings};
 pub struct PlanSettings {
     /// Which sources to use.
     pub strategy: Strategy,
+    /// What the search, the segmentation, the refinement and the final pass's ranking
+    /// maximise: the nominal clearance (default) or the robust clearance over
+    /// [`PlanSettings::uncertainty`]. The samples plan.json reports are nominal either way.
+    pub objective: Objective,
+    /// The uncertainty set (SPEC §8): its known background field enters every evaluator's
+    /// field under both objectives; the set scores samples under [`Objective::Robust`].
+    pub uncertainty: Uncertainty,
     /// At most this many steps.
     pub max_steps: usize,
     /// How the segmentation's second objective averages the steps (after the worst step):
@@ -146,6 +155,8 @@ impl Default for PlanSettings {
         };
         Self {
             strategy: Strategy::Hybrid,
+            objective: Objective::Nominal,
+            uncertainty: Uncertainty::default(),
             max_steps: 20,
             step_mean: StepMean::ByLength,
             start_depth: 2e-3,
@@ -215,8 +226,18 @@ impl PlanSettings {
     ) -> Evaluator<'a> {
         Evaluator {
             extra_gap: self.search_extra_gap,
+            background: self.uncertainty.background_field(),
             ..Evaluator::new(robot, rig, lumen, self.coarse_solver, self.search_model)
         }
+    }
+
+    /// How the planner's evaluators score samples: `Some` under [`Objective::Robust`].
+    pub fn robust_scoring(&self) -> Option<RobustScoring> {
+        (self.objective == Objective::Robust).then(|| RobustScoring {
+            uncertainty: self.uncertainty.clone(),
+            estimate: Default::default(),
+            resolve: Default::default(),
+        })
     }
 }
 
@@ -544,11 +565,17 @@ pub fn plan_with_seeder(
     check_input(lumen, robot, rig, settings)?;
     let c = lumen.centerline();
     let insertion = InsertionModel::new(robot, c);
+    let scoring = settings.robust_scoring();
     let evaluator = |solver: SolverSettings, model: FieldModel, extra_gap: f64| Evaluator {
         extra_gap,
+        background: settings.uncertainty.background_field(),
+        robust: scoring.as_ref(),
         ..Evaluator::new(robot, rig, lumen, solver, model)
     };
-    let sampler = settings.sampler(robot, rig, lumen);
+    let sampler = Evaluator {
+        robust: scoring.as_ref(),
+        ..settings.sampler(robot, rig, lumen)
+    };
     let coarse = evaluator(settings.coarse_solver, settings.refine_model, 0.0);
     let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
     let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
@@ -790,7 +817,11 @@ pub fn plan_with_seeder(
     fn walled(ev: Evaluator) -> Evaluator {
         Evaluator { walls: true, ..ev }
     }
-    let fin = walled(evaluator(settings.final_solver, FieldModel::Exact, 0.0));
+    // The reported samples are nominal, whatever the objective.
+    let fin = walled(Evaluator {
+        robust: None,
+        ..evaluator(settings.final_solver, FieldModel::Exact, 0.0)
+    });
     let mover = walled(coarse);
     // Candidates are ranked at the refinement's rod, followed on like the final pass.
     let rank_ev = walled(evaluator(

@@ -152,7 +152,7 @@ fn resolve(
     poses: &[SamplePose],
     from: &[SampleState],
 ) -> Vec<SampleState> {
-    let sources = cond.sources(ev.rig, ev.model);
+    let sources = ev.sources(cond);
     poses
         .iter()
         .zip(from)

@@ -170,7 +170,7 @@ impl SampledSeeder {
 
     /// The clearance of `cond` at `anchor` (−∞ when infeasible).
     pub fn score(ev: &Evaluator, cond: &Condition, anchor: &SamplePose, em_allowed: bool) -> f64 {
-        let sources = cond.sources(ev.rig, ev.model);
+        let sources = ev.sources(cond);
         let s: SampleState = ev.sample(cond, &sources, anchor, None);
         if feasible(&s, cond, em_allowed) {
             s.clearance
@@ -285,7 +285,7 @@ pub fn window_search(
     let mut ranked: Vec<(f64, Condition)> = (0..settings.samples)
         .filter_map(|i| seeder.condition(i, ev, strategy, mid, em_allowed))
         .filter_map(|c| {
-            let s = proxy.sample(&c, &c.sources(ev.rig, ev.model), mid, None);
+            let s = proxy.sample(&c, &ev.sources(&c), mid, None);
             within_limits(&s, &c, em_allowed).then_some((s.clearance, c))
         })
         .collect();

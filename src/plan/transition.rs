@@ -419,7 +419,7 @@ fn follow(
     let mut count = 0;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
-        let src = c.sources(ev.rig, ev.model);
+        let src = ev.sources(&c);
         ev.sample(&c, &src, pose, Some(&from.eq))
     };
     for w in ts.windows(2) {
@@ -556,7 +556,7 @@ fn restart(
     pose: &SamplePose,
     start: &SampleState,
 ) -> SampleState {
-    ev.sample(cond, &cond.sources(ev.rig, ev.model), pose, Some(&start.eq))
+    ev.sample(cond, &ev.sources(cond), pose, Some(&start.eq))
 }
 
 /// Two moves one after the other, as one.
@@ -734,7 +734,7 @@ mod tests {
         let bench = crate::plan::test_lumen::ChannelBench::new(0.0);
         let ev = bench.evaluator(Default::default(), crate::field::FieldModel::Dipole);
         let none = Condition::none();
-        let end = ev.sample(&none, &none.sources(ev.rig, ev.model), &ev.pose(0.03), None);
+        let end = ev.sample(&none, &ev.sources(&none), &ev.pose(0.03), None);
         let base = |min_clearance: f64| TransitionResult {
             min_clearance,
             max_jump: 0.0,

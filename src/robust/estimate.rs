@@ -18,7 +18,8 @@
 //! answer is not to be trusted: the robot may jump to another branch inside the set. The
 //! smallest eigenvalue λ of the element-scaled Hessian (the same elastic-diagonal scaling
 //! for both) is taken at the nominal equilibrium (λ₀) and at the first-order worst case
-//! (λ₁: the predicted angles θ* + dθ/dp·δ in the perturbed model); linearly interpolated,
+//! (λ₁: the predicted angles θ* + dθ/dp·δ in the perturbed model, the smaller of δ's and of
+//! its mirror −δ's, which the symmetric set holds too); linearly interpolated,
 //! it reaches zero at the fraction λ₀/(λ₀ − λ₁) of the worst case. The sample is
 //! [`FoldMargin::near_fold`] when that fraction is below [`EstimateSettings::fold_safety`]
 //! (a fold's λ falls like the square root of the distance to it, faster than linearly
@@ -59,7 +60,8 @@ impl Default for EstimateSettings {
 pub struct FoldMargin {
     /// Smallest eigenvalue of the element-scaled Hessian at the nominal equilibrium.
     pub nominal_eigenvalue: f64,
-    /// The same at the first-order worst case (≤ 0: beyond a fold there).
+    /// The smaller of the same at the first-order worst case and at its mirror (≤ 0: beyond
+    /// a fold there).
     pub worst_case_eigenvalue: f64,
     /// Fraction of the worst-case perturbation at which the linear interpolation of the
     /// two reaches zero (+∞ when it does not fall).
@@ -80,6 +82,9 @@ pub struct RobustEstimate {
     pub robust_clearance_m: f64,
     /// The node (0 is the clamp) whose worst case is the smallest.
     pub worst_node: usize,
+    /// Each node's first-order worst-case wall distance, m: exact (to first order) for the
+    /// candidates, for the others the lower bound that ruled them out.
+    pub node_clearance_m: Vec<f64>,
     /// How many nodes were candidates for the minimum (asked for their wall normal).
     pub candidates: usize,
     /// ∂d/∂p of the worst node, one per parameter of [`RobustEstimate::sensitivity`],
@@ -99,7 +104,8 @@ pub struct RobustEstimate {
 /// [`SampleModel::contact`] says so).
 ///
 /// Cost: one Hessian and its factorisation, one gradient per analytic parameter and two
-/// per magnet-pose parameter, and one Hessian in the perturbed model for the fold margin.
+/// per magnet-pose parameter, and two Hessians in perturbed models (the worst case and its
+/// mirror) for the fold margin.
 pub fn estimate(
     model: &SampleModel,
     eq: &Equilibrium,
@@ -116,6 +122,7 @@ pub fn estimate(
         nominal_clearance_m: worst.nominal,
         robust_clearance_m: worst.robust,
         worst_node: worst.node,
+        node_clearance_m: worst.nodes,
         candidates: worst.candidates,
         clearance_gradient: worst.gradient,
         worst_case: parameters.iter().copied().zip(worst.delta).collect(),
@@ -129,6 +136,7 @@ struct Worst {
     nominal: f64,
     robust: f64,
     node: usize,
+    nodes: Vec<f64>,
     candidates: usize,
     gradient: Vec<f64>,
     delta: Vec<f64>,
@@ -166,6 +174,7 @@ fn worst_clearance(sens: &Sensitivity, walls: &dyn Walls, half: &[f64]) -> Worst
         nominal,
         robust: f64::INFINITY,
         node: 0,
+        nodes: Vec::with_capacity(distance.len()),
         candidates: 0,
         gradient: vec![0.0; params.len()],
         delta: vec![0.0; params.len()],
@@ -173,6 +182,7 @@ fn worst_clearance(sens: &Sensitivity, walls: &dyn Walls, half: &[f64]) -> Worst
     for (i, (p, d)) in sens.nodes.iter().zip(&distance).enumerate() {
         let (bound, _) = worst_of(&|k| sens.node_sensitivity(i, k).norm());
         if d - bound > nominal {
+            best.nodes.push(d - bound);
             continue;
         }
         best.candidates += 1;
@@ -181,6 +191,7 @@ fn worst_clearance(sens: &Sensitivity, walls: &dyn Walls, half: &[f64]) -> Worst
             .map(|k| normal.dot(&sens.node_sensitivity(i, k)))
             .collect();
         let (drop, delta) = worst_of(&|k| gradient[k]);
+        best.nodes.push(d - drop);
         if d - drop < best.robust {
             best = Worst {
                 robust: d - drop,
@@ -218,27 +229,37 @@ fn fold_margin(
             near_fold: false,
         });
     }
-    let shifts: Vec<(Parameter, f64)> = sens
-        .parameters
-        .iter()
-        .copied()
-        .zip(delta.iter().copied())
-        .collect();
-    let (robot, field) = model.perturbed(&shifts)?;
     let disc = &model.solver.discretisation;
-    let nominal_rod = DiscreteRod::new(model.robot, disc);
-    let rod = DiscreteRod::new(&robot, disc);
-    let load = Loading {
-        field: &field,
-        base: model.base,
-        load_scale: 1.0,
-        contact: model.contact.as_ref(),
+    let diag = DVector::from_vec(DiscreteRod::new(model.robot, disc).elastic_diagonal());
+    // The set is symmetric, so the mirror −δ is in it too: a fold on either side of the
+    // line through the worst case is found (a linear prediction turns elements as far
+    // both ways, and the fold may lie where the clearance improves to first order).
+    let eigenvalue_at = |sign: f64| -> Result<f64, SensitivityError> {
+        let shifts: Vec<(Parameter, f64)> = sens
+            .parameters
+            .iter()
+            .copied()
+            .zip(delta.iter().map(|d| sign * d))
+            .collect();
+        let signed: Vec<f64> = delta.iter().map(|d| sign * d).collect();
+        let (robot, field) = model.perturbed(&shifts)?;
+        let rod = DiscreteRod::new(&robot, disc);
+        let load = Loading {
+            field: &field,
+            base: model.base,
+            load_scale: 1.0,
+            contact: model.contact.as_ref(),
+        };
+        let hessian = rod
+            .evaluate(
+                &load,
+                &sens.predicted_angles(&signed),
+                Some(model.solver.hessian_fd_step_m),
+            )
+            .hessian;
+        Ok(smallest_scaled_eigenvalue(&hessian, &diag))
     };
-    let hessian = rod
-        .evaluate(&load, &predicted, Some(model.solver.hessian_fd_step_m))
-        .hessian;
-    let diag = DVector::from_vec(nominal_rod.elastic_diagonal());
-    let worst_case_eigenvalue = smallest_scaled_eigenvalue(&hessian, &diag);
+    let worst_case_eigenvalue = eigenvalue_at(1.0)?.min(eigenvalue_at(-1.0)?);
     let fold_fraction = if worst_case_eigenvalue < nominal_eigenvalue {
         nominal_eigenvalue / (nominal_eigenvalue - worst_case_eigenvalue)
     } else {

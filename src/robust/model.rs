@@ -167,7 +167,8 @@ pub struct SampleModel<'a> {
     /// The condition's magnets and electromagnet, without the background
     /// ([`crate::plan::Condition::sources`]).
     pub sources: &'a Sources,
-    /// The known background field added to `sources`, T ([`Uncertainty::background_field`]).
+    /// A known background field added to `sources`' own, T ([`Uncertainty::background_field`];
+    /// zero when `sources` already carry it).
     pub background: Vector3<f64>,
     /// Walls that push back, as in the nominal solve (`None`: the rod passes through them).
     pub contact: Option<Contact<'a>>,
@@ -209,19 +210,18 @@ impl SampleModel<'_> {
             .collect()
     }
 
-    /// The nominal field: the sources with the background added to the electromagnet's
-    /// uniform field (its sphere of validity is not used by the rod solver).
+    /// The nominal field: the sources with [`SampleModel::background`] added to their own
+    /// background ([`Sources::with_background`]).
     pub fn field(&self) -> Sources {
         self.field_with(self.sources.magnets().to_vec(), Vector3::zeros())
     }
 
+    /// The sources with `magnets` instead of theirs and `uniform_delta` (T) added: to the
+    /// background, which acts everywhere, so the electromagnet's sphere and whether it is
+    /// on stay as they were.
     fn field_with(&self, magnets: Vec<CylinderMagnet>, uniform_delta: Vector3<f64>) -> Sources {
-        let em = self.sources.electromagnet();
-        let uniform = UniformField {
-            b: em.b + self.background + uniform_delta,
-            ..*em
-        };
-        Sources::new(magnets, uniform, self.sources.model())
+        Sources::new(magnets, *self.sources.electromagnet(), self.sources.model())
+            .with_background(self.sources.background() + self.background + uniform_delta)
     }
 
     /// Magnet `k` alone (no electromagnet, no background), in the sources' model.

@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use magplan::plan::PlanSettings;
 use magplan::plan::segment::StepMean;
+use magplan::plan::{Objective, PlanSettings};
 use magplan::rig::Rig;
+use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
 
 use crate::exit::{Failure, bad_input};
@@ -27,6 +28,15 @@ pub fn read_rig(path: Option<&Path>) -> Result<Rig, Failure> {
     match path {
         None => Ok(Rig::default()),
         Some(path) => Rig::from_file(path).map_err(bad_input),
+    }
+}
+
+/// The uncertainty set from `path` (`uncertainty.json`, SPEC §8), or the SPEC defaults;
+/// bad files (unknown keys, negative or non-finite values) are bad input naming the key.
+pub fn read_uncertainty(path: Option<&Path>) -> Result<Uncertainty, Failure> {
+    match path {
+        None => Ok(Uncertainty::default()),
+        Some(path) => Uncertainty::from_file(path).map_err(bad_input),
     }
 }
 
@@ -68,7 +78,8 @@ impl RobotRigArgs {
     }
 }
 
-/// `--max-steps`, `--beam` and `--step-mean`, for every command that plans.
+/// `--max-steps`, `--beam`, `--step-mean`, `--objective` and `--uncertainty`, for every
+/// command that plans.
 #[derive(Debug, clap::Args)]
 pub struct PlannerArgs {
     /// Largest number of steps of each plan.
@@ -88,6 +99,15 @@ pub struct PlannerArgs {
     /// serpentine).
     #[arg(long, value_name = "MEAN", default_value = "by-length")]
     pub step_mean: StepMean,
+    /// What the planner maximises: `nominal` (the nominal model's clearance) or `robust`
+    /// (the first-order worst case over the uncertainty set, near-fold samples re-solved;
+    /// slower). The reported samples are nominal either way.
+    #[arg(long, value_name = "OBJECTIVE", default_value = "nominal")]
+    pub objective: Objective,
+    /// Uncertainty set (uncertainty.json, SPEC §8); default: the SPEC's defaults. Its known
+    /// background field is added to every field the planner computes.
+    #[arg(long, value_name = "FILE")]
+    pub uncertainty: Option<PathBuf>,
 }
 
 impl PlannerArgs {
@@ -105,6 +125,8 @@ impl PlannerArgs {
             max_steps: self.max_steps,
             final_beam: self.beam,
             step_mean: self.step_mean,
+            objective: self.objective,
+            uncertainty: read_uncertainty(self.uncertainty.as_deref())?,
             ..PlanSettings::default()
         })
     }

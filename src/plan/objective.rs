@@ -1,0 +1,199 @@
+//! What the planner maximises (SPEC §8): the nominal clearance, or the robust clearance
+//! over the uncertainty set.
+
+use nalgebra::Vector3;
+
+use super::insertion::{Lumen, SamplePose};
+use crate::field::Sources;
+use crate::robust::{
+    EstimateSettings, ResolveSettings, SampleModel, Uncertainty, estimate, resolve,
+};
+use crate::rod::{BasePose, Contact, Equilibrium, Robot, SolverSettings};
+
+/// The clearance the planner ranks and optimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// The nominal model's clearance (the plans made before the uncertainty set existed,
+    /// bit for bit).
+    #[default]
+    Nominal,
+    /// The first-order robust clearance over the uncertainty set
+    /// ([`crate::robust::estimate`]); a sample whose worst case lies near a fold scores
+    /// the smaller of that and its worst case re-solved by continuation
+    /// ([`crate::robust::resolve`]), the clearance after the jump.
+    Robust,
+}
+
+impl Objective {
+    /// The name the command line takes: `nominal` or `robust`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Nominal => "nominal",
+            Objective::Robust => "robust",
+        }
+    }
+}
+
+impl std::str::FromStr for Objective {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        [Objective::Nominal, Objective::Robust]
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| format!("unknown objective `{s}`; use nominal or robust"))
+    }
+}
+
+impl std::fmt::Display for Objective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How an evaluator scores a sample's robust clearance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustScoring {
+    /// The set.
+    pub uncertainty: Uncertainty,
+    /// The first-order estimate's trust.
+    pub estimate: EstimateSettings,
+    /// The re-solve of near-fold samples.
+    pub resolve: ResolveSettings,
+}
+
+/// One sample's robust score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustScore {
+    /// Per node: its first-order worst-case wall distance (for the nodes that cannot be the
+    /// minimum, a lower bound of it), and near a fold no more than the re-solved worst
+    /// case's, m.
+    pub node_clearance: Vec<f64>,
+    /// Their minimum, m.
+    pub clearance: f64,
+    /// Whether the worst case lay near a fold (and was re-solved).
+    pub near_fold: bool,
+}
+
+/// What a sample was solved in, for [`RobustScoring::score`].
+pub struct SampleContext<'a> {
+    /// The free part.
+    pub robot: &'a Robot,
+    /// The pose.
+    pub pose: &'a SamplePose,
+    /// The condition's sources, background included.
+    pub sources: &'a Sources,
+    /// The walls' contact as solved.
+    pub contact: Option<Contact<'a>>,
+    /// The solver.
+    pub solver: SolverSettings,
+}
+
+impl RobustScoring {
+    /// The robust score of `eq` (converged and stable), or `None` when the estimate cannot
+    /// be made (then the nominal clearance stands).
+    pub fn score(
+        &self,
+        at: &SampleContext,
+        lumen: &dyn Lumen,
+        eq: &Equilibrium,
+    ) -> Option<RobustScore> {
+        let model = SampleModel {
+            robot: at.robot,
+            base: BasePose::new(at.pose.base, at.pose.heading),
+            sources: at.sources,
+            background: Vector3::zeros(),
+            contact: at.contact,
+            solver: at.solver,
+        };
+        let est = estimate(&model, eq, lumen, &self.uncertainty, &self.estimate).ok()?;
+        let mut node_clearance = est.node_clearance_m.clone();
+        if est.fold.near_fold {
+            let r = resolve(&model, eq, &est.worst_case, lumen, &self.resolve).ok()?;
+            // Where the robot went, whether or not the continuation reached the end.
+            for (c, p) in node_clearance.iter_mut().zip(&r.eq.centerline) {
+                *c = c.min(lumen.wall_distance(p));
+            }
+        }
+        let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
+        Some(RobustScore {
+            node_clearance,
+            clearance,
+            near_fold: est.fold.near_fold,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector2;
+
+    use super::*;
+    use crate::field::FieldModel;
+    use crate::plan::condition::Condition;
+    use crate::plan::test_lumen::{ChannelBench, solver_with_elements_of};
+
+    /// A free part of 25 mm bent toward the channel's upper wall by the electromagnet.
+    fn bent(
+        bench: &ChannelBench,
+        robust: Option<&RobustScoring>,
+    ) -> crate::plan::evaluate::SampleState {
+        let ev = crate::plan::evaluate::Evaluator {
+            robust,
+            walls: true,
+            ..bench.evaluator(solver_with_elements_of(1e-3), FieldModel::Exact)
+        };
+        let cond = Condition {
+            magnets: Vec::new(),
+            em: Vector2::new(0.0, 0.05e-3),
+        };
+        let s = ev.sample(&cond, &ev.sources(&cond), &ev.pose(0.025), None);
+        assert!(s.is_sound());
+        s
+    }
+
+    fn scoring(uncertainty: Uncertainty) -> RobustScoring {
+        RobustScoring {
+            uncertainty,
+            estimate: Default::default(),
+            resolve: Default::default(),
+        }
+    }
+
+    #[test]
+    fn the_robust_score_lies_below_the_nominal_one_and_equals_it_for_an_empty_set() {
+        let bench = ChannelBench::new(0.0);
+        let nominal = bent(&bench, None);
+        assert_eq!(nominal.clearance, nominal.nominal_clearance);
+        let set = scoring(Uncertainty::default());
+        let robust = bent(&bench, Some(&set));
+        // The same equilibrium, nominally measured the same, scored lower.
+        assert_eq!(robust.eq, nominal.eq);
+        assert_eq!(robust.nominal_clearance, nominal.clearance);
+        assert!(
+            robust.clearance < nominal.clearance - 0.1e-3,
+            "{} vs {}",
+            robust.clearance,
+            nominal.clearance
+        );
+        for (r, n) in robust.node_clearance.iter().zip(&nominal.node_clearance) {
+            assert!(r <= n);
+        }
+        let empty = scoring(Uncertainty::none());
+        let none = bent(&bench, Some(&empty));
+        assert_eq!(none.clearance, nominal.clearance);
+        assert_eq!(none.node_clearance, nominal.node_clearance);
+    }
+
+    #[test]
+    fn objectives_parse_and_print() {
+        for o in [Objective::Nominal, Objective::Robust] {
+            assert_eq!(o.to_string().parse::<Objective>(), Ok(o));
+        }
+        assert!(
+            "worst"
+                .parse::<Objective>()
+                .unwrap_err()
+                .contains("nominal or robust")
+        );
+    }
+}
