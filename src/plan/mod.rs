@@ -13,6 +13,7 @@ pub mod keep_out;
 pub mod objective;
 pub mod planner;
 pub mod refine;
+pub mod robustness;
 pub mod search;
 pub mod segment;
 #[cfg(test)]

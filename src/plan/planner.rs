@@ -822,7 +822,11 @@ pub fn plan_with_seeder(
         robust: None,
         ..evaluator(settings.final_solver, FieldModel::Exact, 0.0)
     });
-    let mover = walled(coarse);
+    // The moves are simulated and reported nominally, whatever the objective.
+    let mover = walled(Evaluator {
+        robust: None,
+        ..coarse
+    });
     // Candidates are ranked at the refinement's rod, followed on like the final pass.
     let rank_ev = walled(evaluator(
         SolverSettings {

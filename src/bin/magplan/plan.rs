@@ -8,6 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evolve::EvolveSettings;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::robustness::plan_robustness;
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
     Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
@@ -115,6 +116,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let result = plan(&phantom, &robot, &rig, &settings, &progress);
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
+    let t_robust = std::time::Instant::now();
+    let robust = plan_robustness(&planned, &phantom, &robot, &rig, &settings);
+    let robust_time_s = t_robust.elapsed().as_secs_f64();
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let file = to_plan_file(&planned, &info, &robot, &rig);
 
@@ -163,9 +167,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     file.write(&out.join("plan.json")).map_err(internal)?;
 
     println!(
-        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN"
+        "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN  robust_mm"
     );
-    for s in &file.steps {
+    for (s, r) in file.steps.iter().zip(&robust) {
         let mags: Vec<String> = s
             .magnets
             .iter()
@@ -184,8 +188,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 format!("{:.2}/{:.2}/{gap}", t.min_wall_distance_mm, t.max_jump_mm)
             )
         });
+        let robust_mm = r
+            .min_clearance()
+            .map_or("-".to_string(), |c| format!("{:.2}", c * 1e3));
         println!(
-            "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {}",
+            "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {:<29}  {:>9}",
             s.index,
             s.insertion_mm[0],
             s.insertion_mm[1],
@@ -195,7 +202,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
             last.map_or(0, |x| x.shape_class),
             last.map_or(f64::NAN, |x| x.tda_deg),
             s.min_wall_distance_mm,
-            tr
+            tr,
+            robust_mm
         );
     }
     if std::env::var_os("MAGPLAN_STAGE_TIMES").is_some() {
@@ -265,6 +273,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
         sm.planning_time_s,
         out.display()
     );
+    let per_step: Vec<f64> = robust.iter().filter_map(|r| r.min_clearance()).collect();
+    if !per_step.is_empty() {
+        let jumped = robust
+            .iter()
+            .flat_map(|r| r.samples.iter().flatten())
+            .filter(|x| x.jumped)
+            .count();
+        println!(
+            "robust (objective {}; re-solved over the uncertainty set with the walls, in {robust_time_s:.1} s): mean min wall distance {:.2} mm, worst {:.2} mm; {jumped} sample(s) jump at a fold in their worst case",
+            settings.objective,
+            per_step.iter().sum::<f64>() / per_step.len() as f64 * 1e3,
+            per_step.iter().copied().fold(f64::INFINITY, f64::min) * 1e3,
+        );
+    }
     Ok(())
 }
 
