@@ -55,3 +55,26 @@ fn a_rig_file_with_a_bad_value_is_named() {
     );
     assert!(!out.join("plan.json").exists());
 }
+
+#[test]
+fn a_bad_objective_or_uncertainty_file_is_named_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let set = dir.path().join("uncertainty.json");
+    let (code, err) = run(&["--objective", "worst"], &out);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nominal or robust"), "{err}");
+    for (text, key) in [
+        (r#"{"stiffness_rel": -0.1}"#, "stiffness_rel"),
+        (r#"{"stiffness": 0.1}"#, "stiffness"),
+    ] {
+        std::fs::write(&set, text).unwrap();
+        let (code, err) = run(&["--uncertainty", set.to_str().unwrap()], &out);
+        assert_eq!(code, 2, "{text}: {err}");
+        assert!(
+            err.contains("uncertainty.json") && err.contains(key),
+            "{text}: {err}"
+        );
+        assert!(!out.exists(), "{text}: an output directory was made");
+    }
+}
