@@ -34,6 +34,7 @@
 pub mod contrast;
 
 mod body;
+mod class_margin;
 mod comparison;
 mod deviation;
 mod picture;
@@ -43,17 +44,25 @@ mod predicted;
 mod registration;
 mod report;
 mod ridge;
+mod run;
 mod vessel;
 
+pub use class_margin::{ClassMargin, class_margin};
 pub use comparison::{Comparison, choose_sample};
 pub use contrast::Background;
-pub use deviation::{Deviation, project};
+pub use deviation::{Deviation, project, project_along};
 pub use picture::picture;
 pub use pixels::PixelFrame;
 pub use polynomial::ArcPolynomial;
-pub use predicted::{PlanPhantom, PlanReadError, PredictedSample, read_plan_step};
+pub use predicted::{
+    PlanPhantom, PlanReadError, PredictedPlan, PredictedSample, read_plan, read_plan_step,
+};
 pub use registration::Homography;
 pub use report::{MEASURE_FORMAT, MeasureReport, PolynomialReport, PredictedReport, ReportSources};
+pub use run::{
+    FRAMES_HEADER, RUN_CSV_HEADER, RunFrame, RunFramesError, RunRow, read_run_frames, run_csv,
+    run_picture,
+};
 pub use vessel::{FnVessel, Vessel};
 
 use image::GrayImage;
@@ -217,6 +226,8 @@ pub struct FreePart {
     pub fitted: Vec<Point2<f64>>,
     /// TDA, tip angle and class of the fit.
     pub descriptors: ShapeDescriptors,
+    /// How close the fit's class is to the next class.
+    pub class_margin: ClassMargin,
     /// TDA of the measured points themselves (no fit), rad.
     pub raw_tda_rad: f64,
 }
@@ -329,8 +340,10 @@ pub fn measure(
     describe_free(trace(input, settings)?, input.base, input.vessel, settings)
 }
 
-/// Finds the robot in the frame and its sub-pixel centerline (`input.base`, or else the
-/// vessel's entry, tells which end is the introducer's).
+/// Finds the robot in the frame and its sub-pixel centerline, introducer end first: the end
+/// that runs off the picture's edge, else the end the free part leaves `input.base` away
+/// from (along its heading), else the end nearer the vessel's entry, else the end nearer
+/// the edge (never merely the end nearest the base).
 pub fn trace(
     input: &MeasureInput<'_>,
     settings: &MeasureSettings,
@@ -355,17 +368,20 @@ pub fn trace(
     let lumen = input
         .vessel
         .map(|v| move |i: usize| v.in_lumen(&px.to_m((i % w) as f64, (i / w) as f64)));
-    let hint = input
-        .base
-        .map(|b| b.point)
-        .or_else(|| input.vessel.and_then(|v| v.entry()))
-        .map(|p| px.to_px(&p));
+    let introducer = body::Introducer {
+        entry: input.vessel.and_then(|v| v.entry()).map(|p| px.to_px(&p)),
+        base: input.base.map(|b| {
+            // Pixel rows run down: the heading's direction has its y negated.
+            let dir = b.heading_rad.map(|h| [h.cos(), -h.sin()]);
+            (px.to_px(&b.point), dir)
+        }),
+    };
     let body = body::trace(
         &k,
         lumen.as_ref().map(|f| f as &dyn Fn(usize) -> bool),
         settings.min_contrast,
         settings.threshold_fraction,
-        hint,
+        &introducer,
     )?;
     let ridge = ridge::refine(
         &k,
@@ -406,7 +422,10 @@ pub fn describe_free(
     let centerline = &robot.centerline;
     let (base_s, base_offset) = match base {
         Some(b) => {
-            let (s, d, _) = project(centerline, &b.point);
+            let (s, d, _) = match b.heading_rad {
+                Some(h) => project_along(centerline, &b.point, h),
+                None => project(centerline, &b.point),
+            };
             (s, d)
         }
         None => (0.0, 0.0),
@@ -428,6 +447,7 @@ pub fn describe_free(
         }
     };
     let descriptors = describe(&fitted, heading)?;
+    let class_margin = class_margin(&fitted, heading, descriptors.class)?;
     let raw_tda_rad = tda_rad(&free_line, heading)?;
     let wall = vessel.map(|v| {
         let (min_distance, at, at_s) = min_wall(v, centerline, settings.wall_step);
@@ -450,6 +470,7 @@ pub fn describe_free(
             polynomial,
             fitted,
             descriptors,
+            class_margin,
             raw_tda_rad,
         },
         wall,

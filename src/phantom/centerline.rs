@@ -197,6 +197,12 @@ pub struct RefineSettings {
     pub work_spacing_px: f64,
     /// How far along the normal the ridge is searched, pixels.
     pub search_px: f64,
+    /// After the smoothing, points farther than this from the ridge (along their normal,
+    /// pixels) are moved to this distance from it; nearer ones stay where the smoothing put
+    /// them. The ridge search's own scatter on a smooth ridge is below it (at most 0.025 px
+    /// on the shipped clean phantoms), so only corners the smoothing cut off the ridge
+    /// move: in wide bulges, up to 1.3 px.
+    pub ridge_tolerance_px: f64,
 }
 
 impl Default for RefineSettings {
@@ -205,6 +211,7 @@ impl Default for RefineSettings {
             iterations: 2,
             work_spacing_px: 1.5,
             search_px: 3.0,
+            ridge_tolerance_px: 0.05,
         }
     }
 }
@@ -311,9 +318,41 @@ fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> f
     0.5 * (a + b)
 }
 
+/// Each point of `p` (working pixels) moved along its normal (from the chord to the points
+/// `k` either side) to where the distance to the walls is largest within
+/// `settings.search_px`.
+fn onto_ridge(p: &[[f64; 2]], ridge: &Ridge, settings: &RefineSettings) -> Vec<[f64; 2]> {
+    let n = p.len();
+    let k = 3;
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i.saturating_sub(k)], p[(i + k).min(n - 1)]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let tl = tx.hypot(ty);
+            if tl == 0.0 {
+                return p[i];
+            }
+            let nrm = [-ty / tl, tx / tl];
+            let at = |t: f64| [p[i][0] + t * nrm[0], p[i][1] + t * nrm[1]];
+            // 30 golden-section steps narrow the ±3 px bracket to 1e-5 px
+            // (0.618^30 · 6 px), far below the ridge's own sub-pixel accuracy.
+            let t = golden_max(
+                |t| ridge.signed(at(t)),
+                -settings.search_px,
+                settings.search_px,
+                30,
+            );
+            at(t)
+        })
+        .collect()
+}
+
 /// Moves a coarse skeleton path (working pixels) onto the medial ridge: along each
 /// point's normal, to where the distance to the walls is largest; then smooths and
-/// resamples. Repeated `settings.iterations` times.
+/// resamples. Repeated `settings.iterations` times, then once more without smoothing: where
+/// the ridge turns sharply (a wide bulge, where it bends round the widening), smoothing
+/// cuts the corner off the ridge, and the last search puts the points back within
+/// `settings.ridge_tolerance_px` of it.
 pub(crate) fn refine(
     coarse: &[[f64; 2]],
     ridge: &Ridge,
@@ -333,32 +372,24 @@ pub(crate) fn refine(
     let len = *arc_lengths(&p).last().unwrap();
     p = resample(&p, 0.0, len, settings.work_spacing_px);
     for _ in 0..settings.iterations {
-        let n = p.len();
-        let k = 3;
-        let moved: Vec<[f64; 2]> = (0..n)
-            .map(|i| {
-                let (a, b) = (p[i.saturating_sub(k)], p[(i + k).min(n - 1)]);
-                let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-                let tl = tx.hypot(ty);
-                if tl == 0.0 {
-                    return p[i];
-                }
-                let nrm = [-ty / tl, tx / tl];
-                let at = |t: f64| [p[i][0] + t * nrm[0], p[i][1] + t * nrm[1]];
-                // 30 golden-section steps narrow the ±3 px bracket to 1e-5 px
-                // (0.618^30 · 6 px), far below the ridge's own sub-pixel accuracy.
-                let t = golden_max(
-                    |t| ridge.signed(at(t)),
-                    -settings.search_px,
-                    settings.search_px,
-                    30,
-                );
-                at(t)
-            })
-            .collect();
-        p = smooth_sg(&moved);
+        p = smooth_sg(&onto_ridge(&p, ridge, settings));
         let len = *arc_lengths(&p).last().unwrap();
         p = resample(&p, 0.0, len, settings.work_spacing_px);
+    }
+    if settings.iterations > 0 {
+        let tol = settings.ridge_tolerance_px;
+        p = p
+            .iter()
+            .zip(onto_ridge(&p, ridge, settings))
+            .map(|(a, b)| {
+                let off = (b[0] - a[0]).hypot(b[1] - a[1]);
+                if off <= tol {
+                    return *a;
+                }
+                let f = 1.0 - tol / off;
+                [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+            })
+            .collect();
     }
     p
 }

@@ -4,14 +4,15 @@ use nalgebra::Point2;
 
 use super::bound::on_avoidable_wall;
 use super::condition::Condition;
-use super::planner::Plan;
+use super::keep_out::magnet_clearance;
+use super::planner::{Plan, PlanSettings};
 use super::transition::{Mover, TransitionResult};
 use crate::report::{
-    PLAN_FORMAT, PlanFile, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom, PlanSample, PlanStep,
-    PlanSummary, PlanTransition, PlanWitness,
+    PLAN_FORMAT, PlanFile, PlanFileSettings, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom,
+    PlanSample, PlanStep, PlanSummary, PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
-use crate::rod::Robot;
+use crate::rod::{Robot, Walls};
 use crate::shape::describe;
 use crate::units::{m_to_mm, n_to_mn, t_to_mt};
 
@@ -23,6 +24,11 @@ fn plan_transition(t: &TransitionResult, rig: &Rig) -> PlanTransition {
         max_jump_mm: m_to_mm(t.max_jump),
         min_gap_margin_mm: t.gap_margin.is_finite().then(|| m_to_mm(t.gap_margin)),
         max_wall_force_mn: Some(n_to_mn(t.max_wall_force)),
+        // The margin is the clearance less the wall.
+        min_magnet_lumen_clearance_mm: t
+            .lumen_margin
+            .is_finite()
+            .then(|| m_to_mm(t.lumen_margin + rig.wall_thickness())),
         legs: t
             .legs
             .iter()
@@ -93,6 +99,7 @@ fn plan_magnets(c: &Condition, rig: &Rig) -> Vec<PlanMagnet> {
                 diameter_mm: arm.magnet.diameter_mm,
                 length_mm: arm.magnet.length_mm,
                 remanence_t: arm.magnet.remanence_t,
+                magnet_lumen_clearance_mm: None,
             }
         })
         .collect()
@@ -103,8 +110,41 @@ fn em_mt(c: &Condition) -> [f64; 3] {
     [t_to_mt(c.em.x), t_to_mt(c.em.y), 0.0]
 }
 
-/// The plan as `plan.json`'s model.
-pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig) -> PlanFile {
+/// Records each step magnet's distance from the lumen in `file` (made from `plan` by
+/// [`to_plan_file`]), `magnet_lumen_clearance_mm`: the exact signed distance of its
+/// footprint ([`magnet_clearance`]), for every magnet the rig's keep-out
+/// rule holds (its lowest point below the phantom's top); the others stay absent.
+pub fn record_lumen_clearances(file: &mut PlanFile, plan: &Plan, rig: &Rig, lumen: &dyn Walls) {
+    for (written, step) in file.steps.iter_mut().zip(&plan.steps) {
+        for (m, placed) in written.magnets.iter_mut().zip(&step.condition.magnets) {
+            let body = placed.body(&rig.arms[placed.arm]);
+            m.magnet_lumen_clearance_mm = rig
+                .keeps_out_of_lumen(&body)
+                .then(|| m_to_mm(magnet_clearance(lumen, &body)));
+        }
+    }
+}
+
+/// The settings as `summary.settings` records them.
+pub fn file_settings(s: &PlanSettings) -> PlanFileSettings {
+    PlanFileSettings {
+        strategy: s.strategy.name().into(),
+        objective: s.objective.name().into(),
+        step_mean: s.step_mean.to_string(),
+        beam: s.final_beam,
+        thorough: s.evolve.is_some(),
+        max_steps: s.max_steps,
+    }
+}
+
+/// The plan, made with `settings`, as `plan.json`'s model.
+pub fn to_plan_file(
+    plan: &Plan,
+    phantom: &PhantomInfo,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+) -> PlanFile {
     let steps = plan
         .steps
         .iter()
@@ -178,7 +218,7 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             }
         })
         .collect();
-    PlanFile {
+    let mut file = PlanFile {
         format: PLAN_FORMAT.into(),
         phantom: PlanPhantom {
             image: phantom.image.clone(),
@@ -199,6 +239,13 @@ pub fn to_plan_file(plan: &Plan, phantom: &PhantomInfo, robot: &Robot, rig: &Rig
             bound_mean_min_wall_distance_mm: plan.bound_mean_min_clearance().map(m_to_mm),
             bound_worst_min_wall_distance_mm: plan.bound_worst_min_clearance().map(m_to_mm),
             planning_time_s: plan.planning_time_s,
+            run_min_wall_distance_mm: None,
+            moves_touching: None,
+            settings: Some(file_settings(settings)),
         },
-    }
+    };
+    // The whole run's figures, by the file's own definitions.
+    file.summary.run_min_wall_distance_mm = Some(file.run_min_wall_distance_mm());
+    file.summary.moves_touching = Some(file.moves_touching());
+    file
 }

@@ -9,6 +9,7 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::plan::Strategy;
 use magplan::report::bench::{BenchJob, BenchProgress, BenchSettings, find_phantoms, run_bench};
+use magplan::report::{BENCH_FILES, OutputDir, OwnFiles};
 
 use crate::exit::{Failure, bad_input, internal};
 use crate::inputs::{PlannerArgs, RobotRigArgs};
@@ -19,10 +20,12 @@ pub struct Args {
     /// Directory of phantom images (PNG or JPEG, each with an optional sidecar .json);
     /// default: the shipped phantoms/.
     dir: Option<PathBuf>,
-    /// Strategies to compare, comma-separated, in table order.
+    /// Strategies to compare, comma-separated, in table order. em steers, and hybrid
+    /// differs from pm2, only on phantoms whose path keeps the whole free part inside the
+    /// electromagnet's sphere (shipped: phantoms/tortuous.png; see `magplan plan --help`).
     #[arg(long, value_name = "LIST", default_value = "em,pm1,pm2,hybrid", value_parser = parse_strategies)]
     strategies: Strategies,
-    /// Output directory (default: out/bench/).
+    /// Output directory for bench.json, bench.md and bench.png (default: out/bench/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// `--robot` and `--rig`.
@@ -104,6 +107,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/bench"));
+    if out.exists() && !out.is_dir() {
+        return Err(bad_input(anyhow!(
+            "--out {} is a file; give a directory (it is written as a whole: bench.json, bench.md and bench.png)",
+            out.display()
+        )));
+    }
 
     let total = (images.len() * settings.strategies.len()) as u64;
     let bar = ProgressBar::new(total);
@@ -118,7 +127,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
     };
     let report = run_bench(&images, &robot, &rig, &settings, &progress);
     progress.bar.finish_and_clear();
-    report.write(&out).map_err(internal)?;
+    // Staged and swapped into place: `out` is either as it was or holds this bench whole.
+    let staged = OutputDir::stage(&out, OwnFiles::new(BENCH_FILES)).map_err(internal)?;
+    report.write(staged.path()).map_err(internal)?;
+    staged.commit().map_err(internal)?;
 
     print!("{}", report.to_markdown());
     println!(

@@ -1,20 +1,25 @@
 //! `magplan plan` (SPEC §7): parse, validate (bad input → exit 2, nothing written), plan,
-//! then write plan.json, plan.csv and the pictures, and print a table.
+//! then write plan.json, plan.csv, program.csv and the pictures (the directory as a set,
+//! [`OutputDir`]), and print a table.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
+use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
-use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::phantom::{Phantom, PhantomOverrides, builtin};
 use magplan::plan::evolve::EvolveSettings;
-use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::robustness::plan_robustness;
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
-    Backdrop, PictureSettings, clearance_picture, overview_picture, png_bytes, step_picture,
+    Backdrop, PictureSettings, clearance_picture, hatch_keep_out, overview_picture, png_bytes,
+    step_picture,
 };
+use magplan::report::program::{ProgramSettings, write_program_csv};
 use magplan::report::{
-    ArmFrame, CLEAR_ALONE_MARGIN_MM, PlanStep, write_atomic_bytes, write_plan_csv,
+    ArmFrame, CLEAR_ALONE_MARGIN_MM, KEEP_OUT_TOLERANCE_MM, OutputDir, OwnFiles, PLAN_FILES,
+    PlanStep, write_atomic_bytes, write_plan_csv,
 };
 use magplan::rig::Rig;
 
@@ -24,43 +29,66 @@ use crate::inputs::{PlannerArgs, RobotRigArgs, parse_point_mm};
 /// Arguments of `magplan plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Phantom image (PNG or JPEG); default: the shipped phantoms/serpentine.png.
+    /// Phantom image (PNG or JPEG), with its sidecar beside it if any; default: the
+    /// built-in serpentine (the shipped phantoms/serpentine.png and its sidecar, built into
+    /// the binary, so it works from any directory).
     image: Option<PathBuf>,
-    /// Output directory (default: out/<image stem>/).
+    /// Output directory for plan.json, plan.csv and the pictures (default: out/<image stem>/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// `--robot` and `--rig`.
     #[command(flatten)]
     inputs: RobotRigArgs,
-    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em.
+    /// Sources to use: hybrid (two magnets + electromagnet), pm2, pm1 or em. The
+    /// electromagnet may only be on while the whole free part (the 25 mm tip by default)
+    /// lies inside its uniform sphere (15 mm radius by default, rig.json `electromagnet`):
+    /// on a phantom whose path never stays that long inside it (the default serpentine),
+    /// hybrid plans with the two magnets alone and em cannot steer; phantoms/tortuous.png
+    /// is small enough to show what the electromagnet adds.
     #[arg(long, default_value = "hybrid")]
     strategy: Strategy,
     /// `--max-steps` and `--beam`.
     #[command(flatten)]
     planner: PlannerArgs,
     /// Search each weak step's conditions by differential evolution as well, and rank
-    /// every move both straight and lifted: clearer plans, in about 2 minutes rather
-    /// than seconds.
+    /// every move both straight and lifted: usually clearer plans, at some twenty times
+    /// the default's time. Use it for a plan you will run on the rig, not while trying
+    /// phantoms or settings.
     #[arg(long)]
     thorough: bool,
-    /// Image scale (overrides the sidecar).
+    /// Image scale, mm per pixel (overrides the sidecar; default: the image is 120 mm
+    /// wide). Give it when the image has no sidecar and another width.
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     mm_per_px: Option<f64>,
-    /// Entry point X,Y in mm (overrides the sidecar).
+    /// Entry point X,Y in mm, phantom frame, snapped to the centerline (overrides the
+    /// sidecar; default: the leftmost opening of the lumen on the image border).
     #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     entry: Option<[f64; 2]>,
-    /// Target point X,Y in mm (overrides the sidecar).
+    /// Target point X,Y in mm, phantom frame, snapped to the centerline (overrides the
+    /// sidecar; default: the opening farthest along the lumen). Set it to choose a branch.
     #[arg(long, value_name = "X,Y", value_parser = parse_point_mm, allow_hyphen_values = true)]
     target: Option<[f64; 2]>,
 }
 
-/// The shipped default phantom, looked up in the working directory, then in the source tree.
-fn default_image() -> PathBuf {
-    let local = PathBuf::from("phantoms/serpentine.png");
-    if local.exists() {
-        return local;
+/// The phantom to plan, its grey image (for the pictures) and the name it goes by.
+fn load_phantom(
+    image: Option<&Path>,
+    overrides: &PhantomOverrides,
+) -> Result<(Phantom, GrayImage, PathBuf), Failure> {
+    match image {
+        Some(path) => {
+            let phantom = Phantom::load(path, overrides).map_err(bad_input)?;
+            let gray = image::open(path)
+                .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", path.display())))?
+                .to_luma8();
+            Ok((phantom, gray, path.to_path_buf()))
+        }
+        None => {
+            let phantom = builtin::load(overrides).map_err(bad_input)?;
+            let gray = builtin::image().map_err(internal)?;
+            Ok((phantom, gray, PathBuf::from(builtin::NAME)))
+        }
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/serpentine.png")
 }
 
 /// An indicatif bar per stage (hidden when stderr is not a terminal).
@@ -88,7 +116,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
             )));
         }
     }
-    let image = args.image.clone().unwrap_or_else(default_image);
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = args.image.as_deref().unwrap_or(Path::new(builtin::NAME));
+        let stem = name
+            .file_stem()
+            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from("out").join(stem)
+    });
+    if out.exists() && !out.is_dir() {
+        return Err(bad_input(anyhow!(
+            "--out {} is a file; give a directory (it is written as a whole: plan.json, plan.csv, program.csv and the pictures)",
+            out.display()
+        )));
+    }
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
     let overrides = PhantomOverrides {
@@ -96,7 +136,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
         entry_mm: args.entry,
         target_mm: args.target,
     };
-    let phantom = Phantom::load(&image, &overrides).map_err(bad_input)?;
+    let (phantom, mut gray, image) = load_phantom(args.image.as_deref(), &overrides)?;
+    if args.image.is_none() {
+        eprintln!(
+            "note: no image given: planning the built-in default phantom ({}, the shipped phantoms/serpentine.png and its sidecar)",
+            builtin::NAME
+        );
+    }
     let settings = PlanSettings {
         strategy: args.strategy,
         evolve: args.thorough.then(EvolveSettings::default),
@@ -120,19 +166,22 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let robust = plan_robustness(&planned, &phantom, &robot, &rig, &settings);
     let robust_time_s = t_robust.elapsed().as_secs_f64();
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig);
+    let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    record_lumen_clearances(&mut file, &planned, &rig, &phantom);
 
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = image
-            .file_stem()
-            .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("out").join(stem)
-    });
+    // Everything is written into a staged directory and swapped into place at the end:
+    // `out` is either as it was or holds this plan whole.
+    let dir = OutputDir::stage(&out, OwnFiles::new(PLAN_FILES)).map_err(internal)?;
+    let staged = dir.path();
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
-    write_plan_csv(&out.join("plan.csv"), &file, &arms).map_err(internal)?;
-    let gray = image::open(&image)
-        .map_err(|e| internal(anyhow!("cannot re-read {}: {e}", image.display())))?
-        .to_luma8();
+    write_plan_csv(&staged.join("plan.csv"), &file, &arms).map_err(internal)?;
+    let program = ProgramSettings {
+        park_height_mm: settings.transition.park_height * 1e3,
+    };
+    write_program_csv(&staged.join("program.csv"), &file, &arms, &program).map_err(internal)?;
+    hatch_keep_out(&mut gray, phantom.mm_per_px(), rig.wall_thickness(), &|p| {
+        phantom.wall_distance(p)
+    });
     let backdrop = Backdrop {
         image: &gray,
         mm_per_px: phantom.mm_per_px(),
@@ -146,25 +195,25 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .collect();
     let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
     write_atomic_bytes(
-        &out.join("overview.png"),
+        &staged.join("overview.png"),
         &png(overview_picture(&backdrop, &file, &field_at, &pics))?,
     )
     .map_err(internal)?;
     write_atomic_bytes(
-        &out.join("clearance.png"),
+        &staged.join("clearance.png"),
         &png(clearance_picture(&file, &ideal))?,
     )
     .map_err(internal)?;
     for k in 0..file.steps.len() {
         let name = format!("step_{:02}.png", k + 1);
         write_atomic_bytes(
-            &out.join(name),
+            &staged.join(name),
             &png(step_picture(&backdrop, &file, k, &field_at, &pics))?,
         )
         .map_err(internal)?;
     }
-    // plan.json last: its presence means the whole output is there.
-    file.write(&out.join("plan.json")).map_err(internal)?;
+    file.write(&staged.join("plan.json")).map_err(internal)?;
+    dir.commit().map_err(internal)?;
 
     println!(
         "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN  robust_mm"
@@ -262,14 +311,26 @@ pub fn run(args: Args) -> Result<(), Failure> {
             snaps.len()
         );
     }
+    if let Some(note) = em_off_note(&planned, &robot, &rig, &settings) {
+        eprintln!("{note}");
+    }
+    let keep_out = file.keep_out_violations(KEEP_OUT_TOLERANCE_MM);
+    if keep_out > 0 {
+        eprintln!(
+            "warning: {keep_out} placement(s) bring a magnet's body within the rig's wall_thickness_mm of the lumen (magnet_lumen_clearance_mm on the steps' magnets, min_magnet_lumen_clearance_mm on the moves in plan.json); no condition found keeps them out"
+        );
+    }
     let sm = &file.summary;
+    let moves = file.steps.iter().filter(|s| s.transition.is_some()).count();
     println!(
-        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm, planned in {:.1} s; wrote {}",
+        "{} steps, strategy {}: mean min wall distance {:.2} mm (ideal {:.2}), worst {:.2} mm; whole run (samples and moves) min {:.2} mm, {} of {moves} moves touch a wall; planned in {:.1} s; wrote {}",
         sm.steps,
         file.strategy,
         sm.mean_min_wall_distance_mm,
         sm.ideal_mean_min_wall_distance_mm,
         sm.worst_min_wall_distance_mm,
+        file.run_min_wall_distance_mm(),
+        file.moves_touching(),
         sm.planning_time_s,
         out.display()
     );
@@ -288,6 +349,44 @@ pub fn run(args: Args) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// Why a plan that may use the electromagnet kept it off at every step, as one line; `None`
+/// when the strategy has no electromagnet or some step switches it on.
+fn em_off_note(
+    planned: &magplan::plan::Plan,
+    robot: &magplan::rod::Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+) -> Option<String> {
+    let steps = &planned.steps;
+    if !settings.strategy.uses_em() || steps.iter().any(|s| s.condition.em.norm() > 0.0) {
+        return None;
+    }
+    let em = &rig.electromagnet;
+    let allowed = steps.iter().filter(|s| s.em_allowed).count();
+    let why = if em.max_field_mt <= 0.0 {
+        "the rig's electromagnet has max_field_mT 0".to_string()
+    } else if allowed == 0 {
+        let free_mm = magplan::plan::insertion::distal_magnetised_length(robot) * 1e3;
+        let c = em.center();
+        format!(
+            "the {free_mm:.0} mm free part never lies wholly inside its uniform sphere ({:.0} mm \
+             radius about ({:.0}, {:.0}) mm, less a {:.0} mm margin), and it may only be on while \
+             it does; phantoms/tortuous.png is small enough to fit",
+            em.radius() * 1e3,
+            c.x * 1e3,
+            c.y * 1e3,
+            settings.em_margin * 1e3
+        )
+    } else {
+        format!(
+            "at the {allowed} of {} steps whose free part lies inside its uniform sphere the \
+             permanent magnets alone held the robot clearer",
+            steps.len()
+        )
+    };
+    Some(format!("note: the electromagnet stayed off: {why}"))
 }
 
 /// The in-plane field (mT) of a plan step at a point (mm), for the pictures' arrows.

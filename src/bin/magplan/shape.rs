@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use magplan::field::{FieldModel, Sources, SourcesSpec, SourcesSpecError};
 use magplan::rod::seed::{SeedModel, seed_shape};
-use magplan::rod::{BasePose, RodProblem, SolverSettings, Start, solve};
+use magplan::rod::{BasePose, Discretisation, RodProblem, SolverSettings, Start, solve};
 use magplan::shape::describe;
 use magplan::units::{m_to_mm, mm_to_m};
 use nalgebra::{Point2, Point3};
@@ -40,7 +40,7 @@ pub struct Args {
     /// Free length: the last MM millimetres of the robot stick out past the base.
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     free_length: String,
-    /// Robot JSON (SPEC §3); the built-in default robot when omitted.
+    /// Robot description (robot.json, docs/formats.md); the built-in robot when omitted.
     #[arg(long, value_name = "FILE")]
     robot: Option<PathBuf>,
     /// Shape model. The seed models do not minimise the energy: for them `energy_J` and
@@ -71,7 +71,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 field: &sources,
                 contact: None,
             };
-            let eq = solve(&problem, &SolverSettings::default(), Start::Straight);
+            let settings = SolverSettings {
+                discretisation: Discretisation::single_shape(),
+                ..SolverSettings::default()
+            };
+            let eq = solve(&problem, &settings, Start::Straight);
             if !eq.converged {
                 eprintln!(
                     "warning: the rod solver did not converge (residual {:e} rad after {} \
