@@ -129,9 +129,7 @@ pub fn record_lumen_clearances(file: &mut PlanFile, plan: &Plan, rig: &Rig, lume
 pub fn file_settings(s: &PlanSettings) -> PlanFileSettings {
     PlanFileSettings {
         strategy: s.strategy.name().into(),
-        // The planner maximises the nominal clearance (the model as given); a robust
-        // objective setting is named here when it exists.
-        objective: "nominal".into(),
+        objective: s.objective.name().into(),
         step_mean: s.step_mean.to_string(),
         beam: s.final_beam,
         thorough: s.evolve.is_some(),

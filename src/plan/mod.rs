@@ -10,8 +10,10 @@ pub mod export;
 mod final_pass;
 pub mod insertion;
 pub mod keep_out;
+pub mod objective;
 pub mod planner;
 pub mod refine;
+pub mod robustness;
 pub mod search;
 pub mod segment;
 #[cfg(test)]
@@ -19,6 +21,7 @@ mod test_lumen;
 pub mod transition;
 
 pub use condition::{Condition, PlacedMagnet, Strategy};
+pub use objective::Objective;
 pub use planner::{
     NoProgress, Plan, PlanError, PlanSettings, PlannedStep, Progress, plan, plan_with_seeder,
 };

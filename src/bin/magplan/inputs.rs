@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use magplan::plan::PlanSettings;
 use magplan::plan::segment::StepMean;
+use magplan::plan::{Objective, PlanSettings};
 use magplan::rig::Rig;
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
@@ -81,7 +81,8 @@ impl RobotRigArgs {
     }
 }
 
-/// `--max-steps`, `--beam` and `--step-mean`, for every command that plans.
+/// `--max-steps`, `--beam`, `--step-mean`, `--objective` and `--uncertainty`, for every
+/// command that plans.
 #[derive(Debug, clap::Args)]
 pub struct PlannerArgs {
     /// Largest number of steps of each plan. More steps let each hold its condition over
@@ -103,6 +104,15 @@ pub struct PlannerArgs {
     /// judged on (figures in BENCHMARKS.md).
     #[arg(long, value_name = "MEAN", default_value = "by-length")]
     pub step_mean: StepMean,
+    /// What the planner maximises: `nominal` (the nominal model's clearance) or `robust`
+    /// (the first-order worst case over the uncertainty set, near-fold samples re-solved;
+    /// slower). The reported samples are nominal either way.
+    #[arg(long, value_name = "OBJECTIVE", default_value = "nominal")]
+    pub objective: Objective,
+    /// Uncertainty set (uncertainty.json, SPEC §8); default: the SPEC's defaults. Its known
+    /// background field is added to every field the planner computes.
+    #[arg(long, value_name = "FILE")]
+    pub uncertainty: Option<PathBuf>,
 }
 
 impl PlannerArgs {
@@ -120,6 +130,8 @@ impl PlannerArgs {
             max_steps: self.max_steps,
             final_beam: self.beam,
             step_mean: self.step_mean,
+            objective: self.objective,
+            uncertainty: read_uncertainty(self.uncertainty.as_deref())?,
             ..PlanSettings::default()
         })
     }
