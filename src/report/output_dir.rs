@@ -275,6 +275,24 @@ fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
     }
 }
 
+/// Writes `files` (name, bytes) into `dir` as one set ([`OutputDir`]): the named files are
+/// the command's own kind, every other entry of `dir` is kept.
+///
+/// ```
+/// let root = tempfile::tempdir().unwrap();
+/// let dir = root.path().join("run");
+/// magplan::report::write_set(&dir, &[("run.csv", b"frame\n"), ("run.png", b"png")]).unwrap();
+/// assert_eq!(std::fs::read(dir.join("run.csv")).unwrap(), b"frame\n");
+/// ```
+pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), WriteError> {
+    let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
+    let out = OutputDir::stage(dir, OwnFiles::new(&names))?;
+    for (name, bytes) in files {
+        super::write_atomic_bytes(&out.path().join(name), bytes)?;
+    }
+    out.commit()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -414,22 +432,4 @@ mod tests {
         assert_eq!((names(&a), names(&b)), (vec!["x".into()], vec!["y".into()]));
         assert_eq!(names(root.path()), ["a", "b"]);
     }
-}
-
-/// Writes `files` (name, bytes) into `dir` as one set ([`OutputDir`]): the named files are
-/// the command's own kind, every other entry of `dir` is kept.
-///
-/// ```
-/// let root = tempfile::tempdir().unwrap();
-/// let dir = root.path().join("run");
-/// magplan::report::write_set(&dir, &[("run.csv", b"frame\n"), ("run.png", b"png")]).unwrap();
-/// assert_eq!(std::fs::read(dir.join("run.csv")).unwrap(), b"frame\n");
-/// ```
-pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), WriteError> {
-    let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
-    let out = OutputDir::stage(dir, OwnFiles::new(&names))?;
-    for (name, bytes) in files {
-        super::write_atomic_bytes(&out.path().join(name), bytes)?;
-    }
-    out.commit()
 }

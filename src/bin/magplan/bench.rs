@@ -15,7 +15,7 @@ use magplan::report::bench::{
 use magplan::report::{BENCH_FILES, OutputDir, OwnFiles};
 
 use crate::exit::{Failure, bad_input, internal};
-use crate::inputs::{PlannerArgs, RobotRigArgs, read_uncertainty};
+use crate::inputs::{PlannerArgs, RobotRigArgs};
 
 /// Arguments of `magplan bench`.
 #[derive(Debug, clap::Args)]
@@ -34,12 +34,9 @@ pub struct Args {
     /// `--robot` and `--rig`.
     #[command(flatten)]
     inputs: RobotRigArgs,
-    /// `--max-steps` and `--beam`.
+    /// The planner's options; `--uncertainty` is also the set each plan is checked under.
     #[command(flatten)]
     planner: PlannerArgs,
-    /// Uncertainty set each plan is checked under (uncertainty.json; SPEC defaults).
-    #[arg(long, value_name = "FILE")]
-    uncertainty: Option<PathBuf>,
     /// Draws of each plan's check (as `magplan check`, with fewer draws to keep the bench
     /// short); 0: no check.
     #[arg(long, value_name = "N", default_value_t = 20)]
@@ -109,7 +106,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let images = find_phantoms(&dir).map_err(bad_input)?;
     let robot = args.inputs.robot()?;
     let rig = args.inputs.rig()?;
-    let uncertainty = read_uncertainty(args.uncertainty.as_deref())?;
+    let uncertainty = plan.uncertainty.clone();
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
         plan,
