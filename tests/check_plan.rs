@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+mod common;
+
 use magplan::check::{CheckSettings, Draw, PlanRun, check};
-use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::search::SampledSeedSettings;
-use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
+use magplan::plan::{NoProgress, Strategy, plan};
 use magplan::report::PlanFile;
 use magplan::rig::Rig;
 use magplan::robust::Uncertainty;
@@ -23,54 +23,9 @@ fn planned() -> &'static (tempfile::TempDir, PathBuf) {
     static PLAN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     PLAN.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
-        let tube = Tube::from_pieces(
-            [-43.0, -4.0],
-            0.0,
-            &[
-                Piece::Straight(18.0),
-                Piece::Arc {
-                    radius_mm: 20.0,
-                    turn_deg: 35.0,
-                },
-                Piece::Straight(8.0),
-                Piece::Arc {
-                    radius_mm: 20.0,
-                    turn_deg: -35.0,
-                },
-                Piece::Straight(45.0),
-            ],
-            3.0,
-        );
-        let image = dir.path().join("s.png");
-        SyntheticPhantom {
-            width_px: 800,
-            height_px: 500,
-            mm_per_px: 0.1,
-            tubes: vec![tube],
-            lumen_bright: true,
-        }
-        .render()
-        .save(&image)
-        .unwrap();
+        let image = common::s_bend_phantom(dir.path());
         let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
-        let settings = PlanSettings {
-            strategy: Strategy::Pm2,
-            max_steps: 4,
-            anchor_every: 8,
-            window: 8,
-            breakpoint_every: 4,
-            seeds: SampledSeedSettings {
-                samples: 120,
-                keep: 2,
-                ..SampledSeedSettings::default()
-            },
-            anchor_refine_count: 1,
-            refine: magplan::plan::refine::RefineSettings {
-                max_iterations: 2,
-                ..Default::default()
-            },
-            ..PlanSettings::default()
-        };
+        let settings = common::quick_plan_settings(Strategy::Pm2);
         let (robot, rig) = (Robot::default(), Rig::default());
         let made = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
         let info = PhantomInfo::of(&phantom, &image.display().to_string());
