@@ -2,33 +2,14 @@
 //! uniform background bends the robot as the elastica says (seed eq. 16), and it is the
 //! same as adding that field to the electromagnet's; a bad uncertainty file is bad input.
 
-use std::process::{Command, Output};
-
 use magplan::rod::{Robot, seed::closed_form_tip_angle};
 
 mod common;
-use common::Dir;
+use common::{Dir, json, shape};
 
 const MAGNET: &str = r#"{"magnets": [{"arm": "arm1", "center_mm": [12.0, 28.0, 0.0],
     "direction": [0.0, -1.0, 0.0], "diameter_mm": 3.5, "length_mm": 7.0, "remanence_T": 1.42}],
     "em_field_mT": [0.0, 5.0, 0.0]}"#;
-
-fn shape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_magplan"))
-        .arg("shape")
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 fn points(v: &serde_json::Value) -> Vec<[f64; 2]> {
     v["centerline_mm"]

@@ -1,7 +1,7 @@
 //! `magplan shape` end to end (SPEC §7): output keys and values against independent
 //! references, the seed models, and bad input (exit 2, clear message, nothing on stdout).
 
-use std::process::{Command, Output};
+use std::process::Output;
 
 use magplan::rod::{Robot, seed::closed_form_tip_angle};
 
@@ -11,24 +11,7 @@ const MAGNET: &str = r#"{"magnets": [{"arm": "arm1", "center_mm": [12.0, 28.0, 0
     "em_field_mT": [0.0, 5.0, 0.0]}"#;
 
 mod common;
-use common::Dir;
-
-fn shape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_magplan"))
-        .arg("shape")
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use common::{Dir, json, shape};
 
 #[test]
 fn uniform_field_tip_angle_matches_eq16_and_output_has_every_key() {

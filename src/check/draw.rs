@@ -9,6 +9,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::database::scaled_robot;
+use crate::phantom::synthetic::SplitMix;
 use crate::plan::{Condition, PlacedMagnet};
 use crate::rig::Rig;
 use crate::robust::Uncertainty;
@@ -136,27 +137,22 @@ impl Draw {
     }
 }
 
-/// A small deterministic generator (SplitMix64): the same seed gives the same draws on
-/// every machine and thread count.
+/// A small deterministic generator: the phantoms' [`SplitMix`] (SplitMix64), so the same
+/// seed gives the same draws on every machine and thread count.
 #[derive(Debug, Clone)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix);
 
 impl Rng {
     /// The generator of draw `index` under `seed` (independent streams per draw, so draws
     /// can run in any order).
     pub fn for_draw(seed: u64, index: u64) -> Self {
-        let mut r = Rng(seed ^ 0x5851_F42D_4C95_7F2D);
-        let skip = r.next_u64();
-        Rng(skip ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        let skip = SplitMix(seed ^ 0x5851_F42D_4C95_7F2D).next_u64();
+        Rng(SplitMix(skip ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15)))
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).

@@ -83,3 +83,22 @@ pub fn quick_plan_settings(strategy: magplan::plan::Strategy) -> magplan::plan::
         ..PlanSettings::default()
     }
 }
+
+/// Runs `magplan shape ARGS`.
+pub fn shape(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_magplan"))
+        .arg("shape")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A successful command's stdout as JSON (the stderr shown otherwise).
+pub fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
