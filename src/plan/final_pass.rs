@@ -21,6 +21,7 @@ use super::condition::Condition;
 use super::evaluate::{Evaluator, SampleState};
 use super::evolve::evolve;
 use super::insertion::SamplePose;
+use super::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
 use super::planner::{PlanSettings, PlannedStep, Progress};
 use super::refine::{StepSamples, refine_from, refine_over, step_score};
 use super::search::feasible;
@@ -627,7 +628,7 @@ impl Making<'_, '_> {
             },
             || run(&other),
         );
-        [split, Some(other)]
+        let best = [split, Some(other)]
             .into_iter()
             .flatten()
             .fold(ranked, |best, m| {
@@ -636,7 +637,56 @@ impl Making<'_, '_> {
                 } else {
                     best
                 }
+            });
+        match &settings.path_move {
+            Some(path) if !best.is_clean(&settings.transition) => {
+                self.path_moves((prev, start), cond, path, best)
+            }
+            _ => best,
+        }
+    }
+
+    /// The move into `cond` planned as a path ([`path_move`]) along every reference
+    /// route (straight, lifted just over the phantom ([`low_lift`]) and lifted in full,
+    /// the sources together or one at a time either way), in parallel; the best of them
+    /// and `best`.
+    fn path_moves(
+        &self,
+        (prev, start): (&PlannedStep, &SampleState),
+        cond: &Condition,
+        path: &PathSettings,
+        best: TransitionResult,
+    ) -> TransitionResult {
+        let ts = &self.pass.settings.transition;
+        let low = low_lift(self.pass.mover.rig);
+        let full = (ts.lift_height > low).then_some(ts.lift_height);
+        let routes: Vec<(f64, Sequence)> = [Some(0.0), Some(low), full]
+            .into_iter()
+            .flatten()
+            .flat_map(|lift| Sequence::ALL.map(|q| (lift, q)))
+            .collect();
+        let made: Vec<TransitionResult> = routes
+            .into_par_iter()
+            .map(|(lift, sequence)| {
+                let m = PathMove {
+                    ev: self.pass.mover,
+                    pose: &self.range[0],
+                    start,
+                    em_allowed: self.cands.allowed,
+                    lift,
+                    sequence,
+                    transition: ts,
+                    path,
+                };
+                path_move(&m, &prev.condition, cond)
             })
+            .collect();
+        made.into_iter().fold(
+            best,
+            |best, m| {
+                if m.is_better_than(&best, ts) { m } else { best }
+            },
+        )
     }
 
     /// The candidate `t` (index `pick`) made for real: its move in full, then its samples
@@ -658,6 +708,7 @@ impl Making<'_, '_> {
                 .fold(f64::INFINITY, f64::min),
             limits: transition.as_ref().is_none_or(|t| t.keeps_rig_limits(ts)),
             safe: transition.as_ref().is_none_or(|t| t.is_safe(ts)),
+            clean: transition.as_ref().is_none_or(|t| t.is_clean(ts)),
             snaps: transition.as_ref().is_some_and(|t| t.snaps_through(ts)),
             transition,
             samples,
@@ -791,6 +842,8 @@ struct Made {
     limits: bool,
     /// Whether the move is safe (also sound and without a jump).
     safe: bool,
+    /// Whether the move is safe and keeps the robot off the walls.
+    clean: bool,
     /// Whether the move snaps through: a jump beyond the limit.
     snaps: bool,
     /// The condition a lift-off made instead of the candidate's, and its refined minimum
@@ -814,7 +867,9 @@ fn fallback_order(tried: &[Tried], chosen: usize) -> Vec<usize> {
 /// one to keep. Passing: the move keeps the rig's limits, does not snap through, and the
 /// step comes within `final_tolerance` of its ranking. A move whose increment failed to
 /// converge is traded for another candidate's safe one only within
-/// `safe_move_tolerance` of the chosen candidate's ranking. One that snaps through is
+/// `safe_move_tolerance` of the chosen candidate's ranking, and so is a safe move that
+/// touches a wall for a clean one (trying at most `clean_move_attempts` more). One that
+/// snaps through is
 /// taken only where none passes (the first such that keeps its ranking); failing all, the
 /// best made (limits, then no snap, then clearance). The first step has no move: its
 /// chosen candidate is kept.
@@ -829,9 +884,17 @@ fn make_first_passing(
     let mut fallback: Option<Made> = None;
     let mut passed: Option<Made> = None;
     let mut snapping: Option<Made> = None;
+    let mut touching: Option<Made> = None;
+    let mut more = 0;
     for i in fallback_order(tried, best) {
-        if passed.is_some() && tried[i].step < floor {
+        if (passed.is_some() || touching.is_some()) && tried[i].step < floor {
             break;
+        }
+        if touching.is_some() {
+            if more >= settings.clean_move_attempts {
+                break;
+            }
+            more += 1;
         }
         let a = attempt(i);
         if first_step {
@@ -840,7 +903,11 @@ fn make_first_passing(
         let ranked = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
         let passes = ranked && !a.snaps;
         if passes && a.safe && a.min_clearance >= floor {
-            return a;
+            if a.clean {
+                return a;
+            }
+            touching.get_or_insert(a);
+            continue;
         }
         let key = |m: &Made| (m.limits, !m.snaps, m.min_clearance);
         if passes && passed.is_none() {
@@ -851,7 +918,8 @@ fn make_first_passing(
             fallback = Some(a);
         }
     }
-    passed
+    touching
+        .or(passed)
         .or(snapping)
         .or(fallback)
         .expect("the chosen candidate is made")
@@ -1111,6 +1179,7 @@ mod tests {
             min_clearance: clearance_mm * 1e-3,
             limits: true,
             safe,
+            clean: safe,
             snaps,
             lift_off: None,
         }

@@ -11,6 +11,7 @@ mod final_pass;
 pub mod insertion;
 pub mod keep_out;
 pub mod objective;
+pub mod path_move;
 pub mod planner;
 pub mod refine;
 pub mod robustness;

@@ -22,6 +22,7 @@ use super::evolve::EvolveSettings;
 use super::final_pass::{FinalPass, StepCandidates};
 use super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
 use super::objective::{Objective, RobustScoring};
+use super::path_move::PathSettings;
 use super::refine::{RefineSettings, refine};
 use super::search::{
     SampledSeedSettings, SampledSeeder, Seeder, WindowSearchSettings, feasible, window_search,
@@ -107,6 +108,12 @@ pub struct PlanSettings {
     pub transition: TransitionSettings,
     /// Waypoints a transition may pass through when the direct move is not clean.
     pub transition_waypoints: usize,
+    /// Moves planned as paths of optimised nodes ([`super::path_move`]) where the
+    /// straight, lifted and waypoint moves are not clean (`None`: never).
+    pub path_move: Option<PathSettings>,
+    /// Where the kept candidate's move is safe but touches a wall, at most this many more
+    /// candidates (within `safe_move_tolerance` of it) are made, for a clean move.
+    pub clean_move_attempts: usize,
     /// A step's candidate this close to the best step clearance may be taken for a
     /// cleaner move into it, m.
     pub transition_tolerance: f64,
@@ -202,6 +209,8 @@ impl Default for PlanSettings {
             evolve: None,
             transition: TransitionSettings::default(),
             transition_waypoints: 3,
+            path_move: Some(PathSettings::default()),
+            clean_move_attempts: 3,
             transition_tolerance: 0.15e-3,
             continued_candidates: 1,
             final_beam: 1,

@@ -10,7 +10,7 @@
 //! can be left out of the objective ([`StepSamples::counted`]), so that they do not pin
 //! the minimum at the wall for the others.
 
-use nalgebra::{Point2, Vector3};
+use nalgebra::Vector3;
 
 use super::condition::{Condition, Parameter, Parametrisation};
 use super::convex::{LinearConstraint, NormLimit, Subproblem, solve};
@@ -198,6 +198,28 @@ pub fn refine_over(
     step: &StepSamples,
     settings: &RefineSettings,
 ) -> Refined {
+    refine_within(ev, seed, step, None, settings)
+}
+
+/// Bounds on the parameters of a refinement, in the scaled units of
+/// [`Parametrisation::to_vector`] (mm, rad, mT), one per parameter of the seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterBounds {
+    /// Lower bounds.
+    pub lower: Vec<f64>,
+    /// Upper bounds.
+    pub upper: Vec<f64>,
+}
+
+/// [`refine_over`] with every parameter kept within `bounds` (a condition that must stay
+/// near a place, as the nodes of a move's path do, [`super::path_move`]).
+pub fn refine_within(
+    ev: &Evaluator,
+    seed: &Condition,
+    step: &StepSamples,
+    bounds: Option<&ParameterBounds>,
+    settings: &RefineSettings,
+) -> Refined {
     let StepSamples {
         poses,
         first,
@@ -285,8 +307,26 @@ pub fn refine_over(
             clearance: g,
             jacobian: jac,
             trust_radius: trust.clone(),
-            lower: vec![f64::NEG_INFINITY; list.len()],
-            upper: vec![f64::INFINITY; list.len()],
+            lower: bounds.map_or_else(
+                || vec![f64::NEG_INFINITY; list.len()],
+                |b| {
+                    b.lower
+                        .iter()
+                        .zip(&x)
+                        .map(|(l, v)| (l - v).min(0.0))
+                        .collect()
+                },
+            ),
+            upper: bounds.map_or_else(
+                || vec![f64::INFINITY; list.len()],
+                |b| {
+                    b.upper
+                        .iter()
+                        .zip(&x)
+                        .map(|(u, v)| (u - v).max(0.0))
+                        .collect()
+                },
+            ),
             proximal_weight: settings.proximal_weight,
             ..Default::default()
         };
@@ -383,7 +423,8 @@ pub fn refine_over(
 }
 
 /// Pulls a condition back inside hard rig limits the linearisation may overshoot: the
-/// electromagnet magnitude and the allowed orientations.
+/// electromagnet magnitude and the allowed orientations. A magnet keeps its height: the
+/// nodes of a move's path may hold one lifted above its place.
 pub fn clamp_to_rig(ev: &Evaluator, cond: &mut Condition) {
     let b = ev
         .rig
@@ -392,7 +433,6 @@ pub fn clamp_to_rig(ev: &Evaluator, cond: &mut Condition) {
     cond.em = b.xy();
     for m in &mut cond.magnets {
         m.angle = ev.rig.arms[m.arm].nearest_orientation(m.angle);
-        m.center = ev.rig.magnet_center(Point2::new(m.center.x, m.center.y));
     }
 }
 

@@ -260,8 +260,7 @@ impl Transition {
             if (parked_end && s >= 1.0) || (parked_start && s <= 0.0) {
                 continue;
             }
-            let d = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let d = angle_between(a.angle, b.angle);
             let (center, f) = if self.lift > 0.0 && !parked_start && !parked_end {
                 // Up, across, down, by arc length; the turn happens on the way across.
                 let up = nalgebra::Vector3::new(0.0, 0.0, self.lift);
@@ -358,12 +357,26 @@ impl Transition {
         left.min(right)
     }
 
+    /// The conditions along the move from `from` to `to`, all sources together or one
+    /// at a time in `order`, in increments no larger than `s` allows
+    /// ([`TransitionSettings::max_move`], `max_turn`, `max_em_change`); a source that
+    /// does not move adds none.
+    pub(super) fn nodes(&self, order: Option<&[usize]>, s: &TransitionSettings) -> Vec<Condition> {
+        let moving: Vec<usize> = order
+            .unwrap_or(&[])
+            .iter()
+            .copied()
+            .filter(|&k| self.increments(k, s) > 0)
+            .collect();
+        let schedule = self.schedule(order.map(|_| moving.as_slice()), s);
+        schedule.iter().map(|t| self.at(t)).collect()
+    }
+
     /// Increments a mover needs.
     fn increments(&self, k: usize, s: &TransitionSettings) -> usize {
         let n = if k < self.magnets.len() {
             let (_, a, b) = &self.magnets[k];
-            let turn = (b.angle - a.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let turn = angle_between(a.angle, b.angle);
             let path = (b.center - a.center).norm() + 2.0 * self.lift;
             (path / s.max_move).max(turn.abs() / s.max_turn)
         } else {
@@ -371,6 +384,12 @@ impl Transition {
         };
         n.ceil() as usize
     }
+}
+
+/// The turn from angle `a` to angle `b` the short way round, rad, in [−π, π).
+fn angle_between(a: f64, b: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (b - a + PI).rem_euclid(TAU) - PI
 }
 
 /// The keep-out check along a move stops halving where no footprint point moves further
@@ -387,8 +406,7 @@ fn footprint_travel(ev: &Evaluator, a: &Condition, b: &Condition) -> f64 {
             let n = b.magnets.iter().find(|n| n.arm == m.arm)?;
             let magnet = &ev.rig.arms[m.arm].magnet;
             let half_diagonal = (0.5 * magnet.length()).hypot(0.5 * magnet.diameter());
-            let turn = (n.angle - m.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let turn = angle_between(m.angle, n.angle);
             Some((n.center.xy() - m.center.xy()).norm() + turn.abs() * half_diagonal)
         })
         .fold(0.0, f64::max)
@@ -560,7 +578,7 @@ fn restart(
 }
 
 /// Two moves one after the other, as one.
-fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
+pub(super) fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
     TransitionResult {
         min_clearance: a.min_clearance.min(b.min_clearance),
         max_jump: a.max_jump.max(b.max_jump),

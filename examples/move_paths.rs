@@ -1,0 +1,116 @@
+//! How the default plan's moves between steps hold the robot off the walls, and what
+//! planning each as a path ([`magplan::plan::path_move`]) changes. The plan is made with
+//! path moves switched off; each of its moves that touches a wall is then made again:
+//! straight and lifted, the clearance at each node of the reference route (followed by
+//! continuation), and as a path along both routes.
+//!
+//! `cargo run --release --example move_paths [IMAGE] [MOVE]` (MOVE k: only the move from
+//! step k to step k + 1)
+
+use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::evaluate::{Evaluator, SampleState};
+use magplan::plan::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
+use magplan::plan::transition::{TransitionResult, simulate};
+use magplan::plan::{NoProgress, PlanSettings, plan};
+use magplan::rig::Rig;
+use magplan::rod::Robot;
+
+#[path = "support/args.rs"]
+mod args;
+use args::Args;
+
+fn main() {
+    let mut args = Args::new();
+    let path = args.image();
+    let only = args.number(-1.0);
+    let phantom =
+        Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
+    let (robot, rig) = (Robot::default(), Rig::default());
+    let settings = PlanSettings {
+        path_move: None,
+        ..PlanSettings::default()
+    };
+    let t = std::time::Instant::now();
+    let p = plan(&phantom, &robot, &rig, &settings, &NoProgress).expect("plan");
+    println!(
+        "plan without path moves: mean {:.3} mm, worst {:.3} mm ({:.1} s)",
+        p.mean_min_clearance() * 1e3,
+        p.worst_min_clearance() * 1e3,
+        t.elapsed().as_secs_f64()
+    );
+    let mover = Evaluator {
+        walls: true,
+        ..Evaluator::new(
+            &robot,
+            &rig,
+            &phantom,
+            settings.coarse_solver,
+            settings.refine_model,
+        )
+    };
+    let ts = settings.transition;
+    let path = PathSettings::default();
+    let show = |name: &str, r: &TransitionResult, secs: f64| {
+        println!(
+            "  {name:<24} min {:.2} mm, jump {:.2} mm, legs {:2}, safe {}, clean {} ({:.2} s)",
+            r.min_clearance * 1e3,
+            r.max_jump * 1e3,
+            r.legs.len(),
+            r.is_safe(&ts),
+            r.is_clean(&ts),
+            secs
+        );
+    };
+    for k in 1..p.steps.len() {
+        let (prev, step) = (&p.steps[k - 1], &p.steps[k]);
+        let Some(made) = &prev.transition else {
+            continue;
+        };
+        if made.is_clean(&ts) || (only >= 0.0 && k != only as usize) {
+            continue;
+        }
+        let start: &SampleState = prev.samples.last().expect("a step has samples");
+        let pose = mover.pose(p.depths[step.range.0]);
+        println!(
+            "move {k} -> {} at {:.1} mm: planned min {:.2} mm, jump {:.2}, legs {}",
+            k + 1,
+            p.depths[step.range.0] * 1e3,
+            made.min_clearance * 1e3,
+            made.max_jump * 1e3,
+            made.legs.len()
+        );
+        for (name, s) in [("straight", ts), ("lifted", ts.lifted())] {
+            if std::env::var_os("ONLY_PATHS").is_some() {
+                break;
+            }
+            let t = std::time::Instant::now();
+            let r = simulate(&mover, &prev.condition, &step.condition, &pose, start, &s);
+            show(name, &r, t.elapsed().as_secs_f64());
+        }
+        for (name, lift) in [
+            ("straight", 0.0),
+            ("low", low_lift(&rig)),
+            ("lifted", ts.lift_height),
+        ] {
+            for sequence in Sequence::ALL {
+                let m = PathMove {
+                    ev: &mover,
+                    pose: &pose,
+                    start,
+                    em_allowed: step.em_allowed,
+                    lift,
+                    sequence,
+                    transition: &ts,
+                    path: &path,
+                };
+                let t = std::time::Instant::now();
+                let r = path_move(&m, &prev.condition, &step.condition);
+                show(
+                    &format!("path {name} {sequence:?}"),
+                    &r,
+                    t.elapsed().as_secs_f64(),
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,349 @@
+//! Moves planned as paths. Where the straight, lifted and waypoint moves between two
+//! steps press the robot on a wall, the move becomes a sequence of legs through
+//! intermediate conditions (nodes) near a reference route, each node optimised for the
+//! clearance of the robot's equilibrium followed from the node before (the branch the
+//! robot is really on), within bounds that keep consecutive nodes close (the increments of
+//! the move). The march runs from the old condition to the new: each node starts where the
+//! reference route puts it, shifted by the node before's offset from its own reference
+//! (fading to none at the end), is kept as it is where the leg into it stays clear, and is
+//! refined ([`super::refine::refine_within`]) where it does not; each leg is simulated in
+//! full ([`super::transition::simulate`]: increments, bisection, reordering) and the node
+//! whose leg ranks better is kept.
+//!
+//! Written by hand rather than with a sampling-based planner (RRT, PRM): those need a
+//! collision check that depends on the configuration alone, and here the robot's clearance
+//! under a condition depends on the equilibrium branch it arrives on, known only by
+//! following the path there.
+
+use super::condition::{Condition, Parameter, Parametrisation};
+use super::evaluate::{Evaluator, SampleState};
+use super::insertion::SamplePose;
+use super::refine::{ParameterBounds, RefineSettings, StepSamples, refine_within};
+use super::transition::{Transition, TransitionResult, TransitionSettings, chain, simulate};
+use crate::rig::Rig;
+
+/// Settings of [`path_move`] (m, rad, T).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathSettings {
+    /// Largest magnet travel along the reference route between two nodes, m.
+    pub node_travel: f64,
+    /// Largest magnet turn between two nodes, rad.
+    pub node_turn: f64,
+    /// Largest electromagnet change between two nodes, T.
+    pub node_em: f64,
+    /// Most legs in a path.
+    pub max_legs: usize,
+    /// How far a node may go from its start in each magnet coordinate, m.
+    pub node_offset: f64,
+    /// How far a node's magnet direction may turn from its start, rad.
+    pub node_offset_turn: f64,
+    /// How far each electromagnet component may go from its start, T.
+    pub node_offset_em: f64,
+    /// A leg whose robot stays this far from the walls keeps its node as it starts, m.
+    pub clear_enough: f64,
+    /// The refinement of a node.
+    pub refine: RefineSettings,
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        Self {
+            node_travel: 4e-3,
+            node_turn: 20f64.to_radians(),
+            node_em: 1e-3,
+            max_legs: 24,
+            node_offset: 4e-3,
+            node_offset_turn: 0.15,
+            node_offset_em: 1e-3,
+            clear_enough: 1.0e-3,
+            refine: RefineSettings {
+                max_iterations: 4,
+                ..RefineSettings::default()
+            },
+        }
+    }
+}
+
+/// The lowest lift that takes every magnet of `rig` over the phantom ([`Rig::phantom_top`])
+/// with a margin of [`LOW_LIFT_MARGIN`], m: low enough that a lifted magnet still holds
+/// the robot, where the full lift ([`TransitionSettings::lift_height`]) lets it relax onto
+/// a wall.
+pub fn low_lift(rig: &Rig) -> f64 {
+    let radius = rig
+        .arms
+        .iter()
+        .map(|a| 0.5 * a.magnet.diameter())
+        .fold(0.0, f64::max);
+    (rig.phantom_top() - rig.magnet_height() + radius + LOW_LIFT_MARGIN).max(0.0)
+}
+
+/// How far a magnet on the low lift ([`low_lift`]) passes over the phantom's top, m.
+pub const LOW_LIFT_MARGIN: f64 = 0.5e-3;
+
+/// The order the reference route moves the sources in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sequence {
+    /// All together.
+    Together,
+    /// One at a time: the magnets in arm order, then the electromagnet.
+    Forward,
+    /// One at a time: the electromagnet, then the magnets in reverse arm order.
+    Backward,
+}
+
+impl Sequence {
+    /// Every sequence.
+    pub const ALL: [Sequence; 3] = [Sequence::Together, Sequence::Forward, Sequence::Backward];
+}
+
+/// What [`path_move`] needs besides the two conditions.
+#[derive(Debug, Clone, Copy)]
+pub struct PathMove<'a> {
+    /// The evaluator the move is simulated with.
+    pub ev: &'a Evaluator<'a>,
+    /// The insertion depth the move happens at.
+    pub pose: &'a SamplePose,
+    /// The robot's equilibrium under the old condition.
+    pub start: &'a SampleState,
+    /// Whether the electromagnet may be on at this depth.
+    pub em_allowed: bool,
+    /// Height of the reference route's lift over the robot, m (0: straight).
+    pub lift: f64,
+    /// The order the reference route moves the sources in.
+    pub sequence: Sequence,
+    /// The legs' simulation.
+    pub transition: &'a TransitionSettings,
+    /// The path's nodes.
+    pub path: &'a PathSettings,
+}
+
+/// The move from `from` to `to` as a path of legs through optimised nodes (module doc);
+/// its legs are straight, all sources together (reordered where one jumps).
+pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionResult {
+    let ts = TransitionSettings {
+        lift: 0.0,
+        ..*m.transition
+    };
+    let em_free = m.em_allowed && m.ev.rig.electromagnet.max_field_mt > 0.0;
+    let reference = Transition::new(from, to, ts.park_height).lifted(m.lift);
+    let refs = reference_nodes(&reference, m.sequence, m.path, &ts);
+    let n = refs.len() - 1;
+    let mut cond = from.clone();
+    let mut state = m.start.clone();
+    let mut offset: Option<Vec<f64>> = None;
+    let mut done: Option<TransitionResult> = None;
+    for (i, r) in refs.iter().enumerate().take(n).skip(1) {
+        let params = Parametrisation::for_condition(r, m.ev.rig, em_free);
+        let at_reference = params.to_vector(r);
+        // The node before's offset from its reference, fading to none at the end.
+        let fade = (n - i) as f64 / (n - i + 1) as f64;
+        let begin: Vec<f64> = match &offset {
+            Some(o) if o.len() == at_reference.len() => at_reference
+                .iter()
+                .zip(o)
+                .map(|(x, d)| x + d * fade)
+                .collect(),
+            _ => at_reference.clone(),
+        };
+        let (node, leg) = node_and_leg(m, &ts, (&cond, &state), &params.apply(r, &begin));
+        offset = Some(
+            params
+                .to_vector(&node)
+                .iter()
+                .zip(&at_reference)
+                .map(|(x, y)| x - y)
+                .collect(),
+        );
+        state = leg.end.clone();
+        cond = node;
+        done = Some(match done {
+            None => leg,
+            Some(d) => chain(d, leg),
+        });
+    }
+    let last = simulate(m.ev, &cond, to, m.pose, &state, &ts);
+    match done {
+        None => last,
+        Some(d) => chain(d, last),
+    }
+}
+
+/// The reference route's nodes, from `from` to `to`: no magnet travelling or turning, nor
+/// the electromagnet changing, more than the settings allow between two, and at most
+/// [`PathSettings::max_legs`] legs (the spacing widened to fit).
+fn reference_nodes(
+    reference: &Transition,
+    sequence: Sequence,
+    s: &PathSettings,
+    ts: &TransitionSettings,
+) -> Vec<Condition> {
+    let movers = reference.movers();
+    let order: Option<Vec<usize>> = match sequence {
+        Sequence::Together => None,
+        Sequence::Forward => Some((0..movers).collect()),
+        Sequence::Backward => Some((0..movers).rev().collect()),
+    };
+    let mut spacing = TransitionSettings {
+        max_move: s.node_travel,
+        max_turn: s.node_turn,
+        max_em_change: s.node_em,
+        ..*ts
+    };
+    loop {
+        let nodes = reference.nodes(order.as_deref(), &spacing);
+        if nodes.len() <= s.max_legs.max(1) + 1 {
+            return nodes;
+        }
+        let widen = (nodes.len() - 1) as f64 / s.max_legs.max(1) as f64 * 1.01;
+        spacing.max_move *= widen;
+        spacing.max_turn *= widen;
+        spacing.max_em_change *= widen;
+    }
+}
+
+/// The node to go to from `(cond, state)` and the leg there: `begin` where its leg stays
+/// clear, else the better-ranked of it and `begin` refined within the node's bounds.
+fn node_and_leg(
+    m: &PathMove,
+    ts: &TransitionSettings,
+    (cond, state): (&Condition, &SampleState),
+    begin: &Condition,
+) -> (Condition, TransitionResult) {
+    let leg = simulate(m.ev, cond, begin, m.pose, state, ts);
+    if leg.is_safe(ts) && leg.min_clearance >= m.path.clear_enough {
+        return (begin.clone(), leg);
+    }
+    // The refinement's own parameters (refine_within), so the bounds match them.
+    let em_free = m.em_allowed && m.ev.rig.electromagnet.max_field_mt > 0.0;
+    let params = Parametrisation::for_condition(begin, m.ev.rig, em_free);
+    let x = params.to_vector(begin);
+    let half: Vec<f64> = params
+        .parameters()
+        .iter()
+        .map(|p| match p {
+            Parameter::X(_) | Parameter::Y(_) => m.path.node_offset * 1e3,
+            Parameter::Angle(_) => m.path.node_offset_turn,
+            Parameter::Bx | Parameter::By => m.path.node_offset_em * 1e3,
+        })
+        .collect();
+    let bounds = ParameterBounds {
+        lower: x.iter().zip(&half).map(|(v, h)| v - h).collect(),
+        upper: x.iter().zip(&half).map(|(v, h)| v + h).collect(),
+    };
+    let step = StepSamples {
+        poses: std::slice::from_ref(m.pose),
+        first: Some(&state.eq),
+        em_allowed: m.em_allowed,
+        counted: None,
+    };
+    let refined = refine_within(m.ev, begin, &step, Some(&bounds), &m.path.refine);
+    if refined.accepted == 0 {
+        return (begin.clone(), leg);
+    }
+    let other = simulate(m.ev, cond, &refined.condition, m.pose, state, ts);
+    if other.is_better_than(&leg, ts) {
+        (refined.condition, other)
+    } else {
+        (begin.clone(), leg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::condition::PlacedMagnet;
+    use crate::plan::test_lumen::ChannelBench;
+    use crate::plan::transition::replay;
+    use nalgebra::{Point3, Vector2};
+
+    fn one_magnet(x: f64, y: f64, angle: f64) -> Condition {
+        Condition {
+            magnets: vec![PlacedMagnet {
+                arm: 0,
+                center: Point3::new(x, y, 0.0),
+                angle,
+            }],
+            em: Vector2::zeros(),
+        }
+    }
+
+    #[test]
+    fn a_path_ends_at_the_new_condition_in_short_legs_and_replays_exactly() {
+        let bench = ChannelBench::new(0.0);
+        let (_, ev) = bench.free_and_walled(2e-3);
+        let pose = ev.pose(0.05);
+        let a = one_magnet(0.04, 0.014, 1.5);
+        let b = one_magnet(0.035, -0.016, -1.2);
+        let start = ev.sample(&a, &ev.sources(&a), &pose, None);
+        let (ts, path) = (TransitionSettings::default(), PathSettings::default());
+        for lift in [0.0, low_lift(&bench.rig)] {
+            for sequence in Sequence::ALL {
+                let m = PathMove {
+                    ev: &ev,
+                    pose: &pose,
+                    start: &start,
+                    em_allowed: false,
+                    lift,
+                    sequence,
+                    transition: &ts,
+                    path: &path,
+                };
+                let made = path_move(&m, &a, &b);
+                assert_eq!(made.legs.last().map(|l| &l.to), Some(&b));
+                assert!(made.legs.len() >= 2 && made.legs.len() <= path.max_legs);
+                // No leg moves a magnet further than a node's spacing and its two offsets.
+                let mut at = a.clone();
+                for leg in &made.legs {
+                    let travel = at.travel_to(&leg.to);
+                    assert!(travel <= path.node_travel + 2.0 * path.node_offset + 1e-9);
+                    at = leg.to.clone();
+                }
+                let again = replay(&ev, &a, &made.legs, &pose, &start, &ts).expect("legs");
+                assert_eq!(again.min_clearance, made.min_clearance);
+                assert_eq!(again.end.eq.centerline, made.end.eq.centerline);
+            }
+        }
+    }
+
+    #[test]
+    fn a_path_keeps_off_the_wall_a_move_that_straight_presses_on_it() {
+        let bench = ChannelBench::new(0.0);
+        let (_, ev) = bench.free_and_walled(2e-3);
+        let pose = ev.pose(0.05);
+        // The magnet passes under the robot's tip, close enough to pull it onto the wall
+        // on the way.
+        let a = one_magnet(0.030, -0.030, 0.75 * std::f64::consts::PI);
+        let b = one_magnet(0.050, -0.020, std::f64::consts::PI);
+        let start = ev.sample(&a, &ev.sources(&a), &pose, None);
+        let (ts, path) = (TransitionSettings::default(), PathSettings::default());
+        let straight = simulate(&ev, &a, &b, &pose, &start, &ts);
+        let m = PathMove {
+            ev: &ev,
+            pose: &pose,
+            start: &start,
+            em_allowed: false,
+            lift: 0.0,
+            sequence: Sequence::Together,
+            transition: &ts,
+            path: &path,
+        };
+        for lift in [0.0, low_lift(&bench.rig), 0.025] { for sequence in Sequence::ALL {
+            let mm = PathMove { lift, sequence, ..m };
+            let r = path_move(&mm, &a, &b);
+            let plain = simulate(&ev, &a, &b, &pose, &start, &TransitionSettings { lift, ..ts });
+            eprintln!("lift {lift} {sequence:?}: path {:.3} safe {} | plain {:.3}", r.min_clearance * 1e3, r.is_safe(&ts), plain.min_clearance * 1e3);
+        }}
+        let made = path_move(&m, &a, &b);
+        eprintln!(
+            "start {:.3} end {:.3} straight {:.3} path {:.3} legs {}",
+            start.clearance * 1e3,
+            straight.end.clearance * 1e3,
+            straight.min_clearance * 1e3,
+            made.min_clearance * 1e3,
+            made.legs.len()
+        );
+        assert!(straight.min_clearance <= ts.contact_clearance + 1e-6);
+        assert!(made.is_safe(&ts));
+        assert!(made.min_clearance > straight.min_clearance + 0.3e-3);
+    }
+}
