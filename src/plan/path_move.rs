@@ -132,7 +132,10 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionRe
     let mut state = m.start.clone();
     let mut offset: Option<Vec<f64>> = None;
     let mut done: Option<TransitionResult> = None;
-    for (i, r) in refs.iter().enumerate().take(n).skip(1) {
+    let mut i = 1;
+    let mut legs = 0;
+    while i < n && legs < 2 * m.path.max_legs {
+        let r = &refs[i];
         let params = Parametrisation::for_condition(r, m.ev.rig, em_free);
         let at_reference = params.to_vector(r);
         // The node before's offset from its reference, fading to none at the end.
@@ -145,15 +148,19 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionRe
                 .collect(),
             _ => at_reference.clone(),
         };
-        let (node, leg) = node_and_leg(m, &ts, (&cond, &state), &params.apply(r, &begin));
-        offset = Some(
-            params
-                .to_vector(&node)
-                .iter()
-                .zip(&at_reference)
-                .map(|(x, y)| x - y)
-                .collect(),
-        );
+        let (node, leg, reached) = advance(m, &ts, (&cond, &state), &params.apply(r, &begin));
+        if reached {
+            offset = Some(
+                params
+                    .to_vector(&node)
+                    .iter()
+                    .zip(&at_reference)
+                    .map(|(x, y)| x - y)
+                    .collect(),
+            );
+            i += 1;
+        }
+        legs += 1;
         state = leg.end.clone();
         cond = node;
         done = Some(match done {
@@ -201,8 +208,53 @@ fn reference_nodes(
     }
 }
 
-/// The node to go to from `(cond, state)` and the leg there: `begin` where its leg stays
-/// clear, else the better-ranked of it and `begin` refined within the node's bounds.
+/// The next node from `(cond, state)` towards `begin` and the leg there, and whether it
+/// is `begin`'s (refined or not): `begin` where its leg stays clear; else `begin` refined
+/// within the node's bounds where that leg does; else the same halfway there, then a
+/// quarter of the way (a shorter leg from a clear robot, whose refinement still sees
+/// which way is clear, where a pressed one sees only the wall); failing all, the best
+/// ranked of them.
+fn advance(
+    m: &PathMove,
+    ts: &TransitionSettings,
+    from: (&Condition, &SampleState),
+    begin: &Condition,
+) -> (Condition, TransitionResult, bool) {
+    let em_free = m.em_allowed && m.ev.rig.electromagnet.max_field_mt > 0.0;
+    let params = Parametrisation::for_condition(begin, m.ev.rig, em_free);
+    let x_begin = params.to_vector(begin);
+    // Only between conditions with the same sources can a node lie part of the way.
+    let same = from.0.magnets.len() == begin.magnets.len()
+        && from.0.magnets.iter().zip(&begin.magnets).all(|(a, b)| a.arm == b.arm);
+    let (x_from, fractions): (Vec<f64>, &[f64]) = if same {
+        (params.to_vector(from.0), &[1.0, 0.5, 0.25])
+    } else {
+        (x_begin.clone(), &[1.0])
+    };
+    let mut best: Option<(Condition, TransitionResult, bool)> = None;
+    for &f in fractions {
+        let x: Vec<f64> = x_from
+            .iter()
+            .zip(&x_begin)
+            .map(|(a, b)| a + (b - a) * f)
+            .collect();
+        let target = params.apply(begin, &x);
+        let (node, leg) = node_and_leg(m, ts, from, &target);
+        if leg.is_safe(ts) && leg.min_clearance >= m.path.clear_enough {
+            return (node, leg, f == 1.0);
+        }
+        if best.as_ref().is_none_or(|b| leg.is_better_than(&b.1, ts)) {
+            best = Some((node, leg, f == 1.0));
+        }
+    }
+    let (node, leg, _) = best.expect("at least one fraction");
+    // Nothing clear this way: go on to the next node from wherever the best leg ends.
+    (node, leg, true)
+}
+
+/// The node to go to from `(cond, state)` towards `begin`, and the leg there: `begin`
+/// where its leg stays clear, else the better-ranked of it and `begin` refined within
+/// the node's bounds.
 fn node_and_leg(
     m: &PathMove,
     ts: &TransitionSettings,
@@ -290,7 +342,7 @@ mod tests {
                 };
                 let made = path_move(&m, &a, &b);
                 assert_eq!(made.legs.last().map(|l| &l.to), Some(&b));
-                assert!(made.legs.len() >= 2 && made.legs.len() <= path.max_legs);
+                assert!(made.legs.len() >= 2 && made.legs.len() <= 2 * path.max_legs + 1);
                 // No leg moves a magnet further than a node's spacing and its two offsets.
                 let mut at = a.clone();
                 for leg in &made.legs {
