@@ -102,9 +102,10 @@ fn main() {
                     sequence,
                     transition: &ts,
                     path: &path,
+                    give_up_below: f64::NEG_INFINITY,
                 };
                 let t = std::time::Instant::now();
-                let r = path_move(&m, &prev.condition, &step.condition);
+                let r = path_move(&m, &prev.condition, &step.condition).expect("never given up");
                 show(
                     &format!("path {name} {sequence:?}"),
                     &r,

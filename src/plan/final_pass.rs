@@ -646,10 +646,11 @@ impl Making<'_, '_> {
         }
     }
 
-    /// The move into `cond` planned as a path ([`path_move`]) along every reference
-    /// route (straight, lifted just over the phantom ([`low_lift`]) and lifted in full,
-    /// the sources together or one at a time either way), in parallel; the best of them
-    /// and `best`.
+    /// The move into `cond` planned as a path ([`path_move`]) along the reference routes
+    /// (lifted just over the phantom ([`low_lift`]), lifted in full and straight, the
+    /// sources together or one at a time either way), two at a time in parallel until one
+    /// is clean; the best of them and `best`. Where `best` is safe, a route is given up
+    /// as soon as it touches a wall: it could not do better.
     fn path_moves(
         &self,
         (prev, start): (&PlannedStep, &SampleState),
@@ -660,33 +661,43 @@ impl Making<'_, '_> {
         let ts = &self.pass.settings.transition;
         let low = low_lift(self.pass.mover.rig);
         let full = (ts.lift_height > low).then_some(ts.lift_height);
-        let routes: Vec<(f64, Sequence)> = [Some(0.0), Some(low), full]
+        let routes: Vec<(f64, Sequence)> = Sequence::ALL
             .into_iter()
+            .flat_map(|q| [Some(low), full, Some(0.0)].map(|l| l.map(|l| (l, q))))
             .flatten()
-            .flat_map(|lift| Sequence::ALL.map(|q| (lift, q)))
             .collect();
-        let made: Vec<TransitionResult> = routes
-            .into_par_iter()
-            .map(|(lift, sequence)| {
-                let m = PathMove {
-                    ev: self.pass.mover,
-                    pose: &self.range[0],
-                    start,
-                    em_allowed: self.cands.allowed,
-                    lift,
-                    sequence,
-                    transition: ts,
-                    path,
-                };
-                path_move(&m, &prev.condition, cond)
-            })
-            .collect();
-        made.into_iter().fold(
-            best,
-            |best, m| {
-                if m.is_better_than(&best, ts) { m } else { best }
-            },
-        )
+        let give_up_below = if best.is_safe(ts) {
+            ts.contact_clearance
+        } else {
+            f64::NEG_INFINITY
+        };
+        let along = |&(lift, sequence): &(f64, Sequence)| {
+            let m = PathMove {
+                ev: self.pass.mover,
+                pose: &self.range[0],
+                start,
+                em_allowed: self.cands.allowed,
+                lift,
+                sequence,
+                transition: ts,
+                path,
+                give_up_below,
+            };
+            path_move(&m, &prev.condition, cond)
+        };
+        let mut best = best;
+        for pair in routes.chunks(2) {
+            let made: Vec<TransitionResult> = pair.par_iter().filter_map(along).collect();
+            for m in made {
+                if m.is_better_than(&best, ts) {
+                    best = m;
+                }
+            }
+            if best.is_clean(ts) {
+                break;
+            }
+        }
+        best
     }
 
     /// The candidate `t` (index `pick`) made for real: its move in full, then its samples

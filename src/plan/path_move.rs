@@ -18,9 +18,10 @@
 use super::condition::{Condition, Parameter, Parametrisation};
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::SamplePose;
-use super::refine::{ParameterBounds, RefineSettings, StepSamples, refine_within};
+use super::refine::{ParameterBounds, RefineSettings, StepSamples, clamp_to_rig, refine_within};
 use super::transition::{Transition, TransitionResult, TransitionSettings, chain, simulate};
 use crate::rig::Rig;
+use rayon::prelude::*;
 
 /// Settings of [`path_move`] (m, rad, T).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,11 +116,15 @@ pub struct PathMove<'a> {
     pub transition: &'a TransitionSettings,
     /// The path's nodes.
     pub path: &'a PathSettings,
+    /// The path is given up as soon as the robot comes closer to a wall than this, m (a
+    /// route no better than the move it would replace; −∞: never).
+    pub give_up_below: f64,
 }
 
 /// The move from `from` to `to` as a path of legs through optimised nodes (module doc);
-/// its legs are straight, all sources together (reordered where one jumps).
-pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionResult {
+/// its legs are straight, all sources together (reordered where one jumps). `None` where
+/// it was given up ([`PathMove::give_up_below`]).
+pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> Option<TransitionResult> {
     let ts = TransitionSettings {
         lift: 0.0,
         ..*m.transition
@@ -134,21 +139,29 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionRe
     let mut done: Option<TransitionResult> = None;
     let mut i = 1;
     let mut legs = 0;
+    // Whether the last leg went only part of the way to its node: the next goes all of it.
+    let mut halved = false;
     while i < n && legs < 2 * m.path.max_legs {
         let r = &refs[i];
         let params = Parametrisation::for_condition(r, m.ev.rig, em_free);
         let at_reference = params.to_vector(r);
-        // The node before's offset from its reference, fading to none at the end.
+        // The node before's offset from its reference, fading to none at the end and
+        // never more than a node's bounds: every node stays within twice those of its
+        // reference.
         let fade = (n - i) as f64 / (n - i + 1) as f64;
+        let bounds = node_bounds(&params, m.path);
         let begin: Vec<f64> = match &offset {
             Some(o) if o.len() == at_reference.len() => at_reference
                 .iter()
                 .zip(o)
-                .map(|(x, d)| x + d * fade)
+                .zip(&bounds)
+                .map(|((x, d), h)| x + (d * fade).clamp(-h, *h))
                 .collect(),
             _ => at_reference.clone(),
         };
-        let (node, leg, reached) = advance(m, &ts, (&cond, &state), &params.apply(r, &begin));
+        let target = params.apply(r, &begin);
+        let (node, leg, reached) = advance(m, &ts, (&cond, &state), &target, !halved);
+        halved = !reached;
         if reached {
             offset = Some(
                 params
@@ -160,6 +173,9 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionRe
             );
             i += 1;
         }
+        if leg.min_clearance < m.give_up_below {
+            return None;
+        }
         legs += 1;
         state = leg.end.clone();
         cond = node;
@@ -169,10 +185,13 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> TransitionRe
         });
     }
     let last = simulate(m.ev, &cond, to, m.pose, &state, &ts);
-    match done {
+    if last.min_clearance < m.give_up_below {
+        return None;
+    }
+    Some(match done {
         None => last,
         Some(d) => chain(d, last),
-    }
+    })
 }
 
 /// The reference route's nodes, from `from` to `to`: no magnet travelling or turning, nor
@@ -212,21 +231,28 @@ fn reference_nodes(
 /// is `begin`'s (refined or not): `begin` where its leg stays clear; else `begin` refined
 /// within the node's bounds where that leg does; else the same halfway there, then a
 /// quarter of the way (a shorter leg from a clear robot, whose refinement still sees
-/// which way is clear, where a pressed one sees only the wall); failing all, the best
-/// ranked of them.
+/// which way is clear, where a pressed one sees only the wall), unless `may_halve` is
+/// false (the leg before went part of the way already); failing all, the best ranked of
+/// them.
 fn advance(
     m: &PathMove,
     ts: &TransitionSettings,
     from: (&Condition, &SampleState),
     begin: &Condition,
+    may_halve: bool,
 ) -> (Condition, TransitionResult, bool) {
     let em_free = m.em_allowed && m.ev.rig.electromagnet.max_field_mt > 0.0;
     let params = Parametrisation::for_condition(begin, m.ev.rig, em_free);
     let x_begin = params.to_vector(begin);
     // Only between conditions with the same sources can a node lie part of the way.
     let same = from.0.magnets.len() == begin.magnets.len()
-        && from.0.magnets.iter().zip(&begin.magnets).all(|(a, b)| a.arm == b.arm);
-    let (x_from, fractions): (Vec<f64>, &[f64]) = if same {
+        && from
+            .0
+            .magnets
+            .iter()
+            .zip(&begin.magnets)
+            .all(|(a, b)| a.arm == b.arm);
+    let (x_from, fractions): (Vec<f64>, &[f64]) = if same && may_halve {
         (params.to_vector(from.0), &[1.0, 0.5, 0.25])
     } else {
         (x_begin.clone(), &[1.0])
@@ -252,9 +278,23 @@ fn advance(
     (node, leg, true)
 }
 
+/// How far a node may go from its start in each of `params` (scaled units:
+/// [`Parametrisation::to_vector`]).
+fn node_bounds(params: &Parametrisation, s: &PathSettings) -> Vec<f64> {
+    params
+        .parameters()
+        .iter()
+        .map(|p| match p {
+            Parameter::X(_) | Parameter::Y(_) => s.node_offset * 1e3,
+            Parameter::Angle(_) => s.node_offset_turn,
+            Parameter::Bx | Parameter::By => s.node_offset_em * 1e3,
+        })
+        .collect()
+}
+
 /// The node to go to from `(cond, state)` towards `begin`, and the leg there: `begin`
-/// where its leg stays clear, else the better-ranked of it and `begin` refined within
-/// the node's bounds.
+/// where its leg stays clear, else the best-ranked of it, `begin` refined within the
+/// node's bounds, and (where neither leg is clear) each parameter pushed to either bound.
 fn node_and_leg(
     m: &PathMove,
     ts: &TransitionSettings,
@@ -269,15 +309,7 @@ fn node_and_leg(
     let em_free = m.em_allowed && m.ev.rig.electromagnet.max_field_mt > 0.0;
     let params = Parametrisation::for_condition(begin, m.ev.rig, em_free);
     let x = params.to_vector(begin);
-    let half: Vec<f64> = params
-        .parameters()
-        .iter()
-        .map(|p| match p {
-            Parameter::X(_) | Parameter::Y(_) => m.path.node_offset * 1e3,
-            Parameter::Angle(_) => m.path.node_offset_turn,
-            Parameter::Bx | Parameter::By => m.path.node_offset_em * 1e3,
-        })
-        .collect();
+    let half = node_bounds(&params, m.path);
     let bounds = ParameterBounds {
         lower: x.iter().zip(&half).map(|(v, h)| v - h).collect(),
         upper: x.iter().zip(&half).map(|(v, h)| v + h).collect(),
@@ -289,15 +321,39 @@ fn node_and_leg(
         counted: None,
     };
     let refined = refine_within(m.ev, begin, &step, Some(&bounds), &m.path.refine);
-    if refined.accepted == 0 {
-        return (begin.clone(), leg);
+    let mut best = (begin.clone(), leg);
+    if refined.accepted > 0 {
+        let other = simulate(m.ev, cond, &refined.condition, m.pose, state, ts);
+        if other.is_better_than(&best.1, ts) {
+            best = (refined.condition, other);
+        }
     }
-    let other = simulate(m.ev, cond, &refined.condition, m.pose, state, ts);
-    if other.is_better_than(&leg, ts) {
-        (refined.condition, other)
-    } else {
-        (begin.clone(), leg)
+    if best.1.is_safe(ts) && best.1.min_clearance >= m.path.clear_enough {
+        return best;
     }
+    // Where the robot lies on a wall the linearisation is flat: each parameter pushed to
+    // either end of the node's bounds (a pattern search), every leg simulated.
+    let tried: Vec<(Condition, TransitionResult)> = (0..2 * x.len())
+        .into_par_iter()
+        .map(|j| {
+            let mut xj = x.clone();
+            xj[j / 2] += if j % 2 == 0 {
+                half[j / 2]
+            } else {
+                -half[j / 2]
+            };
+            let mut c = params.apply(begin, &xj);
+            clamp_to_rig(m.ev, &mut c);
+            let leg = simulate(m.ev, cond, &c, m.pose, state, ts);
+            (c, leg)
+        })
+        .collect();
+    for t in tried {
+        if t.1.is_better_than(&best.1, ts) {
+            best = t;
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -339,15 +395,22 @@ mod tests {
                     sequence,
                     transition: &ts,
                     path: &path,
+                    give_up_below: f64::NEG_INFINITY,
                 };
-                let made = path_move(&m, &a, &b);
+                let made = path_move(&m, &a, &b).expect("never given up");
                 assert_eq!(made.legs.last().map(|l| &l.to), Some(&b));
                 assert!(made.legs.len() >= 2 && made.legs.len() <= 2 * path.max_legs + 1);
-                // No leg moves a magnet further than a node's spacing and its two offsets.
+                // No leg moves a magnet further than a node's spacing and the two nodes'
+                // offsets from their references (each within twice the bounds, per
+                // coordinate).
                 let mut at = a.clone();
+                let most = path.node_travel + 2.0 * (2.0 * path.node_offset) * 2f64.sqrt();
                 for leg in &made.legs {
                     let travel = at.travel_to(&leg.to);
-                    assert!(travel <= path.node_travel + 2.0 * path.node_offset + 1e-9);
+                    assert!(
+                        travel <= most + 1e-9,
+                        "{travel} m, lift {lift} {sequence:?}"
+                    );
                     at = leg.to.clone();
                 }
                 let again = replay(&ev, &a, &made.legs, &pose, &start, &ts).expect("legs");
@@ -358,44 +421,41 @@ mod tests {
     }
 
     #[test]
-    fn a_path_keeps_off_the_wall_a_move_that_straight_presses_on_it() {
+    fn a_path_keeps_off_the_wall_a_move_that_presses_the_robot_on_it() {
         let bench = ChannelBench::new(0.0);
         let (_, ev) = bench.free_and_walled(2e-3);
         let pose = ev.pose(0.05);
-        // The magnet passes under the robot's tip, close enough to pull it onto the wall
-        // on the way.
-        let a = one_magnet(0.030, -0.030, 0.75 * std::f64::consts::PI);
-        let b = one_magnet(0.050, -0.020, std::f64::consts::PI);
+        // The magnet goes from below the free part's middle to below and beyond its tip,
+        // turning an eighth of a turn, lifted just over the phantom on the way: moved so
+        // it pulls the tip onto the wall.
+        let a = one_magnet(0.030, -0.014, 1.5 * std::f64::consts::PI);
+        let b = one_magnet(0.060, -0.020, 1.25 * std::f64::consts::PI);
         let start = ev.sample(&a, &ev.sources(&a), &pose, None);
         let (ts, path) = (TransitionSettings::default(), PathSettings::default());
-        let straight = simulate(&ev, &a, &b, &pose, &start, &ts);
+        let lift = low_lift(&bench.rig);
+        let lifted = TransitionSettings { lift, ..ts };
+        let plain = simulate(&ev, &a, &b, &pose, &start, &lifted);
+        assert!(start.clearance > 1.5e-3 && plain.end.clearance > 1.2e-3);
+        assert!(plain.is_safe(&ts) && plain.min_clearance <= ts.contact_clearance + 1e-6);
         let m = PathMove {
             ev: &ev,
             pose: &pose,
             start: &start,
             em_allowed: false,
-            lift: 0.0,
+            lift,
             sequence: Sequence::Together,
             transition: &ts,
             path: &path,
+            give_up_below: f64::NEG_INFINITY,
         };
-        for lift in [0.0, low_lift(&bench.rig), 0.025] { for sequence in Sequence::ALL {
-            let mm = PathMove { lift, sequence, ..m };
-            let r = path_move(&mm, &a, &b);
-            let plain = simulate(&ev, &a, &b, &pose, &start, &TransitionSettings { lift, ..ts });
-            eprintln!("lift {lift} {sequence:?}: path {:.3} safe {} | plain {:.3}", r.min_clearance * 1e3, r.is_safe(&ts), plain.min_clearance * 1e3);
-        }}
-        let made = path_move(&m, &a, &b);
-        eprintln!(
-            "start {:.3} end {:.3} straight {:.3} path {:.3} legs {}",
-            start.clearance * 1e3,
-            straight.end.clearance * 1e3,
-            straight.min_clearance * 1e3,
-            made.min_clearance * 1e3,
-            made.legs.len()
-        );
-        assert!(straight.min_clearance <= ts.contact_clearance + 1e-6);
-        assert!(made.is_safe(&ts));
-        assert!(made.min_clearance > straight.min_clearance + 0.3e-3);
+        let made = path_move(&m, &a, &b).expect("never given up");
+        assert!(made.is_clean(&ts), "{} mm", made.min_clearance * 1e3);
+        assert!(made.min_clearance > plain.min_clearance + 0.8e-3);
+        // Given up where it cannot beat a move that touches.
+        let strict = PathMove {
+            give_up_below: made.min_clearance + 1e-6,
+            ..m
+        };
+        assert!(path_move(&strict, &a, &b).is_none());
     }
 }
