@@ -6,12 +6,14 @@ use super::bound::on_avoidable_wall;
 use super::condition::Condition;
 use super::keep_out::magnet_clearance;
 use super::planner::{Plan, PlanSettings};
+use super::robustness::StepRobustness;
 use super::transition::{Mover, TransitionResult};
 use crate::report::{
     PLAN_FORMAT, PlanFile, PlanFileSettings, PlanFromRobot, PlanLeg, PlanMagnet, PlanPhantom,
     PlanSample, PlanStep, PlanSummary, PlanTransition, PlanWitness,
 };
 use crate::rig::Rig;
+use crate::robust::Uncertainty;
 use crate::rod::{Robot, Walls};
 use crate::shape::describe;
 use crate::units::{m_to_mm, n_to_mn, t_to_mt};
@@ -125,6 +127,40 @@ pub fn record_lumen_clearances(file: &mut PlanFile, plan: &Plan, rig: &Rig, lume
     }
 }
 
+/// Records the re-solved robust figures ([`super::robustness::plan_robustness`], one per
+/// step of the plan `file` was made from, over `set`) in `file`: each sample's robust
+/// distance, its worst case in file units and that case's shape, each step's minimum, the
+/// summary's mean and worst over the steps that have one, and the set.
+pub fn record_robustness(file: &mut PlanFile, robust: &[StepRobustness], set: &Uncertainty) {
+    for (written, r) in file.steps.iter_mut().zip(robust) {
+        for (x, s) in written.samples.iter_mut().zip(&r.samples) {
+            let Some(s) = s else { continue };
+            x.robust_min_wall_distance_mm = Some(m_to_mm(s.clearance));
+            x.robust_worst_case = Some(
+                s.worst_case
+                    .iter()
+                    .map(|(p, d)| (p.to_string(), p.to_file_units(*d)))
+                    .collect(),
+            );
+            x.robust_jumped = s.jumped;
+            x.robust_centerline_mm = Some(s.eq.centerline.iter().map(mm2).collect());
+        }
+        written.robust_min_wall_distance_mm = r.min_clearance().map(m_to_mm);
+    }
+    let per_step: Vec<f64> = file
+        .steps
+        .iter()
+        .filter_map(|s| s.robust_min_wall_distance_mm)
+        .collect();
+    let summary = &mut file.summary;
+    if !per_step.is_empty() {
+        summary.robust_mean_min_wall_distance_mm =
+            Some(per_step.iter().sum::<f64>() / per_step.len() as f64);
+        summary.robust_worst_min_wall_distance_mm = per_step.iter().copied().reduce(f64::min);
+    }
+    summary.uncertainty = Some(set.clone());
+}
+
 /// The settings as `summary.settings` records them.
 pub fn file_settings(s: &PlanSettings) -> PlanFileSettings {
     PlanFileSettings {
@@ -201,6 +237,10 @@ pub fn to_plan_file(
                                 feasible: f.feasible,
                                 transition: f.transition.as_ref().map(|t| plan_transition(t, rig)),
                             }),
+                        robust_min_wall_distance_mm: None,
+                        robust_worst_case: None,
+                        robust_jumped: false,
+                        robust_centerline_mm: None,
                     }
                 })
                 .collect();
@@ -215,6 +255,7 @@ pub fn to_plan_file(
                 samples,
                 min_wall_distance_mm: m_to_mm(step.min_clearance),
                 transition: step.transition.as_ref().map(|t| plan_transition(t, rig)),
+                robust_min_wall_distance_mm: None,
             }
         })
         .collect();
@@ -242,6 +283,9 @@ pub fn to_plan_file(
             run_min_wall_distance_mm: None,
             moves_touching: None,
             settings: Some(file_settings(settings)),
+            robust_mean_min_wall_distance_mm: None,
+            robust_worst_min_wall_distance_mm: None,
+            uncertainty: None,
         },
     };
     // The whole run's figures, by the file's own definitions.

@@ -1,25 +1,34 @@
-//! What a plan's samples do under the uncertainty set (SPEC §8), re-solved: for each
-//! reported sample, its first-order worst case ([`crate::robust::estimate`]) and the two
-//! opposing corners of the robot's stiffness and magnetisation (the corners that change
-//! the bend most: the bend goes with magnetisation over stiffness), each solved with the
-//! walls pushing back and followed from the nominal equilibrium by continuation in the
-//! parameters ([`crate::robust::resolve`]; a fold on the way counts with where the robot
-//! jumps to). Never the linearisation.
+//! What a plan's samples do under the uncertainty set (SPEC §8), re-solved, as the robot
+//! would meet it on the rig.
 //!
-//! Not yet followed along the step's insertion: each sample's cases start from its own
-//! nominal equilibrium.
+//! The robot's parameters and the background hold for a whole run, and a step's magnets
+//! are placed once for the whole step, so a perturbation of the step's model is a *case*
+//! that holds along the step. The cases of a step are the two opposing corners of the
+//! robot's stiffness and magnetisation (the corners that change the bend most: the bend
+//! goes with magnetisation over stiffness) and the first-order worst case
+//! ([`crate::robust::estimate`]) of each of its sound samples. Each case is followed along
+//! the step: at its first sample from the nominal equilibrium by continuation in the
+//! parameters ([`crate::robust::resolve`]; a fold on the way counts with where the robot
+//! jumps to), then from sample to sample as the insertion advances, each perturbed solve
+//! warm-started from the perturbed equilibrium one depth earlier, with the walls pushing
+//! back. A sample's robust clearance is the smallest over the step's cases there. Never
+//! the linearisation.
+//!
+//! Where the followed state is lost (a solve one depth on that is not converged and
+//! stable), the case is taken up again at that sample from its nominal equilibrium by
+//! continuation in the parameters, and followed on from there.
 
 use rayon::prelude::*;
 
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::Lumen;
 use super::planner::{Plan, PlanSettings, PlannedStep};
-use crate::field::FieldModel;
+use crate::field::{FieldModel, Sources};
 use crate::rig::Rig;
 use crate::robust::{
     EstimateSettings, Parameter, ResolveSettings, SampleModel, SensitivityError, estimate, resolve,
 };
-use crate::rod::{BasePose, Robot};
+use crate::rod::{BasePose, DiscreteRod, Equilibrium, Robot, RodProblem, Start, solve_discrete};
 
 /// One sample's re-solved robust clearance.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +39,8 @@ pub struct SampleRobustness {
     pub worst_case: Vec<(Parameter, f64)>,
     /// Whether the robot jumped (a fold) on the way to that case.
     pub jumped: bool,
+    /// The equilibrium of that case at this sample.
+    pub eq: Equilibrium,
 }
 
 /// A step's samples under the set.
@@ -38,6 +49,8 @@ pub struct StepRobustness {
     /// One per sample of the step (`None`: its nominal equilibrium is not sound, or the
     /// estimate could not be made).
     pub samples: Vec<Option<SampleRobustness>>,
+    /// Rod solves made for the step.
+    pub solves: usize,
 }
 
 impl StepRobustness {
@@ -68,53 +81,155 @@ pub fn plan_robustness(
     };
     plan.steps
         .par_iter()
-        .map(|step| StepRobustness {
-            samples: step
-                .samples
-                .iter()
-                .map(|s| sample_robustness(&ev, step, s, settings).ok().flatten())
-                .collect(),
-        })
+        .map(|step| step_robustness(&ev, step, settings))
         .collect()
 }
 
-/// One sample's re-solved robust clearance (`Ok(None)` when the sample is not sound).
-fn sample_robustness(
-    ev: &Evaluator,
-    step: &PlannedStep,
-    s: &SampleState,
-    settings: &PlanSettings,
-) -> Result<Option<SampleRobustness>, SensitivityError> {
-    if !s.is_sound() {
-        return Ok(None);
-    }
+/// One sample's nominal model, for the estimate and the perturbed solves.
+struct SampleSetup {
+    free: Robot,
+    base: BasePose,
+}
+
+/// A step's cases, each followed along the step (see the module documentation).
+fn step_robustness(ev: &Evaluator, step: &PlannedStep, settings: &PlanSettings) -> StepRobustness {
     let set = &settings.uncertainty;
-    let (free, _) = ev.rod(&s.pose);
     let sources = ev.sources(&step.condition);
-    let model = SampleModel {
-        robot: &free,
-        base: BasePose::new(s.pose.base, s.pose.heading),
+    let setups: Vec<SampleSetup> = step
+        .samples
+        .iter()
+        .map(|s| SampleSetup {
+            free: ev.rod(&s.pose).0,
+            base: BasePose::new(s.pose.base, s.pose.heading),
+        })
+        .collect();
+    let model = |k: usize| SampleModel {
+        robot: &setups[k].free,
+        base: setups[k].base,
         sources: &sources,
         background: nalgebra::Vector3::zeros(),
         contact: ev.contact(),
         solver: ev.solver,
     };
-    let est = estimate(&model, &s.eq, ev.lumen, set, &EstimateSettings::default())?;
     let (k, m) = (set.stiffness_rel, set.magnetization_rel);
-    let corners = [
+    let mut cases: Vec<Vec<(Parameter, f64)>> = vec![
         vec![(Parameter::Stiffness, k), (Parameter::Magnetization, -m)],
         vec![(Parameter::Stiffness, -k), (Parameter::Magnetization, m)],
     ];
-    let mut best: Option<SampleRobustness> = None;
-    for case in std::iter::once(est.worst_case).chain(corners) {
-        let r = resolve(&model, &s.eq, &case, ev.lumen, &ResolveSettings::default())?;
-        if best.as_ref().is_none_or(|b| r.clearance_m < b.clearance) {
-            best = Some(SampleRobustness {
-                clearance: r.clearance_m,
-                worst_case: case,
-                jumped: r.jumped,
-            });
+    for (j, s) in step.samples.iter().enumerate() {
+        if !s.is_sound() {
+            continue;
+        }
+        let Ok(est) = estimate(
+            &model(j),
+            &s.eq,
+            ev.lumen,
+            set,
+            &EstimateSettings::default(),
+        ) else {
+            continue;
+        };
+        if !cases.contains(&est.worst_case) {
+            cases.push(est.worst_case);
         }
     }
-    Ok(best)
+    let mut out = StepRobustness {
+        samples: vec![None; step.samples.len()],
+        solves: 0,
+    };
+    for case in &cases {
+        let Ok(followed) = follow_case(ev, &step.samples, &model, case, &mut out.solves) else {
+            continue;
+        };
+        for ((best, s), f) in out.samples.iter_mut().zip(&step.samples).zip(followed) {
+            let Some((eq, clearance, jumped)) = f else {
+                continue;
+            };
+            if s.is_sound() && best.as_ref().is_none_or(|b| clearance < b.clearance) {
+                *best = Some(SampleRobustness {
+                    clearance,
+                    worst_case: case.clone(),
+                    jumped,
+                    eq,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// A case's equilibrium, clearance (m) and whether the robot jumped on the way to it, at
+/// each sample of a step (`None` where it could not be followed).
+type Followed = Vec<Option<(Equilibrium, f64, bool)>>;
+
+/// Follows `case` along the step's `samples`: by continuation in the parameters from the
+/// nominal equilibrium where there is no followed state, else warm-started one depth on.
+fn follow_case<'m>(
+    ev: &Evaluator,
+    samples: &[SampleState],
+    model: &dyn Fn(usize) -> SampleModel<'m>,
+    case: &[(Parameter, f64)],
+    solves: &mut usize,
+) -> Result<Followed, SensitivityError> {
+    let mut out: Followed = Vec::with_capacity(samples.len());
+    let mut prev: Option<(Equilibrium, bool)> = None;
+    for (j, s) in samples.iter().enumerate() {
+        let here = model(j);
+        let warm = match &prev {
+            Some((p, jumped)) => {
+                let (robot, field) = here.perturbed(case)?;
+                *solves += 1;
+                let eq = solve_perturbed(ev, &here, &robot, &field, p);
+                (eq.converged && eq.stable).then_some((eq, *jumped))
+            }
+            None => None,
+        };
+        let reached = match warm {
+            Some(w) => Some(w),
+            None if s.is_sound() => {
+                let r = resolve(&here, &s.eq, case, ev.lumen, &ResolveSettings::default())?;
+                *solves += r.solves;
+                r.is_sound().then_some((r.eq, r.jumped))
+            }
+            None => None,
+        };
+        out.push(reached.as_ref().map(|(eq, jumped)| {
+            let c = clearance(ev, eq);
+            (eq.clone(), c, *jumped)
+        }));
+        prev = reached;
+    }
+    Ok(out)
+}
+
+/// The perturbed free part of `model` in `field`, with its walls, warm-started from `from`
+/// (the same case one depth earlier).
+fn solve_perturbed(
+    ev: &Evaluator,
+    model: &SampleModel,
+    robot: &Robot,
+    field: &Sources,
+    from: &Equilibrium,
+) -> Equilibrium {
+    // No load-stepping from the straight rod, which could land on another branch.
+    let solver = crate::rod::SolverSettings {
+        continuation: false,
+        ..ev.solver
+    };
+    let rod = DiscreteRod::new(robot, &solver.discretisation);
+    let problem = RodProblem {
+        robot,
+        base: model.base,
+        field,
+        contact: model.contact,
+    };
+    solve_discrete(&rod, &problem, &solver, Start::Warm(from))
+}
+
+/// The minimum node wall distance, m.
+fn clearance(ev: &Evaluator, eq: &Equilibrium) -> f64 {
+    eq.centerline
+        .iter()
+        .map(|p| ev.lumen.wall_distance(p))
+        .fold(f64::INFINITY, f64::min)
 }

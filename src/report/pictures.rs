@@ -453,6 +453,16 @@ pub fn step_picture(
             0.6 / view.mm_per_px as f32,
         );
     }
+    // The worst cases' shapes (plan.json's `robust_centerline_mm`), thin: the envelope of
+    // where the robot may lie over the uncertainty set.
+    let worst: Vec<&Vec<[f64; 2]>> = step
+        .samples
+        .iter()
+        .filter_map(|s| s.robust_centerline_mm.as_ref())
+        .collect();
+    for c in &worst {
+        draw_polyline_mm(&mut img, &view, c, ROBUST_ORANGE, 1.5);
+    }
     // Shapes that rest on a wall, over the others in the contact colour.
     let touching: Vec<f64> = step
         .samples
@@ -481,6 +491,12 @@ pub fn step_picture(
             touching.iter().copied().fold(0.0, f64::max)
         )
     };
+    if let Some(r) = step.robust_min_wall_distance_mm {
+        let sub = format!(
+            "orange, thin: the worst case's shape over the uncertainty set at each depth; robust min wall distance {r:.2} mm"
+        );
+        draw_label(&mut img, 10, 36, 20.0, ROBUST_ORANGE, &sub);
+    }
     let title = format!(
         "step {}  insertion {:.1}-{:.1} mm  EM ({:.1}, {:.1}) mT  min wall distance {:.2} mm{contact}",
         step.index,
@@ -497,13 +513,20 @@ pub fn step_picture(
 /// The clearance plot: a bar per step of its minimum wall distance (seed Fig. 11), the
 /// transitions' minimum as black ticks, the ideal per step as a grey line, the per-depth
 /// bound (the step's smallest `best_possible_min_wall_distance_mm`) as a blue line, and the
-/// mean. `ideal_mm[k]` is step k's minimum if the robot lay on the centerline.
+/// mean; where plan.json has them, each step's robust minimum (`robust_min_wall_distance_mm`,
+/// SPEC §8) as an orange line and the robust mean as a dashed orange one. `ideal_mm[k]` is
+/// step k's minimum if the robot lay on the centerline.
 pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
     let (w, h) = (900u32, 520u32);
-    let (left, right, top, bottom) = (80i32, 20i32, 50i32, 60i32);
+    let (left, right, top, bottom) = (80i32, 20i32, 70i32, 60i32);
     let mut img = RgbImage::from_pixel(w, h, WHITE);
     let n = plan.steps.len().max(1);
     let bound: Vec<Option<f64>> = plan.steps.iter().map(step_bound_mm).collect();
+    let robust: Vec<Option<f64>> = plan
+        .steps
+        .iter()
+        .map(|s| s.robust_min_wall_distance_mm)
+        .collect();
     let ymax = ideal_mm
         .iter()
         .copied()
@@ -520,6 +543,7 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
             std::iter::once(s.min_wall_distance_mm)
                 .chain(s.transition.as_ref().map(|t| t.min_wall_distance_mm))
                 .chain(*b)
+                .chain(s.robust_min_wall_distance_mm)
         })
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::min)
@@ -582,6 +606,15 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
                 3.0,
             );
         }
+        if let Some(r) = robust[k] {
+            draw_thick_segment(
+                &mut img,
+                ((x0 - 3) as f32, yp(r) as f32),
+                ((x1 + 3) as f32, yp(r) as f32),
+                ROBUST_ORANGE,
+                4.0,
+            );
+        }
         let label = s.index.to_string();
         let (lw, _) = label_size(16.0, &label);
         draw_label(
@@ -601,6 +634,16 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         Rgb([214, 39, 40]),
         2.0,
     );
+    if let Some(rm) = plan.summary.robust_mean_min_wall_distance_mm {
+        // Dashed: 12 px on, 8 off.
+        let y = yp(rm) as f32;
+        let mut x = left;
+        while x < w as i32 - right {
+            let xe = (x + 12).min(w as i32 - right);
+            draw_thick_segment(&mut img, (x as f32, y), (xe as f32, y), ROBUST_ORANGE, 2.0);
+            x += 20;
+        }
+    }
     draw_line_segment_mut(
         &mut img,
         (left as f32, top as f32),
@@ -624,6 +667,15 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
         );
         draw_label(&mut img, 10, 26, 15.0, BOUND_BLUE, &sub);
     }
+    if let (Some(rm), Some(rw)) = (
+        plan.summary.robust_mean_min_wall_distance_mm,
+        plan.summary.robust_worst_min_wall_distance_mm,
+    ) {
+        let sub = format!(
+            "orange: robust, the worst over the uncertainty set re-solved with the walls; mean {rm:.2} (dashed), worst {rw:.2}"
+        );
+        draw_label(&mut img, 10, 46, 15.0, ROBUST_ORANGE, &sub);
+    }
     draw_label(
         &mut img,
         w as i32 / 2 - 20,
@@ -637,6 +689,10 @@ pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
 
 /// The per-depth bound's colour on the clearance plot.
 const BOUND_BLUE: Rgb<u8> = Rgb([31, 80, 200]);
+
+/// The robust figures' colour on the clearance plot and the worst cases' shapes on the
+/// step pictures.
+const ROBUST_ORANGE: Rgb<u8> = Rgb([230, 120, 10]);
 
 /// A step's smallest per-depth bound, mm (none if no sample has one).
 fn step_bound_mm(step: &PlanStep) -> Option<f64> {
@@ -716,6 +772,20 @@ mod tests {
         // The bound (2.9 mm in the example) is drawn as a blue line.
         let blue = clear.pixels().filter(|p| **p == BOUND_BLUE).count();
         assert!(blue > 500, "{blue}");
+        // The robust minima (1.25 mm in the example) as orange lines, and the worst
+        // case's shape on the step picture.
+        let orange = clear.pixels().filter(|p| **p == ROBUST_ORANGE).count();
+        assert!(orange > 500, "{orange}");
+        let (c, r) = view.to_px([-34.6, 0.2]);
+        assert_eq!(st.get_pixel(c as u32, r as u32), &ROBUST_ORANGE);
+        let mut plain = plan.clone();
+        for s in &mut plain.steps {
+            s.robust_min_wall_distance_mm = None;
+        }
+        plain.summary.robust_mean_min_wall_distance_mm = None;
+        let none = clearance_picture(&plain, &[3.0, 3.0]);
+        let orange = none.pixels().filter(|p| **p == ROBUST_ORANGE).count();
+        assert_eq!(orange, 0, "no robust figures, no orange");
         // The first bar is step 1's colour.
         let coloured = clear.pixels().filter(|p| **p == PALETTE[0]).count();
         assert!(coloured > 1000, "{coloured}");

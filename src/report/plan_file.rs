@@ -126,6 +126,32 @@ pub struct PlanSample {
     /// shape; the robot's branch depends on its history); absent elsewhere.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_possible_from_robot: Option<PlanFromRobot>,
+    /// The robust clearance (SPEC §8): the smallest minimum wall distance over the
+    /// uncertainty set (`summary.uncertainty`), each case re-solved with the walls pushing
+    /// back and followed along the step ([`crate::plan::robustness`]); absent where the
+    /// nominal equilibrium is not sound, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_min_wall_distance_mm: Option<f64>,
+    /// The case that gives `robust_min_wall_distance_mm`: each perturbed parameter's delta
+    /// from the nominal model, keyed by name with its unit ([`crate::robust::Parameter`]'s
+    /// names): `stiffness_rel`, `magnetization_rel` (relative change of every magnetised
+    /// section's bending stiffness and magnetisation), `magnet<k>_remanence_rel`,
+    /// `magnet<k>_x_mm`, `magnet<k>_y_mm`, `magnet<k>_angle_deg` (magnet k of the step's
+    /// `magnets`, counted from 1: its remanence's relative change, its centre's offset in
+    /// the phantom frame, its direction turned counter-clockwise in the plane), `em_x_mT`,
+    /// `em_y_mT` (the electromagnet's error) and `background_x_mT`, `background_y_mT` (the
+    /// background beyond the known `background_field_mT`); both field errors act as
+    /// uniform fields. Parameters absent are at nominal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_worst_case: Option<std::collections::BTreeMap<String, f64>>,
+    /// Whether the robot jumps at a fold on the way to that case (its distance is where it
+    /// lands); written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub robust_jumped: bool,
+    /// That case's equilibrium: its centerline, base to tip (the step pictures draw them
+    /// as the envelope of the worst cases' shapes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_centerline_mm: Option<Vec<[f64; 2]>>,
 }
 
 /// The per-depth bound's condition reached from the plan's robot one depth earlier: whether
@@ -251,6 +277,10 @@ pub struct PlanStep {
     pub min_wall_distance_mm: f64,
     /// The move to the next step (`null` on the last step).
     pub transition: Option<PlanTransition>,
+    /// The smallest `robust_min_wall_distance_mm` of the samples (SPEC §8); absent when no
+    /// sample has one, and in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_min_wall_distance_mm: Option<f64>,
 }
 
 /// Summary figures.
@@ -286,6 +316,17 @@ pub struct PlanSummary {
     /// say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings: Option<PlanFileSettings>,
+    /// Mean over the steps of their `robust_min_wall_distance_mm` (SPEC §8); absent in
+    /// files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_mean_min_wall_distance_mm: Option<f64>,
+    /// The worst step's `robust_min_wall_distance_mm`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_worst_min_wall_distance_mm: Option<f64>,
+    /// The uncertainty set the robust figures are over (`uncertainty.json`'s keys); absent
+    /// in files that do not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<crate::robust::Uncertainty>,
 }
 
 /// The planner's settings a plan was made with, as `summary.settings` records them, so a
@@ -547,6 +588,16 @@ pub(crate) mod tests {
                     legs: vec![],
                 }),
             }),
+            robust_min_wall_distance_mm: Some(1.25),
+            robust_worst_case: Some(
+                [
+                    ("stiffness_rel".to_string(), 0.15),
+                    ("em_x_mT".into(), -0.1),
+                ]
+                .into(),
+            ),
+            robust_jumped: true,
+            robust_centerline_mm: Some(vec![[-35.1, 0.0], [-34.1, 0.4]]),
         };
         PlanFile {
             format: PLAN_FORMAT.into(),
@@ -576,6 +627,7 @@ pub(crate) mod tests {
                     em_field_mt: [2.0, 0.0, 0.0],
                     samples: vec![sample.clone()],
                     min_wall_distance_mm: 2.64,
+                    robust_min_wall_distance_mm: Some(1.25),
                     transition: Some(PlanTransition {
                         min_wall_distance_mm: 2.5,
                         max_jump_mm: 0.12,
@@ -598,6 +650,7 @@ pub(crate) mod tests {
                     samples: vec![sample],
                     min_wall_distance_mm: 2.7,
                     transition: None,
+                    robust_min_wall_distance_mm: Some(1.25),
                 },
             ],
             summary: PlanSummary {
@@ -618,6 +671,9 @@ pub(crate) mod tests {
                     thorough: false,
                     max_steps: 20,
                 }),
+                robust_mean_min_wall_distance_mm: Some(1.25),
+                robust_worst_min_wall_distance_mm: Some(1.25),
+                uncertainty: Some(crate::robust::Uncertainty::default()),
             },
         }
     }
@@ -744,6 +800,7 @@ pub(crate) mod tests {
                 "insertion_mm",
                 "magnets",
                 "min_wall_distance_mm",
+                "robust_min_wall_distance_mm",
                 "samples",
                 "transition"
             ]
@@ -773,6 +830,10 @@ pub(crate) mod tests {
                 "free_length_mm",
                 "insertion_mm",
                 "min_wall_distance_mm",
+                "robust_centerline_mm",
+                "robust_jumped",
+                "robust_min_wall_distance_mm",
+                "robust_worst_case",
                 "shape_class",
                 "stable",
                 "tda_deg",
@@ -820,9 +881,12 @@ pub(crate) mod tests {
                 "mean_min_wall_distance_mm",
                 "moves_touching",
                 "planning_time_s",
+                "robust_mean_min_wall_distance_mm",
+                "robust_worst_min_wall_distance_mm",
                 "run_min_wall_distance_mm",
                 "settings",
                 "steps",
+                "uncertainty",
                 "worst_min_wall_distance_mm"
             ]
         );
@@ -854,6 +918,38 @@ pub(crate) mod tests {
         let w: serde_json::Value = serde_json::from_str(&off.to_json()).unwrap();
         assert_eq!(w["steps"][0]["samples"][0]["off_route"], true);
         assert_eq!(PlanFile::from_json(&off.to_json(), "t").unwrap(), off);
+    }
+
+    #[test]
+    fn the_robust_keys_have_units_and_old_files_without_them_still_read() {
+        let v: serde_json::Value = serde_json::from_str(&example().to_json()).unwrap();
+        let case = &v["steps"][0]["samples"][0]["robust_worst_case"];
+        assert_eq!(case["stiffness_rel"], 0.15);
+        assert_eq!(case["em_x_mT"], -0.1);
+        assert_eq!(v["summary"]["uncertainty"]["magnet_position_mm"], 0.2);
+        // A plan written before the robust figures (or edited by hand without them).
+        let mut old = v.clone();
+        for step in old["steps"].as_array_mut().unwrap() {
+            step.as_object_mut()
+                .unwrap()
+                .remove("robust_min_wall_distance_mm");
+            for x in step["samples"].as_array_mut().unwrap() {
+                let x = x.as_object_mut().unwrap();
+                x.retain(|k, _| !k.starts_with("robust_"));
+            }
+        }
+        let summary = old["summary"].as_object_mut().unwrap();
+        summary.retain(|k, _| !k.starts_with("robust_") && k != "uncertainty" && k != "settings");
+        let back = PlanFile::from_json(&old.to_string(), "old.json").unwrap();
+        let sample = &back.steps[0].samples[0];
+        assert_eq!(sample.robust_min_wall_distance_mm, None);
+        assert_eq!(
+            (sample.robust_worst_case.as_ref(), sample.robust_jumped),
+            (None, false)
+        );
+        assert_eq!(back.steps[1].robust_min_wall_distance_mm, None);
+        assert_eq!(back.summary.uncertainty, None);
+        assert_eq!(back.summary.robust_mean_min_wall_distance_mm, None);
     }
 
     #[test]

@@ -501,6 +501,7 @@ mod tests {
             samples: Vec::new(),
             min_wall_distance_mm: 1.0,
             transition: None,
+            robust_min_wall_distance_mm: None,
         }
     }
 

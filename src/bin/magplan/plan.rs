@@ -9,7 +9,9 @@ use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides, builtin};
 use magplan::plan::evolve::EvolveSettings;
-use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
+use magplan::plan::export::{
+    PhantomInfo, record_lumen_clearances, record_robustness, to_plan_file,
+};
 use magplan::plan::robustness::plan_robustness;
 use magplan::plan::{PlanSettings, Progress, Strategy, plan};
 use magplan::report::pictures::{
@@ -168,6 +170,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
     record_lumen_clearances(&mut file, &planned, &rig, &phantom);
+    record_robustness(&mut file, &robust, &settings.uncertainty);
 
     // Everything is written into a staged directory and swapped into place at the end:
     // `out` is either as it was or holds this plan whole.
@@ -218,7 +221,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     println!(
         "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN  robust_mm"
     );
-    for (s, r) in file.steps.iter().zip(&robust) {
+    for s in &file.steps {
         let mags: Vec<String> = s
             .magnets
             .iter()
@@ -237,9 +240,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 format!("{:.2}/{:.2}/{gap}", t.min_wall_distance_mm, t.max_jump_mm)
             )
         });
-        let robust_mm = r
-            .min_clearance()
-            .map_or("-".to_string(), |c| format!("{:.2}", c * 1e3));
+        let robust_mm = s
+            .robust_min_wall_distance_mm
+            .map_or("-".to_string(), |c| format!("{c:.2}"));
         println!(
             "{:>4}  {:>5.1}-{:<6.1}  {:<30}  ({:>5.1},{:>5.1})  {:>5}  {:>7.1}  {:>11.2}  {:<29}  {:>9}",
             s.index,
@@ -334,18 +337,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
         sm.planning_time_s,
         out.display()
     );
-    let per_step: Vec<f64> = robust.iter().filter_map(|r| r.min_clearance()).collect();
-    if !per_step.is_empty() {
-        let jumped = robust
+    if let (Some(mean), Some(worst)) = (
+        sm.robust_mean_min_wall_distance_mm,
+        sm.robust_worst_min_wall_distance_mm,
+    ) {
+        let jumped = file
+            .steps
             .iter()
-            .flat_map(|r| r.samples.iter().flatten())
-            .filter(|x| x.jumped)
+            .flat_map(|s| &s.samples)
+            .filter(|x| x.robust_jumped)
             .count();
+        let solves: usize = robust.iter().map(|r| r.solves).sum();
         println!(
-            "robust (objective {}; re-solved over the uncertainty set with the walls, in {robust_time_s:.1} s): mean min wall distance {:.2} mm, worst {:.2} mm; {jumped} sample(s) jump at a fold in their worst case",
+            "robust (objective {}; re-solved over the uncertainty set with the walls, followed along each step, {solves} solves in {robust_time_s:.1} s): mean min wall distance {mean:.2} mm, worst {worst:.2} mm; {jumped} sample(s) jump at a fold in their worst case",
             settings.objective,
-            per_step.iter().sum::<f64>() / per_step.len() as f64 * 1e3,
-            per_step.iter().copied().fold(f64::INFINITY, f64::min) * 1e3,
         );
     }
     Ok(())
