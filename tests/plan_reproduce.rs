@@ -2,7 +2,8 @@
 //! from each step's magnets and electromagnet field (through the `magplan field` sources
 //! model), the rod from the embedded robot, the phantom from the image it names; samples
 //! are re-solved and their shapes and wall distances compared, and the moves between steps
-//! re-made along their recorded legs and their wall distances and jumps compared.
+//! re-made along their recorded legs and their wall distances and jumps compared; the
+//! robust figures (SPEC §8) re-solved under their worst cases ([`robust`]).
 
 use std::path::Path;
 
@@ -10,7 +11,8 @@ use magplan::field::{FieldModel, SourcesSpec};
 use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::Evaluator;
-use magplan::plan::export::{PhantomInfo, to_plan_file};
+use magplan::plan::export::{PhantomInfo, record_robustness, to_plan_file};
+use magplan::plan::robustness::plan_robustness;
 use magplan::plan::transition::{Leg, Mover, replay};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
 use magplan::report::{CLEAR_ALONE_MARGIN_MM, PlanFile, PlanMagnet, PlanSample};
@@ -22,10 +24,12 @@ use magplan::rod::{
 use nalgebra::Point2;
 
 mod common;
+#[path = "reproduce_support/robust.rs"]
+mod robust;
 
 #[test]
 fn plan_json_alone_reproduces_shapes_and_wall_distances() {
-    reproduces(&common::quick_plan_settings(Strategy::Pm2), true);
+    reproduces(&common::quick_plan_settings(Strategy::Pm2), true, true);
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
@@ -44,13 +48,15 @@ fn a_thorough_plan_reproduces_too() {
             ..common::quick_plan_settings(Strategy::Pm2)
         },
         false,
+        false,
     );
 }
 
 /// Plans the test phantom with `settings`, writes plan.json, and re-solves every sample,
 /// witness and move from plan.json alone; `moves_touch`: at least one move must press on a
-/// wall (so that the wall-force check is exercised).
-fn reproduces(settings: &PlanSettings, moves_touch: bool) {
+/// wall (so that the wall-force check is exercised); `robust`: the robust figures are
+/// re-solved over the default set, written and reproduced too.
+fn reproduces(settings: &PlanSettings, moves_touch: bool, robust: bool) {
     let dir = tempfile::tempdir().unwrap();
     let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
@@ -59,9 +65,12 @@ fn reproduces(settings: &PlanSettings, moves_touch: bool) {
     let planned = plan(&phantom, &robot, &rig, settings, &NoProgress).unwrap();
     let info = PhantomInfo::of(&phantom, &image.display().to_string());
     let path = dir.path().join("plan.json");
-    to_plan_file(&planned, &info, &robot, &rig, settings)
-        .write(&path)
-        .unwrap();
+    let mut written = to_plan_file(&planned, &info, &robot, &rig, settings);
+    if robust {
+        let r = plan_robustness(&planned, &phantom, &robot, &rig, settings);
+        record_robustness(&mut written, &r, &settings.uncertainty);
+    }
+    written.write(&path).unwrap();
     drop(phantom);
 
     // From here on only plan.json is used.
@@ -163,6 +172,13 @@ fn reproduces(settings: &PlanSettings, moves_touch: bool) {
         !moves_touch || touching >= 1,
         "no move touched a wall: the force check proves nothing"
     );
+    if robust {
+        let field = |m: &[PlanMagnet], em: [f64; 3]| field(&file, m, em);
+        let checked = robust::check_robust(&file, &phantom, &field);
+        let samples = file.steps.iter().map(|s| s.samples.len()).sum::<usize>();
+        eprintln!("{checked} of {samples} samples' robust figures re-solved");
+        assert!(checked * 10 >= samples * 9, "{checked} of {samples}");
+    }
     // The summary is the steps' own numbers.
     let mean = file
         .steps
