@@ -4,13 +4,15 @@
 //! SPEC §8 defaults), for the nominal plan and the robust plan of one phantom (default: the
 //! shipped serpentine). Prints the table and writes the figure.
 //!
-//! `cargo run --release --example robust_tradeoff [IMAGE] [DRAWS] [OUT_PNG]`
+//! `cargo run --release --example robust_tradeoff [IMAGE] [DRAWS] [OUT_PNG] [reuse]`
 //!
 //! DRAWS (default 100) per set size (one at size 0, where every draw is the nominal model);
 //! OUT_PNG default `out/robust_tradeoff.png`. Both plans are made with the planner's
 //! defaults and the default set, and written beside the PNG as
-//! `robust_tradeoff_{nominal,robust}.json` (each with its re-solved robust figures); the
-//! check runs each from its file, as `magplan check` would.
+//! `robust_tradeoff_{nominal,robust}.json` (each with its re-solved robust figures); with
+//! `reuse`, plans already there are read instead of made again. The check runs each from
+//! its file, as `magplan check` would. The touching share is given over the whole run (every
+//! step and move) and over the steps alone (the moves left out).
 
 use std::path::{Path, PathBuf};
 
@@ -19,7 +21,7 @@ use imageproc::drawing::draw_line_segment_mut;
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::{Objective, PlanSettings};
 use magplan::report::pictures::{draw_label, draw_thick_segment, label_size, png_bytes};
-use magplan::report::write_atomic_bytes;
+use magplan::report::{PlanFile, write_atomic_bytes};
 use magplan::rig::Rig;
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
@@ -38,6 +40,7 @@ struct Series {
     color: Rgb<u8>,
     robust_mean_mm: Vec<f64>,
     touching: Vec<f64>,
+    steps_touching: Vec<f64>,
 }
 
 fn main() {
@@ -45,6 +48,7 @@ fn main() {
     let image = args.image();
     let draws = args.number(100.0) as usize;
     let out_png = PathBuf::from(args.word("out/robust_tradeoff.png"));
+    let reuse = args.word("new") == "reuse";
     let dir = out_png.parent().unwrap_or(Path::new(".")).to_path_buf();
     std::fs::create_dir_all(&dir).expect("the output directory");
     let phantom = Phantom::load(Path::new(&image), &PhantomOverrides::default()).expect("phantom");
@@ -59,12 +63,16 @@ fn main() {
             ..PlanSettings::default()
         };
         let path = dir.join(format!("robust_tradeoff_{name}.json"));
-        let file = robust_run::plan_and_write(&phantom, &image, &robot, &rig, &settings, &path);
+        let file = match reuse.then(|| PlanFile::read(&path).ok()).flatten() {
+            Some(f) => f,
+            None => robust_run::plan_and_write(&phantom, &image, &robot, &rig, &settings, &path),
+        };
         let mut s = Series {
             name,
             color,
             robust_mean_mm: Vec::new(),
             touching: Vec::new(),
+            steps_touching: Vec::new(),
         };
         for k in SCALES {
             let set = Uncertainty::default().scaled(k);
@@ -80,17 +88,21 @@ fn main() {
             );
             s.robust_mean_mm.push(sm.robust_mean_min_wall_distance_mm);
             s.touching.push(sm.touching_share);
+            s.steps_touching.push(sm.steps_touching_share);
         }
         series.push(s);
     }
-    println!("\n| set size | plan | robust mean (mm) | draws touching |\n|--:|---|--:|--:|");
+    println!(
+        "\n| set size | plan | robust mean (mm) | draws touching (steps and moves) | draws touching (steps alone) |\n|--:|---|--:|--:|--:|"
+    );
     for (i, k) in SCALES.iter().enumerate() {
         for s in &series {
             println!(
-                "| {k} | {} | {:.2} | {:.0}% |",
+                "| {k} | {} | {:.2} | {:.0}% | {:.0}% |",
                 s.name,
                 s.robust_mean_mm[i],
-                100.0 * s.touching[i]
+                100.0 * s.touching[i],
+                100.0 * s.steps_touching[i]
             );
         }
     }
@@ -107,14 +119,20 @@ fn figure(series: &[Series], draws: usize) -> RgbImage {
         .flat_map(|s| s.robust_mean_mm.iter().copied())
         .fold(1.0f64, f64::max)
         .ceil();
-    let means: Vec<(&Series, Vec<f64>)> = series
+    let means: Vec<Line> = series
         .iter()
-        .map(|s| (s, s.robust_mean_mm.clone()))
+        .map(|s| (s.color, s.robust_mean_mm.clone(), 3.0))
         .collect();
     panel(&mut img, 70, "robust mean [mm]", &means, ymax, 0.5);
-    let shares: Vec<(&Series, Vec<f64>)> = series
+    let percent = |v: &[f64]| v.iter().map(|t| 100.0 * t).collect::<Vec<f64>>();
+    let shares: Vec<Line> = series
         .iter()
-        .map(|s| (s, s.touching.iter().map(|t| 100.0 * t).collect()))
+        .flat_map(|s| {
+            [
+                (s.color, percent(&s.touching), 3.0),
+                (s.color, percent(&s.steps_touching), 1.0),
+            ]
+        })
         .collect();
     panel(
         &mut img,
@@ -128,19 +146,17 @@ fn figure(series: &[Series], draws: usize) -> RgbImage {
         "robust plan (orange) vs nominal plan (grey) against the uncertainty set's size (x the SPEC defaults), {draws} draws"
     );
     draw_label(&mut img, 10, 8, 16.0, Rgb([0, 0, 0]), &title);
+    let note = "touching: thick, in any step or move; thin, in the steps alone";
+    draw_label(&mut img, 570, 450, 14.0, Rgb([0, 0, 0]), note);
     img
 }
 
+/// A line of a panel: colour, values at [`SCALES`], width in px.
+type Line = (Rgb<u8>, Vec<f64>, f32);
+
 /// One panel at `left` px: each series' values at [`SCALES`], y from 0 to `ymax` with a
 /// grid line every `tick`.
-fn panel(
-    img: &mut RgbImage,
-    left: i32,
-    title: &str,
-    series: &[(&Series, Vec<f64>)],
-    ymax: f64,
-    tick: f64,
-) {
+fn panel(img: &mut RgbImage, left: i32, title: &str, lines: &[Line], ymax: f64, tick: f64) {
     let (w, top, bottom) = (380.0f32, 60.0f32, 400.0f32);
     let x0 = left as f32;
     let black = Rgb([0, 0, 0]);
@@ -174,17 +190,17 @@ fn panel(
             &label,
         );
     }
-    for (s, values) in series {
+    for (color, values, width) in lines {
         let pts: Vec<(f32, f32)> = SCALES
             .iter()
             .zip(values)
             .map(|(&k, &v)| (xp(k), yp(v)))
             .collect();
         for p in pts.windows(2) {
-            draw_thick_segment(img, p[0], p[1], s.color, 3.0);
+            draw_thick_segment(img, p[0], p[1], *color, *width);
         }
         for &(x, y) in &pts {
-            draw_thick_segment(img, (x - 4.0, y), (x + 4.0, y), s.color, 8.0);
+            draw_thick_segment(img, (x - 4.0, y), (x + 4.0, y), *color, 2.0 + 2.0 * width);
         }
     }
     draw_label(img, left, 36, 16.0, black, title);

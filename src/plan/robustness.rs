@@ -14,6 +14,10 @@
 //! back. A sample's robust clearance is the smallest over the step's cases there. Never
 //! the linearisation.
 //!
+//! Neighbouring samples mostly share their worst case's vertex (and their background
+//! directions differ by little): a case within [`SAME_CASE`] of the set's half-range of
+//! one already taken, in every parameter, is not followed again.
+//!
 //! Where the followed state is lost (a solve one depth on that is not converged and
 //! stable), the case is taken up again at that sample from its nominal equilibrium by
 //! continuation in the parameters, and followed on from there.
@@ -129,7 +133,7 @@ fn step_robustness(ev: &Evaluator, step: &PlannedStep, settings: &PlanSettings) 
         ) else {
             continue;
         };
-        if !cases.contains(&est.worst_case) {
+        if !cases.iter().any(|c| same_case(c, &est.worst_case, set)) {
             cases.push(est.worst_case);
         }
     }
@@ -156,6 +160,29 @@ fn step_robustness(ev: &Evaluator, step: &PlannedStep, settings: &PlanSettings) 
         }
     }
     out
+}
+
+/// Two cases count as one when every parameter's deltas differ by at most this fraction
+/// of its half-range: for the box's parameters, the same vertex; for the background, the
+/// same point of its disc to a quarter of its radius (0.0125 mT for the default set).
+pub const SAME_CASE: f64 = 0.25;
+
+/// Whether `a` and `b` are one case (see [`SAME_CASE`]); a parameter absent from one is
+/// at nominal there.
+fn same_case(
+    a: &[(Parameter, f64)],
+    b: &[(Parameter, f64)],
+    set: &crate::robust::Uncertainty,
+) -> bool {
+    let delta = |c: &[(Parameter, f64)], p: Parameter| {
+        c.iter()
+            .filter(|(q, _)| *q == p)
+            .map(|(_, d)| d)
+            .sum::<f64>()
+    };
+    a.iter()
+        .chain(b)
+        .all(|&(p, _)| (delta(a, p) - delta(b, p)).abs() <= SAME_CASE * p.half_range(set))
 }
 
 /// A case's equilibrium, clearance (m) and whether the robot jumped on the way to it, at
@@ -232,4 +259,34 @@ fn clearance(ev: &Evaluator, eq: &Equilibrium) -> f64 {
         .iter()
         .map(|p| ev.lumen.wall_distance(p))
         .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robust::Uncertainty;
+
+    #[test]
+    fn cases_at_one_vertex_and_near_background_are_one() {
+        let set = Uncertainty::default();
+        let bg = set.background_uncertainty();
+        let a = vec![
+            (Parameter::Stiffness, 0.15),
+            (Parameter::MagnetX(0), 0.2e-3),
+            (Parameter::BackgroundX, bg),
+        ];
+        let mut b = a.clone();
+        b[2].1 = 0.9 * bg;
+        b.push((Parameter::BackgroundY, 0.2 * bg));
+        assert!(same_case(&a, &b, &set));
+        // Another vertex of the box, or the background a quarter-radius off, is another.
+        let mut c = a.clone();
+        c[1].1 = -0.2e-3;
+        assert!(!same_case(&a, &c, &set));
+        b[3].1 = 0.3 * bg;
+        assert!(!same_case(&a, &b, &set));
+        // A corner of the robot's parameters alone is not a full vertex.
+        let corner = vec![(Parameter::Stiffness, 0.15)];
+        assert!(!same_case(&corner, &a, &set));
+    }
 }
