@@ -146,8 +146,8 @@ fn figure(series: &[Series], draws: usize) -> RgbImage {
         "robust plan (orange) vs nominal plan (grey) against the uncertainty set's size (x the SPEC defaults), {draws} draws"
     );
     draw_label(&mut img, 10, 8, 16.0, Rgb([0, 0, 0]), &title);
-    let note = "touching: thick, in any step or move; thin, in the steps alone";
-    draw_label(&mut img, 570, 450, 14.0, Rgb([0, 0, 0]), note);
+    let note = "thick: touching in any step or move; thin: in the steps alone";
+    draw_label(&mut img, 470, 452, 14.0, Rgb([0, 0, 0]), note);
     img
 }
 
