@@ -16,6 +16,7 @@
 //! | [`robust`] | the uncertainty set and the clearance that survives it |
 //! | [`check`] | a plan run again under random draws from the uncertainty set |
 //! | [`measure`] | camera frames → measured robot centerline, TDA, class, wall distance |
+//! | [`follow`] | the closed loop: frames → refitted robot → the remaining steps re-planned |
 //! | [`report`] | plan files, CSV, pictures, full-precision output |
 //!
 //! # Example
@@ -70,6 +71,7 @@
 pub mod check;
 pub mod database;
 pub mod field;
+pub mod follow;
 pub mod measure;
 pub mod phantom;
 pub mod plan;

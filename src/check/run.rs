@@ -149,16 +149,24 @@ impl PlanRun {
             steps: Vec::new(),
             settings: PlanSettings::default(),
         };
-        let step_error = |step: usize, message: String| CheckError::Step {
-            plan: plan.clone(),
-            step,
-            message,
-        };
-        for (k, step) in file.steps.iter().enumerate() {
-            let made = run.step(step).map_err(|m| step_error(k, m))?;
-            run.steps.push(made);
-        }
+        run.steps = run.steps_of(file, path)?;
         Ok(run)
+    }
+
+    /// The steps of `file` (read from `path`, which names it in errors) on this run's
+    /// robot, rig and phantom: e.g. the plan `magplan follow` re-planned from this one.
+    pub fn steps_of(&self, file: &PlanFile, path: &Path) -> Result<Vec<RunStep>, CheckError> {
+        file.steps
+            .iter()
+            .enumerate()
+            .map(|(k, step)| {
+                self.step(step).map_err(|message| CheckError::Step {
+                    plan: path.display().to_string(),
+                    step: k,
+                    message,
+                })
+            })
+            .collect()
     }
 
     /// One step from plan.json, or what is wrong with it.
@@ -364,7 +372,7 @@ fn load_phantom(file: &PlanFile, path: &Path) -> Result<Phantom, CheckError> {
 }
 
 /// A condition from plan.json: magnets by arm name, in the plane; or what is wrong.
-fn plan_condition(
+pub fn plan_condition(
     rig: &Rig,
     magnets: &[PlanMagnet],
     em_field_mt: [f64; 3],

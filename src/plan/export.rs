@@ -242,6 +242,7 @@ pub fn to_plan_file(
             run_min_wall_distance_mm: None,
             moves_touching: None,
             settings: Some(file_settings(settings)),
+            follow: None,
         },
     };
     // The whole run's figures, by the file's own definitions.

@@ -286,6 +286,10 @@ pub struct PlanSummary {
     /// say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings: Option<PlanFileSettings>,
+    /// The closed loop's refit and re-plan (`magplan follow`, SPEC §10); absent in plans
+    /// that `magplan plan` made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub follow: Option<serde_json::Value>,
 }
 
 /// The planner's settings a plan was made with, as `summary.settings` records them, so a
@@ -610,6 +614,7 @@ pub(crate) mod tests {
                 planning_time_s: 1.9,
                 run_min_wall_distance_mm: Some(2.5),
                 moves_touching: Some(1),
+                follow: None,
                 settings: Some(PlanFileSettings {
                     strategy: "hybrid".into(),
                     objective: "nominal".into(),

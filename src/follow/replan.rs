@@ -1,0 +1,220 @@
+//! The re-plan after step K: the steps after it made again for the refitted robot in the
+//! refitted room, from the robot's state at K's end. For the loop's time budget the step
+//! layout and the later conditions are kept; the next [`ReplanSettings::refine_steps`]
+//! steps (the ones the rig executes before the next frame) have their condition refined
+//! by the planner's own SCP ([`crate::plan::refine::refine_from`]) under the robust
+//! objective over the narrowed set, continued from the robot's state; a refinement is
+//! taken only where it raises the step's minimum. Every step is then re-solved as the rig
+//! runs it: the move into it from the condition before (with the walls), then its samples
+//! by continuation with the walls pushing back, in the exact field.
+
+use std::time::Instant;
+
+use nalgebra::Point2;
+
+use crate::check::RunStep;
+use crate::field::FieldModel;
+use crate::phantom::Phantom;
+use crate::plan::evaluate::{Evaluator, SampleState};
+use crate::plan::insertion::centred_free_part;
+use crate::plan::objective::RobustScoring;
+use crate::plan::refine::{RefineSettings, refine_from};
+use crate::plan::transition::simulate;
+use crate::plan::{Condition, Plan, PlanSettings, PlannedStep};
+use crate::rig::Rig;
+use crate::robust::Uncertainty;
+use crate::rod::Robot;
+
+/// Settings of [`replan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplanSettings {
+    /// How many of the next steps get their condition refined (the rest are re-solved as
+    /// they are; the loop refines each step when it comes next).
+    pub refine_steps: usize,
+    /// That refinement.
+    pub refine: RefineSettings,
+    /// Refine for the robust clearance over the narrowed set (else the nominal one).
+    pub robust: bool,
+    /// The planner's solvers, field models and move increments.
+    pub plan: PlanSettings,
+}
+
+impl Default for ReplanSettings {
+    fn default() -> Self {
+        Self {
+            refine_steps: 1,
+            refine: RefineSettings {
+                max_iterations: 4,
+                ..RefineSettings::default()
+            },
+            robust: true,
+            plan: PlanSettings::default(),
+        }
+    }
+}
+
+/// The re-planned steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Replanned {
+    /// The steps as a plan (its `planning_time_s` the re-plan's time).
+    pub plan: Plan,
+    /// Each step's index in the plan followed.
+    pub indices: Vec<usize>,
+    /// Whether each step's condition was changed by the refinement.
+    pub changed: Vec<bool>,
+    /// Each step's minimum wall distance with its old condition in the refitted model, m
+    /// (for the steps refined; `None` for the others).
+    pub before: Vec<Option<f64>>,
+}
+
+/// The robot's state: the equilibrium `eq` at `pose` under `condition`, measured.
+pub fn robot_state(
+    robot: &Robot,
+    rig: &Rig,
+    phantom: &Phantom,
+    background: &Uncertainty,
+    condition: &Condition,
+    pose: &crate::plan::insertion::SamplePose,
+    eq: crate::rod::Equilibrium,
+    settings: &PlanSettings,
+) -> SampleState {
+    final_evaluator(robot, rig, phantom, background, settings).measure(condition, pose, eq)
+}
+
+fn final_evaluator<'a>(
+    robot: &'a Robot,
+    rig: &'a Rig,
+    phantom: &'a Phantom,
+    set: &Uncertainty,
+    settings: &PlanSettings,
+) -> Evaluator<'a> {
+    Evaluator {
+        walls: true,
+        background: set.background_field(),
+        ..Evaluator::new(robot, rig, phantom, settings.final_solver, FieldModel::Exact)
+    }
+}
+
+/// Re-plans `steps` (the steps after K, in order) for `robot` in the room and set `set`
+/// (its known background the refitted one), from `state` (the robot at K's end under
+/// `held`, K's condition).
+#[allow(clippy::too_many_arguments)]
+pub fn replan(
+    robot: &Robot,
+    rig: &Rig,
+    phantom: &Phantom,
+    steps: &[RunStep],
+    held: &Condition,
+    state: &SampleState,
+    set: &Uncertainty,
+    settings: &ReplanSettings,
+) -> Replanned {
+    let started = Instant::now();
+    let ps = &settings.plan;
+    let background = set.background_field();
+    let fin = final_evaluator(robot, rig, phantom, set, ps);
+    let mover = Evaluator {
+        solver: ps.coarse_solver,
+        ..fin
+    };
+    let scoring = settings.robust.then(|| RobustScoring {
+        uncertainty: set.clone(),
+        estimate: Default::default(),
+        resolve: Default::default(),
+    });
+    let refiner = Evaluator {
+        walls: true,
+        background,
+        robust: scoring.as_ref(),
+        ..Evaluator::new(robot, rig, phantom, ps.refine_solver, ps.refine_model)
+    };
+    let mut out = Replanned {
+        plan: Plan {
+            strategy: ps.strategy,
+            steps: Vec::with_capacity(steps.len()),
+            depths: Vec::new(),
+            planning_time_s: 0.0,
+            stage_times_s: Vec::new(),
+        },
+        indices: Vec::with_capacity(steps.len()),
+        changed: Vec::with_capacity(steps.len()),
+        before: Vec::with_capacity(steps.len()),
+    };
+    let mut cond_before = held.clone();
+    let mut now = state.clone();
+    for (k, step) in steps.iter().enumerate() {
+        let em_allowed = step.condition.em != nalgebra::Vector2::zeros()
+            || step.poses.iter().all(|p| {
+                rig.electromagnet
+                    .contains_all(&centred_free_part(phantom.centerline(), p, 1e-3))
+            });
+        let mut condition = step.condition.clone();
+        let mut refined_score = None;
+        let mut before = None;
+        if k < settings.refine_steps {
+            let r = refine_from(
+                &refiner,
+                &step.condition,
+                &step.poses,
+                Some(&now.eq),
+                em_allowed,
+                &settings.refine,
+            );
+            before = Some(r.seed_min_clearance);
+            if r.min_clearance > r.seed_min_clearance + 1e-6 {
+                condition = r.condition;
+                refined_score = Some(r.min_clearance);
+            }
+        }
+        let moved = simulate(&mover, &cond_before, &condition, &now.pose, &now, &ps.transition);
+        if let Some(prev) = out.plan.steps.last_mut() {
+            prev.transition = Some(moved.clone());
+        }
+        let samples = fin.run_in_lumen(&condition, &step.poses, Some(&moved.end.eq));
+        now = samples.last().cloned().unwrap_or(moved.end);
+        let first = match out.plan.depths.last() {
+            Some(&d) if (d - step.poses[0].insertion).abs() < 1e-9 => out.plan.depths.len() - 1,
+            _ => {
+                out.plan.depths.push(step.poses[0].insertion);
+                out.plan.depths.len() - 1
+            }
+        };
+        out.plan
+            .depths
+            .extend(step.poses.iter().skip(1).map(|p| p.insertion));
+        let min_clearance = samples
+            .iter()
+            .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min);
+        let ideal = step
+            .poses
+            .iter()
+            .map(|p| centred_clearance(phantom, &centred_free_part(phantom.centerline(), p, 1e-3)))
+            .fold(f64::INFINITY, f64::min);
+        out.changed.push(condition != step.condition);
+        out.before.push(before);
+        out.indices.push(step.index);
+        out.plan.steps.push(PlannedStep {
+            range: (first, first + step.poses.len() - 1),
+            condition: condition.clone(),
+            samples,
+            min_clearance,
+            ideal_min_clearance: ideal,
+            coarse_score: min_clearance,
+            refined_score,
+            em_allowed,
+            transition: None,
+            bound: Vec::new(),
+        });
+        cond_before = condition;
+    }
+    out.plan.planning_time_s = started.elapsed().as_secs_f64();
+    out
+}
+
+fn centred_clearance(phantom: &Phantom, points: &[Point2<f64>]) -> f64 {
+    points
+        .iter()
+        .map(|p| phantom.wall_distance(p))
+        .fold(f64::INFINITY, f64::min)
+}
