@@ -207,11 +207,19 @@ mod tests {
         let mut again = h.frames[0].clone();
         again.centerline_mm[1] = [1.0, 0.6];
         h.push(again);
-        assert_eq!(h.frames.len(), 1, "the same frame measured again replaces it");
+        assert_eq!(
+            h.frames.len(),
+            1,
+            "the same frame measured again replaces it"
+        );
         std::fs::write(&path, h.to_json()).unwrap();
         assert_eq!(History::read(&path, "00aa").unwrap(), Some(h));
         let e = History::read(&path, "00bb").unwrap_err();
         assert!(matches!(e, HistoryError::OtherPlan { .. }), "{e}");
-        assert!(History::read(&dir.path().join("none.json"), "00aa").unwrap().is_none());
+        assert!(
+            History::read(&dir.path().join("none.json"), "00aa")
+                .unwrap()
+                .is_none()
+        );
     }
 }

@@ -43,7 +43,9 @@ pub struct FollowSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum FollowError {
     /// The step is not among the plan's.
-    #[error("step {step} is not a step of the plan followed (its steps are {first}..={last}); give the step the rig just executed")]
+    #[error(
+        "step {step} is not a step of the plan followed (its steps are {first}..={last}); give the step the rig just executed"
+    )]
     NoStep {
         /// The step asked for.
         step: usize,

@@ -91,7 +91,9 @@ pub enum RefitError {
     #[error("no frames to refit the robot to")]
     NoFrames,
     /// A frame's measured free part is too short to compare.
-    #[error("frame {frame}: the measured free part is {length_mm:.2} mm long; it cannot be compared with the model (at least 2 mm needed)")]
+    #[error(
+        "frame {frame}: the measured free part is {length_mm:.2} mm long; it cannot be compared with the model (at least 2 mm needed)"
+    )]
     TooShort {
         /// 0-based frame.
         frame: usize,
@@ -234,7 +236,11 @@ impl<'a> Measured<'a> {
         let n = self.points.len();
         let i = self.s.partition_point(|&v| v <= s).clamp(1, n - 1) - 1;
         let len = self.s[i + 1] - self.s[i];
-        let t = if len > 0.0 { (s - self.s[i]) / len } else { 0.0 };
+        let t = if len > 0.0 {
+            (s - self.s[i]) / len
+        } else {
+            0.0
+        };
         (i, t.clamp(0.0, 1.0))
     }
 
@@ -358,6 +364,7 @@ pub fn refit(
     let mut iterations = 0;
     let mut ratio_only = false;
     let mut rms_start = None;
+    let mut marginal: Option<[f64; 4]> = None;
     loop {
         let fixed = values;
         let full_of = |x: &[f64]| {
@@ -374,26 +381,71 @@ pub fn refit(
         if active.is_empty() {
             let r = residuals(values).ok_or(FitError::BadStart)?;
             let rms = rms_of(&r);
-            return Ok(finish(values, [None; 4], ratio_only, frames.len(), rms, rms_start.unwrap_or(rms), iterations, true));
+            let start = rms_start.unwrap_or(rms);
+            return Ok(finish(
+                values,
+                [None; 4],
+                false,
+                frames.len(),
+                rms,
+                start,
+                iterations,
+                true,
+            ));
         }
-        let report = least_squares(|x| residuals(full_of(x)), &x0, &settings.fit)?;
+        // The data in units of the measurement's σ, then the prior's rows (scaled units:
+        // each parameter's prior is a unit normal): a maximum a posteriori fit.
+        let sigma_m = settings.measurement_sigma;
+        let posterior = |x: &[f64]| {
+            let mut r: Vec<f64> = residuals(full_of(x))?.iter().map(|v| v / sigma_m).collect();
+            r.extend_from_slice(x);
+            Some(r)
+        };
+        let report = least_squares(posterior, &x0, &settings.fit)?;
         iterations += report.iterations;
-        rms_start.get_or_insert(report.rmse_start);
+        if rms_start.is_none() {
+            rms_start = residuals(fixed).map(|r| rms_of(&r));
+        }
         values = full_of(&report.params);
-        // Standard errors with the measurement's floor on σ (scaled units: 1 = the prior's).
+        // Standard errors of the posterior: σ²(JᵀJ)⁻¹ with σ the measurement's (the
+        // residuals are in its units), inflated where the model misses the frames by more.
         let dof = (report.residuals.len() as f64 - active.len() as f64).max(1.0);
         let ssr: f64 = report.residuals.iter().map(|r| r * r).sum();
         let sigma = (ssr / dof).sqrt();
         let inflate = if sigma > 0.0 {
-            (settings.measurement_sigma / sigma).max(1.0)
+            (1.0 / sigma).max(1.0)
         } else {
             f64::INFINITY
         };
         let se: Vec<f64> = report
             .standard_errors
             .iter()
-            .map(|e| if e.is_finite() { e * inflate } else { f64::INFINITY })
+            .map(|e| {
+                if e.is_finite() && *e > 0.0 {
+                    e * inflate
+                } else {
+                    f64::INFINITY
+                }
+            })
             .collect();
+        // The background's error as the first pass (every parameter free within its
+        // prior) has it: holding a factor at its prior must not make the background look
+        // better known than the frames say.
+        let se: Vec<f64> = match &marginal {
+            None => {
+                let mut m = [f64::INFINITY; 4];
+                for (k, &i) in active.iter().enumerate() {
+                    m[i] = se[k];
+                }
+                marginal = Some(m);
+                se
+            }
+            Some(m) => active
+                .iter()
+                .zip(&se)
+                .map(|(&i, &e)| if i >= 2 { e.max(m[i]) } else { e })
+                .collect(),
+        };
         let worst = undetermined(&active, &se, settings.determined);
         match worst {
             Some(k) => {
@@ -408,13 +460,14 @@ pub fn refit(
                     let s = se[k] * sd[i];
                     errors[i] = Some(if i < 2 { s * values[i] } else { s });
                 }
+                let data = residuals(values).ok_or(FitError::BadStart)?;
                 return Ok(finish(
                     values,
                     errors,
                     ratio_only && active.contains(&0),
                     frames.len(),
-                    report.rmse * std::f64::consts::SQRT_2,
-                    rms_start.unwrap_or(report.rmse) * std::f64::consts::SQRT_2,
+                    rms_of(&data),
+                    rms_start.unwrap_or(0.0),
                     iterations,
                     report.converged,
                 ));
@@ -431,7 +484,9 @@ fn rms_of(r: &[f64]) -> f64 {
 /// standard error exceeds `limit`, the magnetisation when both factors are among them
 /// (only their ratio is seen), else the worst.
 fn undetermined(active: &[usize], se: &[f64], limit: f64) -> Option<usize> {
-    let bad: Vec<usize> = (0..active.len()).filter(|&k| !(se[k] <= limit)).collect();
+    let bad: Vec<usize> = (0..active.len())
+        .filter(|&k| se[k].is_nan() || se[k] > limit)
+        .collect();
     let factor = |i: usize| bad.iter().copied().find(|&k| active[k] == i);
     if let (Some(_), Some(m)) = (factor(0), factor(1)) {
         return Some(m);

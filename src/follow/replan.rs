@@ -91,7 +91,13 @@ fn final_evaluator<'a>(
     Evaluator {
         walls: true,
         background: set.background_field(),
-        ..Evaluator::new(robot, rig, phantom, settings.final_solver, FieldModel::Exact)
+        ..Evaluator::new(
+            robot,
+            rig,
+            phantom,
+            settings.final_solver,
+            FieldModel::Exact,
+        )
     }
 }
 
@@ -166,7 +172,14 @@ pub fn replan(
                 refined_score = Some(r.min_clearance);
             }
         }
-        let moved = simulate(&mover, &cond_before, &condition, &now.pose, &now, &ps.transition);
+        let moved = simulate(
+            &mover,
+            &cond_before,
+            &condition,
+            &now.pose,
+            &now,
+            &ps.transition,
+        );
         if let Some(prev) = out.plan.steps.last_mut() {
             prev.transition = Some(moved.clone());
         }

@@ -9,6 +9,7 @@ mod check;
 mod db;
 mod exit;
 mod field;
+mod follow;
 mod inputs;
 mod measure;
 mod plan;
@@ -43,6 +44,9 @@ enum Command {
     /// Run a plan again under random draws from the uncertainty set: touching share and
     /// clearance spread per step and move.
     Check(check::Args),
+    /// The rig's closed loop: measure the frame after step K, refit the robot to the run's
+    /// frames and re-plan the steps after K.
+    Follow(follow::Args),
     /// Plan every phantom of a directory with every strategy and compare them.
     Bench(bench::Args),
 }
@@ -59,6 +63,7 @@ fn main() -> std::process::ExitCode {
         Command::Measure(a) => measure::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Check(a) => check::run(a),
+        Command::Follow(a) => follow::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
