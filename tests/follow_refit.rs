@@ -48,7 +48,8 @@ fn case() -> Case {
     let world = World::new(&robot, 1.12, 0.90, [0.03, -0.02]);
     let mut states = vec![world.first_step(&run, &run.steps[0])];
     let end = states[0].last().unwrap().clone();
-    states.extend(world.execute(&run, &run.steps[1..], &run.steps[0].condition, &end));
+    let rest = world.execute(&run, &run.steps[1..], &run.steps[0].condition, &end);
+    states.extend(rest.into_iter().map(|s| s.samples));
     let mask = image::open(&image).unwrap().into_luma8();
     Case {
         run,

@@ -19,7 +19,7 @@ use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::centred_free_part;
 use crate::plan::objective::RobustScoring;
 use crate::plan::refine::{RefineSettings, refine_from};
-use crate::plan::transition::simulate;
+use crate::plan::transition::{TransitionResult, simulate};
 use crate::plan::{Condition, Plan, PlanSettings, PlannedStep};
 use crate::rig::Rig;
 use crate::robust::Uncertainty;
@@ -65,6 +65,9 @@ pub struct Replanned {
     /// Each step's minimum wall distance with its old condition in the refitted model, m
     /// (for the steps refined; `None` for the others).
     pub before: Vec<Option<f64>>,
+    /// The move from the held condition into the first step (the later moves are each
+    /// step's `transition`).
+    pub entry_move: Option<TransitionResult>,
 }
 
 /// The robot's state: the equilibrium `eq` at `pose` under `condition`, measured.
@@ -145,6 +148,7 @@ pub fn replan(
         indices: Vec::with_capacity(steps.len()),
         changed: Vec::with_capacity(steps.len()),
         before: Vec::with_capacity(steps.len()),
+        entry_move: None,
     };
     let mut cond_before = held.clone();
     let mut now = state.clone();
@@ -180,8 +184,9 @@ pub fn replan(
             &now,
             &ps.transition,
         );
-        if let Some(prev) = out.plan.steps.last_mut() {
-            prev.transition = Some(moved.clone());
+        match out.plan.steps.last_mut() {
+            Some(prev) => prev.transition = Some(moved.clone()),
+            None => out.entry_move = Some(moved.clone()),
         }
         let samples = fin.run_in_lumen(&condition, &step.poses, Some(&moved.end.eq));
         now = samples.last().cloned().unwrap_or(moved.end);

@@ -12,8 +12,8 @@ use magplan::database::scaled_robot;
 use magplan::follow::{ReplanSettings, replan};
 use magplan::measure::{Base, MeasureInput, MeasureSettings, PixelFrame, measure};
 use magplan::phantom::Phantom;
-use magplan::plan::Condition;
 use magplan::plan::evaluate::{Evaluator, SampleState};
+use magplan::plan::{Condition, PlannedStep};
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
 use nalgebra::{Point2, Vector2, Vector3};
@@ -66,15 +66,28 @@ impl World {
         ev.run_in_lumen(&step.condition, &step.poses, None)
     }
 
-    /// `steps` executed from `state` under `held`: each step's samples, in order.
+    /// `steps` executed from `state` under `held`: each step's move into it (straight)
+    /// and samples, as the re-plan's steps (the move after step k in step k's
+    /// `transition`).
     pub fn execute(
         &self,
         run: &PlanRun,
         steps: &[RunStep],
         held: &Condition,
         state: &SampleState,
-    ) -> Vec<Vec<SampleState>> {
-        let r = replan(
+    ) -> Vec<PlannedStep> {
+        self.execute_from(run, steps, held, state).plan.steps
+    }
+
+    /// [`World::execute`] with the move into the first step.
+    pub fn execute_from(
+        &self,
+        run: &PlanRun,
+        steps: &[RunStep],
+        held: &Condition,
+        state: &SampleState,
+    ) -> magplan::follow::Replanned {
+        replan(
             &self.robot,
             &run.rig,
             &run.phantom,
@@ -86,8 +99,7 @@ impl World {
                 refine_steps: 0,
                 ..ReplanSettings::default()
             },
-        );
-        r.plan.steps.into_iter().map(|s| s.samples).collect()
+        )
     }
 }
 
