@@ -21,7 +21,7 @@ use serde::Serialize;
 
 pub use history::{HISTORY_FORMAT, History, HistoryError, HistoryFrame, HistoryRefit, plan_id};
 pub use refit::{PARAMETERS, Refit, RefitError, RefitFrame, RefitSettings, frame_equilibrium};
-pub use replan::{ReplanSettings, Replanned, replan, robot_state};
+pub use replan::{ReplanModel, ReplanSettings, Replanned, replan};
 
 use crate::check::{PlanRun, RunStep, plan_condition};
 use crate::field::FieldModel;
@@ -246,24 +246,18 @@ pub fn follow(
         &settings.refit.solver,
     );
     let ps = &settings.replan.plan;
-    let state = robot_state(
-        &robot,
-        &run.rig,
-        &run.phantom,
-        &set,
-        &followed[k].condition,
-        &last.pose,
-        eq,
-        ps,
-    );
+    let model = ReplanModel {
+        robot: &robot,
+        rig: &run.rig,
+        phantom: &run.phantom,
+        set: &set,
+    };
+    let state = model.state(&followed[k].condition, &last.pose, eq, ps);
     let replanned = replan(
-        &robot,
-        &run.rig,
-        &run.phantom,
+        &model,
         rest,
         &followed[k].condition,
         &state,
-        &set,
         &settings.replan,
     );
     let info = PhantomInfo::of(&run.phantom, &followed_file.phantom.image);

@@ -6,10 +6,15 @@
 //!
 //! Parameters are scaled by the prior's standard deviation (half the uncertainty set's
 //! half-range, SPEC §8: a half-range is two standard errors): the factors as
-//! `ln f / σ`, the background as `(b − b₀) / σ`. A parameter the frames do not determine
-//! (its standard error from the Jacobian and the residual larger than
-//! [`RefitSettings::determined`] times the prior's) is held at its prior value and the
-//! rest fitted again; [`Refit::kept_prior`] says which. For a free part that is all
+//! `ln f / σ`, the background as `(b − b₀) / σ`. The fit is maximum a posteriori: the
+//! shape residuals in units of the measurement's σ ([`RefitSettings::measurement_sigma`])
+//! and one row per parameter for its prior (a unit normal in scaled units), so a
+//! direction the frames do not see stays at the prior instead of wandering. A parameter
+//! whose posterior standard error (from the Jacobian, inflated where the model misses the
+//! frames by more than σ) exceeds [`RefitSettings::determined`] times the prior's is
+//! held at its prior value and the rest fitted again; [`Refit::kept_prior`] says which.
+//! The background's error is never taken smaller than in the first pass, when every
+//! parameter was free within its prior. For a free part that is all
 //! magnetised tip (the planner's insertion model) the shapes depend on the stiffness and
 //! the magnetisation only through their ratio (the energy is EI/2·∫θ'² − A·M·∫m̂·B), so
 //! one of the two always keeps its prior: the magnetisation (it comes from the NdFeB
@@ -43,8 +48,8 @@ pub struct RefitSettings {
     pub fit: FitSettings,
     /// Spacing of the points compared along the free part, m.
     pub spacing: f64,
-    /// Smallest standard deviation of a measured point assumed, m (the camera's
-    /// resolution: a model that fits the frames better than this is not trusted more).
+    /// Standard deviation of each coordinate of a measured point, m (the measurement's
+    /// accuracy: a model that fits the frames better than this is not trusted more).
     pub measurement_sigma: f64,
     /// A parameter keeps its prior when its standard error exceeds this fraction of the
     /// prior's standard deviation.
@@ -300,10 +305,16 @@ pub fn frame_equilibrium(
 }
 
 /// Measured minus simulated points along the free part, every `spacing` from the base to
-/// the shorter of the two (x and y of each point), m.
-fn shape_residuals(measured: &[Point2<f64>], simulated: &[Point2<f64>], spacing: f64) -> Vec<f64> {
+/// the shorter of the measured part and the model's `free_length` (x and y of each
+/// point), m. Their number depends on the measurement alone, as the fit needs.
+fn shape_residuals(
+    measured: &[Point2<f64>],
+    simulated: &[Point2<f64>],
+    free_length: f64,
+    spacing: f64,
+) -> Vec<f64> {
     let (m, s) = (Measured::new(measured), Measured::new(simulated));
-    let len = m.length().min(s.length());
+    let len = m.length().min(free_length);
     let n = (len / spacing).floor().max(1.0) as usize;
     (1..=n)
         .flat_map(|i| {
@@ -355,8 +366,10 @@ pub fn refit(
             .par_iter()
             .map(|f| {
                 let eq = frame_equilibrium(&robot, rig, phantom, f, b, &settings.solver);
-                (eq.converged && eq.stable)
-                    .then(|| shape_residuals(&f.measured, &eq.centerline, settings.spacing))
+                (eq.converged && eq.stable).then(|| {
+                    let free = f.pose.free_length;
+                    shape_residuals(&f.measured, &eq.centerline, free, settings.spacing)
+                })
             })
             .collect();
         Some(per_frame?.concat())
@@ -387,8 +400,7 @@ pub fn refit(
                 [None; 4],
                 false,
                 frames.len(),
-                rms,
-                start,
+                (rms, start),
                 iterations,
                 true,
             ));
@@ -466,8 +478,7 @@ pub fn refit(
                     errors,
                     ratio_only && active.contains(&0),
                     frames.len(),
-                    rms_of(&data),
-                    rms_start.unwrap_or(0.0),
+                    (rms_of(&data), rms_start.unwrap_or(0.0)),
                     iterations,
                     report.converged,
                 ));
@@ -494,14 +505,13 @@ fn undetermined(active: &[usize], se: &[f64], limit: f64) -> Option<usize> {
     bad.into_iter().max_by(|&a, &b| se[a].total_cmp(&se[b]))
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The refit from its parts; `rms` is (at the end, at the start).
 fn finish(
     values: [f64; 4],
     standard_errors: [Option<f64>; 4],
     ratio_only: bool,
     frames: usize,
-    rms: f64,
-    rms_start: f64,
+    (rms, rms_start): (f64, f64),
     iterations: usize,
     converged: bool,
 ) -> Refit {

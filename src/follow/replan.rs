@@ -70,58 +70,76 @@ pub struct Replanned {
     pub entry_move: Option<TransitionResult>,
 }
 
-/// The robot's state: the equilibrium `eq` at `pose` under `condition`, measured.
-pub fn robot_state(
-    robot: &Robot,
-    rig: &Rig,
-    phantom: &Phantom,
-    background: &Uncertainty,
-    condition: &Condition,
-    pose: &crate::plan::insertion::SamplePose,
-    eq: crate::rod::Equilibrium,
-    settings: &PlanSettings,
-) -> SampleState {
-    final_evaluator(robot, rig, phantom, background, settings).measure(condition, pose, eq)
+/// The model a re-plan is made in: the refitted robot on the rig in the phantom, and the
+/// narrowed set (its known background the refitted one).
+#[derive(Clone, Copy)]
+pub struct ReplanModel<'a> {
+    /// The refitted robot.
+    pub robot: &'a Robot,
+    /// The rig.
+    pub rig: &'a Rig,
+    /// The phantom.
+    pub phantom: &'a Phantom,
+    /// The narrowed set.
+    pub set: &'a Uncertainty,
 }
 
-fn final_evaluator<'a>(
-    robot: &'a Robot,
-    rig: &'a Rig,
-    phantom: &'a Phantom,
-    set: &Uncertainty,
-    settings: &PlanSettings,
-) -> Evaluator<'a> {
-    Evaluator {
-        walls: true,
-        background: set.background_field(),
-        ..Evaluator::new(
-            robot,
-            rig,
-            phantom,
-            settings.final_solver,
-            FieldModel::Exact,
-        )
+impl std::fmt::Debug for ReplanModel<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReplanModel")
+            .field("set", self.set)
+            .finish_non_exhaustive()
     }
 }
 
-/// Re-plans `steps` (the steps after K, in order) for `robot` in the room and set `set`
-/// (its known background the refitted one), from `state` (the robot at K's end under
-/// `held`, K's condition).
-#[allow(clippy::too_many_arguments)]
+impl<'a> ReplanModel<'a> {
+    /// The robot's state: the equilibrium `eq` at `pose` under `condition`, measured by
+    /// the re-plan's final evaluator.
+    pub fn state(
+        &self,
+        condition: &Condition,
+        pose: &crate::plan::insertion::SamplePose,
+        eq: crate::rod::Equilibrium,
+        settings: &PlanSettings,
+    ) -> SampleState {
+        self.final_evaluator(settings).measure(condition, pose, eq)
+    }
+
+    /// What the reported samples are solved with: walls, exact field, the final solver.
+    fn final_evaluator(&self, settings: &PlanSettings) -> Evaluator<'a> {
+        Evaluator {
+            walls: true,
+            background: self.set.background_field(),
+            ..Evaluator::new(
+                self.robot,
+                self.rig,
+                self.phantom,
+                settings.final_solver,
+                FieldModel::Exact,
+            )
+        }
+    }
+}
+
+/// Re-plans `steps` (the steps after K, in order) in `model` from `state`, the robot at
+/// K's end under `held`, K's condition.
 pub fn replan(
-    robot: &Robot,
-    rig: &Rig,
-    phantom: &Phantom,
+    model: &ReplanModel,
     steps: &[RunStep],
     held: &Condition,
     state: &SampleState,
-    set: &Uncertainty,
     settings: &ReplanSettings,
 ) -> Replanned {
+    let ReplanModel {
+        robot,
+        rig,
+        phantom,
+        set,
+    } = *model;
     let started = Instant::now();
     let ps = &settings.plan;
     let background = set.background_field();
-    let fin = final_evaluator(robot, rig, phantom, set, ps);
+    let fin = model.final_evaluator(ps);
     let mover = Evaluator {
         solver: ps.coarse_solver,
         ..fin

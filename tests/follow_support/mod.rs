@@ -9,7 +9,7 @@
 use image::GrayImage;
 use magplan::check::{PlanRun, RunStep};
 use magplan::database::scaled_robot;
-use magplan::follow::{ReplanSettings, replan};
+use magplan::follow::{ReplanModel, ReplanSettings, replan};
 use magplan::measure::{Base, MeasureInput, MeasureSettings, PixelFrame, measure};
 use magplan::phantom::Phantom;
 use magplan::plan::evaluate::{Evaluator, SampleState};
@@ -87,14 +87,18 @@ impl World {
         held: &Condition,
         state: &SampleState,
     ) -> magplan::follow::Replanned {
+        let room = self.room();
+        let model = ReplanModel {
+            robot: &self.robot,
+            rig: &run.rig,
+            phantom: &run.phantom,
+            set: &room,
+        };
         replan(
-            &self.robot,
-            &run.rig,
-            &run.phantom,
+            &model,
             steps,
             held,
             state,
-            &self.room(),
             &ReplanSettings {
                 refine_steps: 0,
                 ..ReplanSettings::default()
