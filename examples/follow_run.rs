@@ -2,8 +2,12 @@
 //! plan executed as made) against closed loop (`magplan::follow` after every step), and a
 //! plan made knowing the true robot and room.
 //!
-//! `cargo run --release --example follow_run -- [IMAGE...]` (default: the shipped
-//! serpentine and the tests' S-bend, written to a temporary directory).
+//! `cargo run --release --example follow_run -- [--save DIR] [IMAGE...]` (default: the
+//! shipped serpentine and the tests' S-bend, written to a temporary directory). `--save
+//! DIR` keeps each phantom's plan (`NAME_plan.json`), the frame after step 1
+//! (`NAME_frame1.png`) and the view without the robot (`NAME_background.png`), for timing
+//! `magplan follow DIR/NAME_plan.json --frame DIR/NAME_frame1.png --step 1 --phantom
+//! DIR/NAME_background.png --out OUT`.
 //!
 //! The world: the tip 12 % stiffer and 12 % weaker in magnetisation than nominal, a
 //! (0.03, −0.02) mT background in the phantom's plane, the walls pushing back. Each step's
@@ -125,6 +129,13 @@ fn run_phantom(image: &Path, dir: &Path) {
     let mut steps_now = run.steps.clone();
     let mut state = end;
     let mut held = run.steps[0].condition.clone();
+    let (frame1, background) = follow_support::photograph_state(&run.phantom, &mask, &state, 100);
+    frame1
+        .save(dir.join(format!("{name}_frame1.png")))
+        .expect("writes the frame");
+    background
+        .save(dir.join(format!("{name}_background.png")))
+        .expect("writes the background");
     let mut closed = vec![open[0]];
     let mut closed_moves = Vec::new();
     let mut rows = Vec::new();
@@ -245,15 +256,26 @@ fn run_phantom(image: &Path, dir: &Path) {
 }
 
 fn main() {
-    let dir = tempfile::tempdir().expect("a temporary directory");
-    let mut images: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    let temp = tempfile::tempdir().expect("a temporary directory");
+    let mut dir = temp.path().to_path_buf();
+    let mut images: Vec<PathBuf> = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--save" => {
+                dir = PathBuf::from(args.next().expect("--save DIR"));
+                std::fs::create_dir_all(&dir).expect("creates --save DIR");
+            }
+            _ => images.push(PathBuf::from(a)),
+        }
+    }
     if images.is_empty() {
         images = vec![
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("phantoms/serpentine.png"),
-            s_bend(dir.path()),
+            s_bend(&dir),
         ];
     }
     for image in &images {
-        run_phantom(image, dir.path());
+        run_phantom(image, &dir);
     }
 }
