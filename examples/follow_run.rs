@@ -2,12 +2,13 @@
 //! plan executed as made) against closed loop (`magplan::follow` after every step), and a
 //! plan made knowing the true robot and room.
 //!
-//! `cargo run --release --example follow_run -- [--save DIR] [IMAGE...]` (default: the
+//! `cargo run --release --example follow_run -- [--save DIR] [--refine-steps N] [IMAGE...]` (default: the
 //! shipped serpentine and the tests' S-bend, written to a temporary directory). `--save
 //! DIR` keeps each phantom's plan (`NAME_plan.json`), the frame after step 1
 //! (`NAME_frame1.png`) and the view without the robot (`NAME_background.png`), for timing
 //! `magplan follow DIR/NAME_plan.json --frame DIR/NAME_frame1.png --step 1 --phantom
-//! DIR/NAME_background.png --out OUT`.
+//! DIR/NAME_background.png --out OUT`. `--refine-steps N`: how many of the next steps
+//! each follow refines (default 1, as `magplan follow`).
 //!
 //! The world: the tip 12 % stiffer and 12 % weaker in magnetisation than nominal, a
 //! (0.03, −0.02) mT background in the phantom's plane, the walls pushing back. Each step's
@@ -30,7 +31,7 @@ use std::time::Instant;
 
 use follow_support::{World, measured_free};
 use magplan::check::PlanRun;
-use magplan::follow::{FollowSettings, History, HistoryFrame, follow, plan_id};
+use magplan::follow::{FollowSettings, History, HistoryFrame, ReplanSettings, follow, plan_id};
 use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::SampleState;
@@ -92,7 +93,7 @@ fn figures(v: &[f64]) -> (f64, f64, usize) {
     (mean, worst, v.iter().filter(|&&x| x <= RADIUS).count())
 }
 
-fn run_phantom(image: &Path, dir: &Path) {
+fn run_phantom(image: &Path, dir: &Path, refine_steps: usize) {
     let name = image
         .file_stem()
         .map_or("phantom".into(), |s| s.to_string_lossy().into_owned());
@@ -123,7 +124,13 @@ fn run_phantom(image: &Path, dir: &Path) {
 
     // Closed loop: follow after every step, the rig executing the re-plan's first step.
     let prior = Uncertainty::default();
-    let fs = FollowSettings::default();
+    let fs = FollowSettings {
+        replan: ReplanSettings {
+            refine_steps,
+            ..ReplanSettings::default()
+        },
+        ..FollowSettings::default()
+    };
     let mut history = History::new(&plan_id(&file));
     let mut file_now = file.clone();
     let mut steps_now = run.steps.clone();
@@ -259,12 +266,19 @@ fn main() {
     let temp = tempfile::tempdir().expect("a temporary directory");
     let mut dir = temp.path().to_path_buf();
     let mut images: Vec<PathBuf> = Vec::new();
+    let mut refine_steps = 1;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--save" => {
                 dir = PathBuf::from(args.next().expect("--save DIR"));
                 std::fs::create_dir_all(&dir).expect("creates --save DIR");
+            }
+            "--refine-steps" => {
+                refine_steps = args
+                    .next()
+                    .and_then(|n| n.parse().ok())
+                    .expect("--refine-steps N");
             }
             _ => images.push(PathBuf::from(a)),
         }
@@ -276,6 +290,6 @@ fn main() {
         ];
     }
     for image in &images {
-        run_phantom(image, &dir);
+        run_phantom(image, &dir, refine_steps);
     }
 }
