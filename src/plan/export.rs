@@ -286,6 +286,7 @@ pub fn to_plan_file(
             robust_mean_min_wall_distance_mm: None,
             robust_worst_min_wall_distance_mm: None,
             uncertainty: None,
+            follow: None,
         },
     };
     // The whole run's figures, by the file's own definitions.

@@ -327,6 +327,10 @@ pub struct PlanSummary {
     /// in files that do not say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<crate::robust::Uncertainty>,
+    /// The closed loop's refit and re-plan (`magplan follow`, SPEC §10); absent in plans
+    /// that `magplan plan` made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub follow: Option<serde_json::Value>,
 }
 
 /// The planner's settings a plan was made with, as `summary.settings` records them, so a

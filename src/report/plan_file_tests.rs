@@ -126,6 +126,7 @@ pub(crate) fn example() -> PlanFile {
             robust_mean_min_wall_distance_mm: Some(1.25),
             robust_worst_min_wall_distance_mm: Some(1.25),
             uncertainty: Some(crate::robust::Uncertainty::default()),
+            follow: None,
         },
     }
 }
