@@ -134,6 +134,7 @@ pub fn file_settings(s: &PlanSettings) -> PlanFileSettings {
         beam: s.final_beam,
         thorough: s.evolve.is_some(),
         max_steps: s.max_steps,
+        continuous: s.continuous.is_some(),
     }
 }
 

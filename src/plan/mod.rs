@@ -2,6 +2,7 @@
 
 pub mod bound;
 pub mod condition;
+pub mod continuous;
 pub mod convex;
 pub mod database_seed;
 pub mod evaluate;

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use super::bound::{BoundSettings, DepthBound, depth_bounds, track, witnesses};
 use super::condition::{Condition, Strategy};
+use super::continuous::{ContinuousSettings, plan_continuous};
 use super::evaluate::{Evaluator, SampleState};
 use super::evolve::EvolveSettings;
 use super::final_pass::{FinalPass, StepCandidates};
@@ -141,6 +142,10 @@ pub struct PlanSettings {
     /// Margin inside the electromagnet sphere required of the centred free part before
     /// the electromagnet is considered for a step, m.
     pub em_margin: f64,
+    /// Plan a condition per sample instead of held steps ([`super::continuous`]; `None`,
+    /// the default: steps). The segmentation's, the steps' and the final pass's settings
+    /// then do not apply.
+    pub continuous: Option<ContinuousSettings>,
 }
 
 impl Default for PlanSettings {
@@ -211,6 +216,7 @@ impl Default for PlanSettings {
             bound: BoundSettings::default(),
             em_margin: 1e-3,
             search_extra_gap: 1e-3,
+            continuous: None,
         }
     }
 }
@@ -228,6 +234,25 @@ impl PlanSettings {
             extra_gap: self.search_extra_gap,
             background: self.uncertainty.background_field(),
             ..Evaluator::new(robot, rig, lumen, self.coarse_solver, self.search_model)
+        }
+    }
+
+    /// The planner's evaluator of `robot` in `lumen` on `rig` with `solver` and `model`:
+    /// the known background field in every field, samples scored by `scoring` (`None`:
+    /// nominal).
+    pub fn evaluator<'a>(
+        &self,
+        robot: &'a Robot,
+        rig: &'a Rig,
+        lumen: &'a dyn Lumen,
+        scoring: Option<&'a RobustScoring>,
+        solver: SolverSettings,
+        model: FieldModel,
+    ) -> Evaluator<'a> {
+        Evaluator {
+            background: self.uncertainty.background_field(),
+            robust: scoring,
+            ..Evaluator::new(robot, rig, lumen, solver, model)
         }
     }
 
@@ -561,116 +586,37 @@ pub fn plan_with_seeder(
     seeder: &dyn Seeder,
     progress: &dyn Progress,
 ) -> Result<Plan, PlanError> {
+    if let Some(c) = &settings.continuous {
+        return plan_continuous(lumen, robot, rig, settings, c, seeder, progress);
+    }
     let t0 = Instant::now();
-    check_input(lumen, robot, rig, settings)?;
-    let c = lumen.centerline();
-    let insertion = InsertionModel::new(robot, c);
+    let Groundwork {
+        depths,
+        poses,
+        em_ok,
+        ideal,
+        anchors,
+        seeds,
+        tracked,
+        mut stage_times_s,
+    } = groundwork(lumen, robot, rig, settings, seeder, progress)?;
+    let n = poses.len();
     let scoring = settings.robust_scoring();
     let evaluator = |solver: SolverSettings, model: FieldModel, extra_gap: f64| Evaluator {
         extra_gap,
-        background: settings.uncertainty.background_field(),
-        robust: scoring.as_ref(),
-        ..Evaluator::new(robot, rig, lumen, solver, model)
+        ..settings.evaluator(robot, rig, lumen, scoring.as_ref(), solver, model)
     };
     let sampler = Evaluator {
         robust: scoring.as_ref(),
         ..settings.sampler(robot, rig, lumen)
     };
     let coarse = evaluator(settings.coarse_solver, settings.refine_model, 0.0);
-    let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
-    let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
-    let n = poses.len();
-    let em = &rig.electromagnet;
-    let em_ok: Vec<bool> = poses
-        .iter()
-        .map(|p| {
-            settings.strategy.uses_em()
-                && em.max_field_mt > 0.0
-                && centred_free_part(c, p, 1e-3).iter().all(|q| {
-                    (nalgebra::Point3::new(q.x, q.y, 0.0) - em.center()).norm()
-                        <= em.radius() - settings.em_margin
-                })
-        })
-        .collect();
-    let ideal: Vec<f64> = poses
-        .iter()
-        .map(|p| {
-            centred_free_part(c, p, 0.5e-3)
-                .iter()
-                .map(|q| lumen.wall_distance(q))
-                .fold(f64::INFINITY, f64::min)
-        })
-        .collect();
-
-    // 1. Seeds at anchors.
-    let mut anchors: Vec<usize> = (0..n).step_by(settings.anchor_every.max(1)).collect();
-    if *anchors.last().unwrap() != n - 1 {
-        anchors.push(n - 1);
-    }
-    let mut stage_times_s = Vec::new();
+    let fine_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
     let mut lap = Instant::now();
     let mut mark = |name: &'static str| {
         stage_times_s.push((name, lap.elapsed().as_secs_f64()));
         lap = Instant::now();
     };
-    progress.stage("global search", anchors.len() as u64);
-    let fine_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
-    // A short refinement of an anchor's best seeds around it in the exact field (the
-    // sampling's cheap model ranks conditions, it does not place them): the seeds and the
-    // refined ones that improved, and the best refined with its clearance.
-    let refine_at = |a: usize, found: Vec<Condition>| {
-        let lo = a.saturating_sub(settings.anchor_refine_half_window);
-        let hi = (a + settings.anchor_refine_half_window).min(n - 1);
-        let allowed = em_ok[lo..=hi].iter().all(|&x| x);
-        let refined: Vec<_> = found
-            .iter()
-            .take(settings.anchor_refine_count)
-            .map(|seed| {
-                refine(
-                    &fine_ev,
-                    seed,
-                    &poses[lo..=hi],
-                    allowed,
-                    &settings.anchor_refine,
-                )
-            })
-            .collect();
-        let best = refined
-            .iter()
-            .filter(|r| r.min_clearance > f64::NEG_INFINITY)
-            .max_by(|a, b| a.min_clearance.total_cmp(&b.min_clearance))
-            .map(|r| (r.condition.clone(), r.min_clearance));
-        let mut out = found;
-        out.extend(
-            refined
-                .into_iter()
-                .filter(|r| r.min_clearance > r.seed_min_clearance)
-                .map(|r| r.condition),
-        );
-        (out, best)
-    };
-    let seeds: Vec<_> = anchors
-        .par_iter()
-        .map(|&a| {
-            let found = seeder.seeds(&sampler, settings.strategy, &poses[a], em_ok[a]);
-            let found = found.into_iter().map(|c| c.condition).collect();
-            let (out, best) = refine_at(a, found);
-            progress.tick();
-            (out, best.map(|(c, _)| (a, c)))
-        })
-        .collect();
-    let (seeds, starts): (Vec<Vec<Condition>>, Vec<_>) = seeds.into_iter().unzip();
-    mark("global search");
-
-    // 2. Each depth's own optimum, followed from the anchors' best (the per-depth bound's
-    // witnesses and extra starts for the steps' refinement).
-    let starts: Vec<(usize, Condition)> = starts.into_iter().flatten().collect();
-    let from = starts.first().map_or(n, |s| s.0);
-    progress.stage("tracking", (n - from) as u64);
-    let tracked = track(&fine_ev, &starts, &poses, &em_ok, &settings.bound, &|| {
-        progress.tick()
-    });
-    mark("tracking");
 
     // 3. Each seed over a window of samples (continuation along the insertion).
     let mut jobs: Vec<(usize, Condition)> = anchors
@@ -880,6 +826,155 @@ pub fn plan_with_seeder(
         steps,
         depths,
         planning_time_s: t0.elapsed().as_secs_f64(),
+        stage_times_s,
+    })
+}
+
+/// What every plan starts from (stages 1 and 2 of [`plan_with_seeder`]): the samples along
+/// the insertion and what the global search and the tracking found at them.
+pub(super) struct Groundwork {
+    /// Insertion depths of the samples, m.
+    pub depths: Vec<f64>,
+    /// The clamps at those depths.
+    pub poses: Vec<SamplePose>,
+    /// Whether the electromagnet may be on at each sample.
+    pub em_ok: Vec<bool>,
+    /// Each sample's clearance if the robot lay on the centerline, m.
+    pub ideal: Vec<f64>,
+    /// The samples the global search was seeded at.
+    pub anchors: Vec<usize>,
+    /// The global search's conditions at each anchor (with their refined versions).
+    pub seeds: Vec<Vec<Condition>>,
+    /// Each depth's own optimum ([`track`]).
+    pub tracked: Vec<Option<Condition>>,
+    /// Wall-clock time of each stage so far, s.
+    pub stage_times_s: Vec<(&'static str, f64)>,
+}
+
+/// Checks the input, samples the insertion, seeds at anchors and tracks each depth's own
+/// optimum: the [`Groundwork`].
+pub(super) fn groundwork(
+    lumen: &dyn Lumen,
+    robot: &Robot,
+    rig: &Rig,
+    settings: &PlanSettings,
+    seeder: &dyn Seeder,
+    progress: &dyn Progress,
+) -> Result<Groundwork, PlanError> {
+    check_input(lumen, robot, rig, settings)?;
+    let c = lumen.centerline();
+    let insertion = InsertionModel::new(robot, c);
+    let scoring = settings.robust_scoring();
+    let evaluator = |solver: SolverSettings, model: FieldModel, extra_gap: f64| Evaluator {
+        extra_gap,
+        ..settings.evaluator(robot, rig, lumen, scoring.as_ref(), solver, model)
+    };
+    let sampler = Evaluator {
+        robust: scoring.as_ref(),
+        ..settings.sampler(robot, rig, lumen)
+    };
+    let depths = insertion.depths(settings.start_depth, settings.sample_spacing);
+    let poses: Vec<SamplePose> = depths.iter().map(|&d| insertion.pose(c, d)).collect();
+    let n = poses.len();
+    let em = &rig.electromagnet;
+    let em_ok: Vec<bool> = poses
+        .iter()
+        .map(|p| {
+            settings.strategy.uses_em()
+                && em.max_field_mt > 0.0
+                && centred_free_part(c, p, 1e-3).iter().all(|q| {
+                    (nalgebra::Point3::new(q.x, q.y, 0.0) - em.center()).norm()
+                        <= em.radius() - settings.em_margin
+                })
+        })
+        .collect();
+    let ideal: Vec<f64> = poses
+        .iter()
+        .map(|p| {
+            centred_free_part(c, p, 0.5e-3)
+                .iter()
+                .map(|q| lumen.wall_distance(q))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+
+    // 1. Seeds at anchors.
+    let mut anchors: Vec<usize> = (0..n).step_by(settings.anchor_every.max(1)).collect();
+    if *anchors.last().unwrap() != n - 1 {
+        anchors.push(n - 1);
+    }
+    let mut stage_times_s = Vec::new();
+    let mut lap = Instant::now();
+    let mut mark = |name: &'static str| {
+        stage_times_s.push((name, lap.elapsed().as_secs_f64()));
+        lap = Instant::now();
+    };
+    progress.stage("global search", anchors.len() as u64);
+    let fine_ev = evaluator(settings.refine_solver, settings.refine_model, 0.0);
+    // A short refinement of an anchor's best seeds around it in the exact field (the
+    // sampling's cheap model ranks conditions, it does not place them): the seeds and the
+    // refined ones that improved, and the best refined with its clearance.
+    let refine_at = |a: usize, found: Vec<Condition>| {
+        let lo = a.saturating_sub(settings.anchor_refine_half_window);
+        let hi = (a + settings.anchor_refine_half_window).min(n - 1);
+        let allowed = em_ok[lo..=hi].iter().all(|&x| x);
+        let refined: Vec<_> = found
+            .iter()
+            .take(settings.anchor_refine_count)
+            .map(|seed| {
+                refine(
+                    &fine_ev,
+                    seed,
+                    &poses[lo..=hi],
+                    allowed,
+                    &settings.anchor_refine,
+                )
+            })
+            .collect();
+        let best = refined
+            .iter()
+            .filter(|r| r.min_clearance > f64::NEG_INFINITY)
+            .max_by(|a, b| a.min_clearance.total_cmp(&b.min_clearance))
+            .map(|r| (r.condition.clone(), r.min_clearance));
+        let mut out = found;
+        out.extend(
+            refined
+                .into_iter()
+                .filter(|r| r.min_clearance > r.seed_min_clearance)
+                .map(|r| r.condition),
+        );
+        (out, best)
+    };
+    let seeds: Vec<_> = anchors
+        .par_iter()
+        .map(|&a| {
+            let found = seeder.seeds(&sampler, settings.strategy, &poses[a], em_ok[a]);
+            let found = found.into_iter().map(|c| c.condition).collect();
+            let (out, best) = refine_at(a, found);
+            progress.tick();
+            (out, best.map(|(c, _)| (a, c)))
+        })
+        .collect();
+    let (seeds, starts): (Vec<Vec<Condition>>, Vec<_>) = seeds.into_iter().unzip();
+    mark("global search");
+
+    // 2. Each depth's own optimum, followed from the anchors' best (the per-depth bound's
+    // witnesses and extra starts for the steps' refinement).
+    let starts: Vec<(usize, Condition)> = starts.into_iter().flatten().collect();
+    let from = starts.first().map_or(n, |s| s.0);
+    progress.stage("tracking", (n - from) as u64);
+    let tracked = track(&fine_ev, &starts, &poses, &em_ok, &settings.bound, &|| {
+        progress.tick()
+    });
+    mark("tracking");
+    Ok(Groundwork {
+        depths,
+        poses,
+        em_ok,
+        ideal,
+        anchors,
+        seeds,
+        tracked,
         stage_times_s,
     })
 }

@@ -476,16 +476,16 @@ fn follow(
 }
 
 /// What a move's equilibria have shown so far.
-struct Watch {
-    min_clearance: f64,
-    max_wall_force: f64,
-    sound: bool,
-    off_route: bool,
-    gap_margin: f64,
+pub(super) struct Watch {
+    pub(super) min_clearance: f64,
+    pub(super) max_wall_force: f64,
+    pub(super) sound: bool,
+    pub(super) off_route: bool,
+    pub(super) gap_margin: f64,
 }
 
 impl Watch {
-    fn new(start: &SampleState) -> Self {
+    pub(super) fn new(start: &SampleState) -> Self {
         Self {
             min_clearance: start.clearance,
             max_wall_force: start.wall_force,
@@ -495,7 +495,7 @@ impl Watch {
         }
     }
 
-    fn see(&mut self, s: &SampleState) {
+    pub(super) fn see(&mut self, s: &SampleState) {
         self.min_clearance = self.min_clearance.min(s.clearance);
         self.max_wall_force = self.max_wall_force.max(s.wall_force);
         self.sound &= s.is_sound();

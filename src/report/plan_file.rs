@@ -307,6 +307,12 @@ pub struct PlanFileSettings {
     pub thorough: bool,
     /// The largest number of steps allowed (`--max-steps`).
     pub max_steps: usize,
+    /// Whether the plan has a condition per sample (`--continuous`): each step is one
+    /// sample, its `transition` the link to the next made while the robot advances, and
+    /// the rig moves every axis linearly with the insertion from one to the next. Absent:
+    /// held steps.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub continuous: bool,
 }
 
 /// Failure to read a plan file.
@@ -617,6 +623,7 @@ pub(crate) mod tests {
                     beam: 1,
                     thorough: false,
                     max_steps: 20,
+                    continuous: false,
                 }),
             },
         }

@@ -13,6 +13,10 @@
 //! descends, or after it rises, and the next row has its arm empty. The last leg ends in
 //! the next step's `step` row.
 //!
+//! A continuous plan (`summary.settings.continuous`) is a row per sample, each a step's
+//! start: the rig moves every axis linearly with the insertion from one to the next, as
+//! the planner simulated its links.
+//!
 //! Angles (`<arm>_r_deg`) are continuous from row to row, not wrapped into (−180, 180]
 //! (each arm's first is), so that interpolating them linearly turns the magnet the way the
 //! plan does.
@@ -358,6 +362,14 @@ pub fn program_rows(
         magnets: vec![None; arms.len()],
         em: [0.0; 3],
     };
+    if plan.summary.settings.as_ref().is_some_and(|s| s.continuous) {
+        // A condition per sample, every axis linear with the insertion between them.
+        for step in &plan.steps {
+            w.set(&step.magnets, step.em_field_mt);
+            w.push(step.insertion_mm[0], step.index, RowKind::Step);
+        }
+        return w.rows;
+    }
     for (i, step) in plan.steps.iter().enumerate() {
         let [start, end] = step.insertion_mm;
         // The last leg of the move before has brought the state to this step's condition.

@@ -8,6 +8,7 @@ use anyhow::anyhow;
 use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use magplan::phantom::{Phantom, PhantomOverrides, builtin};
+use magplan::plan::continuous::ContinuousSettings;
 use magplan::plan::evolve::EvolveSettings;
 use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::robustness::plan_robustness;
@@ -56,6 +57,14 @@ pub struct Args {
     /// phantoms or settings.
     #[arg(long)]
     thorough: bool,
+    /// Plan a condition per sample (at most 1 mm apart) instead of held steps, for rigs
+    /// that move the magnets while the robot advances: consecutive conditions within the
+    /// moves' increments per mm of insertion, each link simulated as the robot advances
+    /// while every axis moves linearly; plan.json has one step per sample and program.csv
+    /// one row per sample. It has no steps to count, lay out or beam-search, so
+    /// --max-steps, --beam, --step-mean and --thorough do not apply to it.
+    #[arg(long, conflicts_with_all = ["max_steps", "beam", "step_mean", "thorough"])]
+    continuous: bool,
     /// Image scale, mm per pixel (overrides the sidecar; default: the image is 120 mm
     /// wide). Give it when the image has no sidecar and another width.
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
@@ -146,6 +155,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let settings = PlanSettings {
         strategy: args.strategy,
         evolve: args.thorough.then(EvolveSettings::default),
+        continuous: args.continuous.then(ContinuousSettings::default),
         ..planner
     };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
