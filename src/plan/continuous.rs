@@ -39,8 +39,12 @@ use super::refine::{RefineSettings, refine};
 use super::search::{Seeder, feasible};
 use super::transition::{Leg, Transition, TransitionResult, TransitionSettings, Watch};
 use crate::field::FieldModel;
-use crate::rig::Rig;
+use crate::rig::{Orientations, Rig};
 use crate::rod::Robot;
+
+/// A link's load ([`ContinuousSettings::link_load`]) over 1 by less than this is within
+/// the limit (rounding in the conditions moved to it exactly).
+const LOAD_TOLERANCE: f64 = 1e-9;
 
 /// Settings of a continuous plan (SI: m, rad, T).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,6 +66,10 @@ pub struct ContinuousSettings {
     pub track_reach: usize,
     /// The refinement at each depth of those tracks.
     pub track_refine: RefineSettings,
+    /// Each anchor's optimum is also moved this many samples forward and back towards
+    /// each depth's own optimum within the link limit (no refinement): bridges between
+    /// optima.
+    pub pursuit_reach: usize,
     /// What a link over the limit (or between different arms) costs the path, m of
     /// summed utility.
     pub broken_link_cost: f64,
@@ -91,6 +99,7 @@ impl Default for ContinuousSettings {
                 max_iterations: 1,
                 ..RefineSettings::default()
             },
+            pursuit_reach: 12,
             broken_link_cost: 20e-3,
             floor: 1e-3,
             floor_weight: 3.0,
@@ -125,15 +134,16 @@ impl ContinuousSettings {
 }
 
 /// The change from `a` to `b` (magnets on the same arms) in increments of `s`: the
-/// largest of each magnet's travel over `max_move`, its turn over `max_turn` and the
-/// field's change over `max_em_change`.
+/// largest of each magnet's path (travel, and up and down by `s.lift`) over `max_move`,
+/// its turn over `max_turn` and the field's change over `max_em_change`.
 fn change_in_increments(a: &Condition, b: &Condition, s: &TransitionSettings) -> f64 {
     let mut n = (b.em - a.em).norm() / s.max_em_change;
     for (p, q) in a.magnets.iter().zip(&b.magnets) {
         let turn = (q.angle - p.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
             - std::f64::consts::PI;
+        let path = (q.center - p.center).norm() + 2.0 * s.lift;
         n = n
-            .max((q.center - p.center).norm() / s.max_move)
+            .max(path / s.max_move)
             .max(turn.abs() / s.max_turn);
     }
     n
@@ -149,7 +159,10 @@ struct Node {
 
 /// `from` moved towards `to` as far as the link limit allows over `advance` m of insertion
 /// (all of the way when it is within it; `None` for magnets on other arms).
+/// An arm whose magnet only takes listed orientations keeps its angle until the whole
+/// move fits in one link: a condition between two never holds it at an unlisted one.
 fn towards(
+    rig: &Rig,
     from: &Condition,
     to: &Condition,
     advance: f64,
@@ -157,11 +170,16 @@ fn towards(
     park_height: f64,
 ) -> Option<Condition> {
     let load = settings.link_load(from, to, advance)?;
-    Some(if load <= 1.0 {
-        to.clone()
-    } else {
-        between(from, to, 1.0 / load, park_height)
-    })
+    if load <= 1.0 {
+        return Some(to.clone());
+    }
+    let mut c = between(from, to, 1.0 / load, park_height);
+    for (m, start) in c.magnets.iter_mut().zip(&from.magnets) {
+        if !matches!(rig.arms[m.arm].orientations_deg, Orientations::Continuous) {
+            m.angle = start.angle;
+        }
+    }
+    Some(c)
 }
 
 /// One anchor's optimum followed `reach` samples forward and back: at each depth refined
@@ -195,7 +213,42 @@ fn track_from(
             );
             let advance = (work.depths[k] - work.depths[at]).abs();
             if r.min_clearance > f64::NEG_INFINITY
-                && let Some(c) = towards(&cond, &r.condition, advance, settings, park_height)
+                && let Some(c) = towards(ev.rig, &cond, &r.condition, advance, settings, park_height)
+            {
+                cond = c;
+            }
+            out.push((k, cond.clone()));
+            at = k;
+        }
+    }
+    out
+}
+
+/// One anchor's optimum moved, depth by depth, towards each depth's own tracked optimum
+/// within the link limit, `reach` samples forward and back: tracks that bridge from one
+/// optimum to the next (no solve; [`pools`] scores them).
+fn pursuit_from(
+    rig: &Rig,
+    work: &Groundwork,
+    anchor: usize,
+    reach: usize,
+    settings: &ContinuousSettings,
+    park_height: f64,
+) -> Vec<(usize, Condition)> {
+    let n = work.poses.len();
+    let Some(start) = work.tracked[anchor].clone() else {
+        return Vec::new();
+    };
+    let forward: Vec<usize> = (anchor + 1..(anchor + reach + 1).min(n)).collect();
+    let back: Vec<usize> = (anchor.saturating_sub(reach)..anchor).rev().collect();
+    let mut out = Vec::new();
+    for run in [forward, back] {
+        let (mut cond, mut at) = (start.clone(), anchor);
+        for k in run {
+            let advance = (work.depths[k] - work.depths[at]).abs();
+            if let Some(c) = work.tracked[k]
+                .as_ref()
+                .and_then(|t| towards(rig, &cond, t, advance, settings, park_height))
             {
                 cond = c;
             }
@@ -233,7 +286,12 @@ fn pools(
             v
         })
         .collect();
-    for (k, c) in tracks.into_iter().flatten() {
+    let pursuits: Vec<Vec<(usize, Condition)>> = work
+        .anchors
+        .par_iter()
+        .map(|&a| pursuit_from(ev.rig, work, a, settings.pursuit_reach, settings, park_height))
+        .collect();
+    for (k, c) in tracks.into_iter().chain(pursuits).flatten() {
         conds[k].push(c);
     }
     conds
@@ -304,7 +362,7 @@ fn best_path(pools: &[Vec<Node>], depths: &[f64], settings: &ContinuousSettings)
                 let mut best: Option<(Standing, usize)> = None;
                 for (j, prev) in pools[k - 1].iter().enumerate() {
                     let load = settings.link_load(&prev.condition, &node.condition, advance);
-                    let link_broken = load.is_none_or(|l| l > 1.0 + 1e-9);
+                    let link_broken = load.is_none_or(|l| l > 1.0 + LOAD_TOLERANCE);
                     let cost = if link_broken {
                         settings.broken_link_cost
                     } else {
@@ -434,9 +492,18 @@ pub fn simulate_link(
     ts: &TransitionSettings,
     settings: &ContinuousSettings,
 ) -> TransitionResult {
-    let tr = Transition::new(from, to, ts.park_height);
-    let m = tr.movers();
     let advance = b.insertion - a.insertion;
+    // A link over the limit is a fast move: lifted over the robot, as the step plans'
+    // moves that would pass through it are.
+    let over = settings
+        .link_load(from, to, advance)
+        .is_none_or(|l| l > 1.0 + LOAD_TOLERANCE);
+    let ts = &TransitionSettings {
+        lift: if over { ts.lift_height } else { 0.0 },
+        ..*ts
+    };
+    let tr = Transition::new(from, to, ts.park_height).lifted(ts.lift);
+    let m = tr.movers();
     let by_insertion = (advance.abs() / settings.link_increment).ceil();
     let subs = (by_insertion.max(link_move_increments(from, to, ts)) as usize).max(1);
     let mut prev = start.clone();
@@ -465,7 +532,7 @@ pub fn simulate_link(
         legs: vec![Leg {
             to: to.clone(),
             order: None,
-            lift: 0.0,
+            lift: ts.lift,
         }],
         end: prev,
         sound: watch.sound,

@@ -218,9 +218,10 @@ impl Writer<'_> {
         self.em = em;
     }
 
-    /// Writes the rows of one leg from the current state at depth `d` (mm); the state
-    /// ends at the leg's end, whose row is left to the caller.
-    fn leg(&mut self, leg: &PlanLeg, d: f64, step: usize) {
+    /// Writes the rows of one leg from the current state, a row at fraction `s` of a
+    /// group's move at depth `d(s)` (mm); the state ends at the leg's end, whose row is
+    /// left to the caller.
+    fn leg(&mut self, leg: &PlanLeg, d: &dyn Fn(f64) -> f64, step: usize) {
         let park = self.settings.park_height_mm;
         let up = |p: MagnetPose| MagnetPose {
             center_mm: add(p.center_mm, [0.0, 0.0, park]),
@@ -325,7 +326,7 @@ impl Writer<'_> {
             // A magnet that comes down from its park is there before the group moves.
             if appears {
                 place(self, 0.0, false);
-                self.push(d, step, RowKind::Move);
+                self.push(d(0.0), step, RowKind::Move);
             }
             for (i, &s) in fractions.iter().enumerate() {
                 place(self, s, false);
@@ -333,13 +334,13 @@ impl Writer<'_> {
                 let leg_ends = group_ends && g + 1 == n_groups;
                 // The leg's end is the caller's row, unless a magnet still leaves there.
                 if !leg_ends || leaves {
-                    self.push(d, step, RowKind::Move);
+                    self.push(d(s), step, RowKind::Move);
                 }
                 if group_ends && leaves {
                     place(self, s, true);
                     // Gone before the next group moves.
                     if !leg_ends {
-                        self.push(d, step, RowKind::Move);
+                        self.push(d(s), step, RowKind::Move);
                     }
                 }
             }
@@ -363,10 +364,20 @@ pub fn program_rows(
         em: [0.0; 3],
     };
     if plan.summary.settings.as_ref().is_some_and(|s| s.continuous) {
-        // A condition per sample, every axis linear with the insertion between them.
-        for step in &plan.steps {
+        // A condition per sample, every axis linear with the insertion between them; a
+        // link lifted over the robot has its corners as rows along the insertion.
+        for (i, step) in plan.steps.iter().enumerate() {
             w.set(&step.magnets, step.em_field_mt);
-            w.push(step.insertion_mm[0], step.index, RowKind::Step);
+            let here = step.insertion_mm[0];
+            w.push(here, step.index, RowKind::Step);
+            let (Some(next), Some(tr)) = (plan.steps.get(i + 1), step.transition.as_ref())
+            else {
+                continue;
+            };
+            if let Some(leg) = tr.legs.first().filter(|l| l.lift_mm.is_some()) {
+                let there = next.insertion_mm[0];
+                w.leg(leg, &|s| here + (there - here) * s, step.index);
+            }
         }
         return w.rows;
     }
@@ -398,7 +409,7 @@ pub fn program_rows(
             &tr.legs[..]
         };
         for (k, leg) in legs.iter().enumerate() {
-            w.leg(leg, end, step.index);
+            w.leg(leg, &|_| end, step.index);
             if k + 1 < legs.len() {
                 w.push(end, step.index, RowKind::Move);
             }
