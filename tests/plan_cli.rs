@@ -31,6 +31,15 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--mm-per-px".into(), "-1".into()], "--mm-per-px"),
         // A target the robot cannot reach: outside the default phantom's lumen.
         (vec!["--target".into(), "0,40".into()], "target (--target)"),
+        // A continuous plan has no steps to count or beam-search.
+        (
+            vec!["--continuous".into(), "--max-steps".into(), "3".into()],
+            "'--continuous' cannot be used with '--max-steps",
+        ),
+        (
+            vec!["--continuous".into(), "--beam".into(), "2".into()],
+            "'--continuous' cannot be used with '--beam",
+        ),
     ];
     for (args, names) in cases {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();

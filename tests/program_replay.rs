@@ -3,10 +3,14 @@
 //! (continuation from one equilibrium to the next, the walls pushing back), reproduce
 //! plan.json's samples (shapes and wall distances) and its moves' wall distances to
 //! 0.05 mm; and the rig's limits (reach, magnet height, the minimum gap, the
-//! electromagnet's sphere, the magnet keep-out) hold at every row and between rows.
+//! electromagnet's sphere, the magnet keep-out) hold at every row and between rows. A
+//! continuous plan's rows (one per sample, the insertion advancing with every axis)
+//! reproduce its samples and links the same way.
 
+use magplan::check::PlanRun;
 use magplan::field::FieldModel;
 use magplan::phantom::{Phantom, PhantomOverrides};
+use magplan::plan::continuous::ContinuousSettings;
 use magplan::plan::evaluate::{Evaluator, SampleState};
 use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
@@ -149,6 +153,18 @@ fn shape_gap(state: &SampleState, sample: &PlanSample) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The shape and wall distance of `s` are plan.json's `sample`'s to 0.05 mm.
+fn check_sample(s: &SampleState, sample: &PlanSample, what: &str) {
+    let dev = shape_gap(s, sample);
+    assert!(dev <= 0.05, "{what}: the shape is {dev} mm off plan.json's");
+    let wall = s.clearance * 1e3;
+    assert!(
+        (wall - sample.min_wall_distance_mm).abs() <= 0.05,
+        "{what}: wall distance {wall} vs {}",
+        sample.min_wall_distance_mm
+    );
+}
+
 /// The limits that need the robot: the gap to every magnet, the electromagnet's sphere
 /// around every node while it is on.
 fn check_robot(s: &SampleState, cond: &Condition, gap_tolerance: f64, what: &str) {
@@ -224,14 +240,7 @@ fn simulate(text: &str, file: &PlanFile, phantom: &Phantom, settings: &PlanSetti
             let cond = between(row, end, f);
             let s = &fin.run_in_lumen(&cond, &[fin.pose(d)], state.as_ref().map(|s| &s.eq))[0];
             let what = format!("step {} at {:.1} mm", step.index, sample.insertion_mm);
-            let dev = shape_gap(s, sample);
-            assert!(dev <= 0.05, "{what}: the shape is {dev} mm off plan.json's");
-            let wall = s.clearance * 1e3;
-            assert!(
-                (wall - sample.min_wall_distance_mm).abs() <= 0.05,
-                "{what}: wall distance {wall} vs {}",
-                sample.min_wall_distance_mm
-            );
+            check_sample(s, sample, &what);
             check_robot(s, &cond, ts.gap_tolerance, &what);
             state = Some(s.clone());
             checked.0 += 1;
@@ -300,4 +309,128 @@ fn simulate(text: &str, file: &PlanFile, phantom: &Phantom, settings: &PlanSetti
     );
     assert_eq!(checked.1, file.steps.len() - 1);
     assert!(checked.1 >= 1, "no move was checked");
+}
+
+#[test]
+fn a_continuous_plans_rows_alone_reproduce_its_samples_and_links() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = common::s_bend_phantom(dir.path());
+    let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
+    let (robot, rig) = (Robot::default(), Rig::default());
+    let settings = PlanSettings {
+        continuous: Some(ContinuousSettings {
+            track_reach: 4,
+            pursuit_reach: 8,
+            ..ContinuousSettings::default()
+        }),
+        ..common::quick_plan_settings(Strategy::Pm2)
+    };
+    let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
+    // A step per sample, at most 1 mm apart, each holding its condition at one depth.
+    assert_eq!(planned.steps.len(), planned.depths.len());
+    assert!(
+        planned
+            .depths
+            .windows(2)
+            .all(|w| w[1] - w[0] <= 1e-3 + 1e-12)
+    );
+    assert!(planned.steps.iter().all(|s| s.samples.len() == 1));
+    let info = PhantomInfo::of(&phantom, &image.display().to_string());
+    let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    record_lumen_clearances(&mut file, &planned, &rig, &phantom);
+    assert!(file.summary.settings.as_ref().unwrap().continuous);
+    let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
+    let text = program_csv(&file, &arms, &ProgramSettings::default());
+    let json = file.to_json();
+    let back = PlanFile::from_json(&json, "plan.json").unwrap();
+    simulate_continuous(&text, &back, &phantom, &settings);
+    // The same file is a plan `magplan check` runs.
+    let path = dir.path().join("plan.json");
+    std::fs::write(&path, &json).unwrap();
+    assert!(PlanRun::new(&back, &path, None, None).is_ok());
+}
+
+/// Walks a continuous plan's rows in order, the insertion and every axis linear between
+/// rows, in increments finer than the planner's, and compares each sample and link with
+/// `file`.
+fn simulate_continuous(text: &str, file: &PlanFile, phantom: &Phantom, settings: &PlanSettings) {
+    let robot: Robot = serde_json::from_value(file.robot.clone()).unwrap();
+    let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
+    let rows = read_rows(text, &rig);
+    let fin = Evaluator {
+        walls: true,
+        ..Evaluator::new(
+            &robot,
+            &rig,
+            phantom,
+            settings.final_solver,
+            FieldModel::Exact,
+        )
+    };
+    let ts = settings.transition;
+    let steps = &file.steps;
+    assert_eq!(rows[0].kind, "step");
+    assert_eq!(
+        rows.iter().filter(|r| r.kind == "step").count(),
+        steps.len()
+    );
+    let compare = |s: &SampleState, k: usize| {
+        let sample = &steps[k].samples[0];
+        let what = format!("sample at {:.2} mm", sample.insertion_mm);
+        assert!((s.pose.insertion * 1e3 - sample.insertion_mm).abs() < 1e-9);
+        check_sample(s, sample, &what);
+        assert!(s.is_sound(), "{what}: not a stable equilibrium");
+    };
+    let c0 = between(&rows[0], &rows[0], 0.0);
+    let mut s = fin.run_in_lumen(&c0, &[fin.pose(rows[0].insertion)], None)[0].clone();
+    compare(&s, 0);
+    let (mut k, mut lowest) = (0, s.clearance);
+    for w in rows.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        check_geometry(&fin, &rig, a, b, &format!("link after step {}", a.step));
+        let by_insertion = ((b.insertion - a.insertion) / 0.1e-3).ceil() as usize;
+        let n = increments(
+            a,
+            b,
+            0.25 * ts.max_move,
+            0.25 * ts.max_turn,
+            0.25 * ts.max_em_change,
+        )
+        .max(by_insertion);
+        for j in 1..=n {
+            let f = j as f64 / n as f64;
+            let c = between(a, b, f);
+            let pose = fin.pose(a.insertion + (b.insertion - a.insertion) * f);
+            s = fin.sample(&c, &c.sources(&rig, FieldModel::Exact), &pose, Some(&s.eq));
+            check_robot(
+                &s,
+                &c,
+                ts.gap_tolerance,
+                &format!("link after step {}", a.step),
+            );
+            lowest = lowest.min(s.clearance);
+        }
+        if b.kind == "step" {
+            let made = steps[k]
+                .transition
+                .as_ref()
+                .expect("a link to the next sample");
+            assert!(
+                (lowest * 1e3 - made.min_wall_distance_mm).abs() <= 0.05,
+                "link after step {}: wall distance {} vs {}",
+                k + 1,
+                lowest * 1e3,
+                made.min_wall_distance_mm
+            );
+            k += 1;
+            assert_eq!(b.step, steps[k].index);
+            compare(&s, k);
+            lowest = s.clearance;
+        }
+    }
+    assert_eq!(k + 1, steps.len(), "every sample reached");
+    eprintln!(
+        "{} samples and {k} links reproduced from program.csv",
+        k + 1
+    );
 }

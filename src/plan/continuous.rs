@@ -100,7 +100,7 @@ impl Default for ContinuousSettings {
                 ..RefineSettings::default()
             },
             pursuit_reach: 12,
-            broken_link_cost: 20e-3,
+            broken_link_cost: 8e-3,
             floor: 1e-3,
             floor_weight: 3.0,
             passes: 1,
@@ -108,7 +108,7 @@ impl Default for ContinuousSettings {
                 max_iterations: 2,
                 ..RefineSettings::default()
             },
-            link_increment: 0.25e-3,
+            link_increment: 0.125e-3,
         }
     }
 }
@@ -142,9 +142,7 @@ fn change_in_increments(a: &Condition, b: &Condition, s: &TransitionSettings) ->
         let turn = (q.angle - p.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
             - std::f64::consts::PI;
         let path = (q.center - p.center).norm() + 2.0 * s.lift;
-        n = n
-            .max(path / s.max_move)
-            .max(turn.abs() / s.max_turn);
+        n = n.max(path / s.max_move).max(turn.abs() / s.max_turn);
     }
     n
 }
@@ -213,7 +211,8 @@ fn track_from(
             );
             let advance = (work.depths[k] - work.depths[at]).abs();
             if r.min_clearance > f64::NEG_INFINITY
-                && let Some(c) = towards(ev.rig, &cond, &r.condition, advance, settings, park_height)
+                && let Some(c) =
+                    towards(ev.rig, &cond, &r.condition, advance, settings, park_height)
             {
                 cond = c;
             }
@@ -289,7 +288,16 @@ fn pools(
     let pursuits: Vec<Vec<(usize, Condition)>> = work
         .anchors
         .par_iter()
-        .map(|&a| pursuit_from(ev.rig, work, a, settings.pursuit_reach, settings, park_height))
+        .map(|&a| {
+            pursuit_from(
+                ev.rig,
+                work,
+                a,
+                settings.pursuit_reach,
+                settings,
+                park_height,
+            )
+        })
         .collect();
     for (k, c) in tracks.into_iter().chain(pursuits).flatten() {
         conds[k].push(c);
@@ -383,7 +391,13 @@ fn best_path(pools: &[Vec<Node>], depths: &[f64], settings: &ContinuousSettings)
         back.push(from);
     }
     let mut i = (0..value.len())
-        .reduce(|a, b| if value[b].better_than(&value[a]) { b } else { a })
+        .reduce(|a, b| {
+            if value[b].better_than(&value[a]) {
+                b
+            } else {
+                a
+            }
+        })
         .expect("a pool");
     let mut path = vec![0; pools.len()];
     for k in (0..pools.len()).rev() {
@@ -466,14 +480,13 @@ fn refine_path(
 /// `advance` (m): nodes compared from the tip back (the tip is the same material point at
 /// every depth), so what inserting alone moves is not a jump.
 fn advance_jump(a: &SampleState, b: &SampleState, advance: f64) -> f64 {
-    let most = a
-        .eq
-        .centerline
-        .iter()
-        .rev()
-        .zip(b.eq.centerline.iter().rev())
-        .map(|(p, q)| (p - q).norm())
-        .fold(0.0, f64::max);
+    let most =
+        a.eq.centerline
+            .iter()
+            .rev()
+            .zip(b.eq.centerline.iter().rev())
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
     (most - advance.abs()).max(0.0)
 }
 
@@ -505,7 +518,8 @@ pub fn simulate_link(
     let tr = Transition::new(from, to, ts.park_height).lifted(ts.lift);
     let m = tr.movers();
     let by_insertion = (advance.abs() / settings.link_increment).ceil();
-    let subs = (by_insertion.max(link_move_increments(from, to, ts)) as usize).max(1);
+    // Half the moves' increments: the magnets and the insertion move together.
+    let subs = (by_insertion.max(2.0 * link_move_increments(from, to, ts)) as usize).max(1);
     let mut prev = start.clone();
     let mut watch = Watch::new(start);
     let (mut jump, mut lumen) = (0.0f64, start.lumen_margin);
@@ -632,23 +646,9 @@ pub fn plan_continuous(
         .zip(&pools)
         .map(|(&i, pool)| (pool[i].condition.clone(), pool[i].clearance))
         .collect();
-    if std::env::var_os("MAGPLAN_DEBUG").is_some() {
-        let scores: Vec<f64> = path.iter().map(|p| p.1.unwrap_or(f64::NAN)).collect();
-        let loads: Vec<Option<f64>> = (1..n)
-            .map(|k| continuous.link_load(&path[k - 1].0, &path[k].0, work.depths[k] - work.depths[k - 1]))
-            .collect();
-        eprintln!("pools {:?}", pools.iter().map(|p| p.len()).collect::<Vec<_>>());
-        eprintln!("scores {:?}", scores.iter().map(|x| (x * 1e4).round() / 10.0).collect::<Vec<_>>());
-        eprintln!("loads {:?}", loads.iter().map(|x| x.map(|x| (x * 10.0).round() / 10.0)).collect::<Vec<_>>());
-        eprintln!("chosen {chosen:?}");
-    }
     mark("path");
     progress.stage("path refinement", continuous.passes as u64);
     refine_path(&fine_ev, &work, &mut path, continuous, park);
-    if std::env::var_os("MAGPLAN_DEBUG").is_some() {
-        let scores: Vec<f64> = path.iter().map(|p| p.1.unwrap_or(f64::NAN)).collect();
-        eprintln!("refined {:?}", scores.iter().map(|x| (x * 1e4).round() / 10.0).collect::<Vec<_>>());
-    }
     mark("path refinement");
 
     // What the plan reports: the rig's run, nominal, exact field, walls pushing back.

@@ -370,8 +370,7 @@ pub fn program_rows(
             w.set(&step.magnets, step.em_field_mt);
             let here = step.insertion_mm[0];
             w.push(here, step.index, RowKind::Step);
-            let (Some(next), Some(tr)) = (plan.steps.get(i + 1), step.transition.as_ref())
-            else {
+            let (Some(next), Some(tr)) = (plan.steps.get(i + 1), step.transition.as_ref()) else {
                 continue;
             };
             if let Some(leg) = tr.legs.first().filter(|l| l.lift_mm.is_some()) {
