@@ -3,16 +3,21 @@
 //!
 //! The planner's groundwork (the global search at anchors and each depth's own optimum
 //! followed along the insertion, [`super::bound::track`]) gives every depth a pool of
-//! candidates: the tracked optima of the depths around it and no sources at all. Each
-//! candidate is scored at its depth alone (the refinement's rod and field, from the
-//! centred shape). A dynamic programme (Viterbi) then picks one candidate per depth,
-//! maximising the summed clearance (clearance under [`ContinuousSettings::floor`] counts
-//! [`ContinuousSettings::floor_weight`] times more), with consecutive conditions within the
-//! rig's move increments per millimetre of insertion ([`ContinuousSettings::link_limit`])
-//! and the same arms holding magnets: links or samples that break a rule are counted and
-//! the path with the fewest wins first, so a path always exists and says where it fails.
-//! Coordinate passes then refine each depth's condition alone, keeping its links within
-//! the limit.
+//! candidates: no sources at all, the tracked optima of the depths around it, and tracks
+//! through it that keep every link within the limit: each anchor's optimum followed
+//! forward and back, refined at each depth and moved towards the result only as far as
+//! the limit allows, and moved towards each depth's own optimum the same way (bridges
+//! between optima). Each candidate is scored at its depth alone (the refinement's rod and
+//! field, from the centred shape). A dynamic programme (Viterbi) then picks one candidate
+//! per depth: fewest infeasible samples first, then the largest summed clearance
+//! (clearance under [`ContinuousSettings::floor`] counts
+//! [`ContinuousSettings::floor_weight`] times more) less
+//! [`ContinuousSettings::broken_link_cost`] for each link over the rig's move increments
+//! per millimetre of insertion ([`ContinuousSettings::link_limit`]) or between different
+//! arms. Coordinate passes then refine each depth's condition alone, keeping its links
+//! within the limit. A link that stays over it is made as a fast move lifted over the
+//! robot (as the step plans' moves that would pass through it are), and says so in its
+//! leg's lift.
 //!
 //! What the plan reports is then simulated as the rig does it ([`follow_path`]): from the
 //! first sample (solved from the centred shape), each link from one sample to the next
