@@ -107,7 +107,7 @@ impl Default for ContinuousSettings {
             pursuit_reach: 12,
             broken_link_cost: 8e-3,
             floor: 1e-3,
-            floor_weight: 3.0,
+            floor_weight: 10.0,
             passes: 1,
             refine: RefineSettings {
                 max_iterations: 2,
