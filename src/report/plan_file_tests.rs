@@ -122,6 +122,7 @@ pub(crate) fn example() -> PlanFile {
                 beam: 1,
                 thorough: false,
                 max_steps: 20,
+                continuous: false,
             }),
             robust_mean_min_wall_distance_mm: Some(1.25),
             robust_worst_min_wall_distance_mm: Some(1.25),
