@@ -638,8 +638,13 @@ impl Making<'_, '_> {
                     best
                 }
             });
+        let ends_clear = |s: &SampleState| s.clearance >= settings.transition.contact_clearance;
         match &settings.path_move {
-            Some(path) if !best.is_clean(&settings.transition) => {
+            Some(path)
+                if !best.is_clean(&settings.transition)
+                    && ends_clear(start)
+                    && ends_clear(&best.end) =>
+            {
                 self.path_moves((prev, start), cond, path, best)
             }
             _ => best,
@@ -649,8 +654,9 @@ impl Making<'_, '_> {
     /// The move into `cond` planned as a path ([`path_move`]) along the reference routes
     /// (lifted just over the phantom ([`low_lift`]), lifted in full and straight, the
     /// sources together or one at a time either way), two at a time in parallel until one
-    /// is clean; the best of them and `best`. Where `best` is safe, a route is given up
-    /// as soon as it touches a wall: it could not do better.
+    /// is clean; the best of them and `best`. A route is given up as soon as it touches a
+    /// wall. None is tried where the robot touches one before the move or where the move
+    /// leaves it: no path between can be clean.
     fn path_moves(
         &self,
         (prev, start): (&PlannedStep, &SampleState),
@@ -666,11 +672,8 @@ impl Making<'_, '_> {
             .flat_map(|q| [Some(low), full, Some(0.0)].map(|l| l.map(|l| (l, q))))
             .flatten()
             .collect();
-        let give_up_below = if best.is_safe(ts) {
-            ts.contact_clearance
-        } else {
-            f64::NEG_INFINITY
-        };
+        // A route that touches a wall is no cleaner than `best`: given up there.
+        let give_up_below = ts.contact_clearance;
         let along = |&(lift, sequence): &(f64, Sequence)| {
             let m = PathMove {
                 ev: self.pass.mover,

@@ -6,9 +6,11 @@
 //! the move). The march runs from the old condition to the new: each node starts where the
 //! reference route puts it, shifted by the node before's offset from its own reference
 //! (fading to none at the end), is kept as it is where the leg into it stays clear, and is
-//! refined ([`super::refine::refine_within`]) where it does not; each leg is simulated in
-//! full ([`super::transition::simulate`]: increments, bisection, reordering) and the node
-//! whose leg ranks better is kept.
+//! refined ([`super::refine::refine_within`]) where it does not; where that leg still
+//! touches, the node halfway there is tried the same way, and where the robot lies on a
+//! wall (the linearisation flat) each parameter is pushed to either end of the node's
+//! bounds. Each leg is simulated in full ([`super::transition::simulate`]: increments,
+//! bisection, reordering) and the best-ranked kept.
 //!
 //! Written by hand rather than with a sampling-based planner (RRT, PRM): those need a
 //! collision check that depends on the configuration alone, and here the robot's clearance
@@ -58,7 +60,7 @@ impl Default for PathSettings {
             node_offset_em: 1e-3,
             clear_enough: 1.0e-3,
             refine: RefineSettings {
-                max_iterations: 4,
+                max_iterations: 2,
                 ..RefineSettings::default()
             },
         }
@@ -229,9 +231,9 @@ fn reference_nodes(
 
 /// The next node from `(cond, state)` towards `begin` and the leg there, and whether it
 /// is `begin`'s (refined or not): `begin` where its leg stays clear; else `begin` refined
-/// within the node's bounds where that leg does; else the same halfway there, then a
-/// quarter of the way (a shorter leg from a clear robot, whose refinement still sees
-/// which way is clear, where a pressed one sees only the wall), unless `may_halve` is
+/// within the node's bounds where that leg does; else the same halfway there (a shorter
+/// leg from a clear robot, whose refinement still sees which way is clear, where a
+/// pressed one sees only the wall), unless `may_halve` is
 /// false (the leg before went part of the way already); failing all, the best ranked of
 /// them.
 fn advance(
@@ -253,7 +255,7 @@ fn advance(
             .zip(&begin.magnets)
             .all(|(a, b)| a.arm == b.arm);
     let (x_from, fractions): (Vec<f64>, &[f64]) = if same && may_halve {
-        (params.to_vector(from.0), &[1.0, 0.5, 0.25])
+        (params.to_vector(from.0), &[1.0, 0.5])
     } else {
         (x_begin.clone(), &[1.0])
     };
