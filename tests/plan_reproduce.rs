@@ -29,7 +29,28 @@ mod robust;
 
 #[test]
 fn plan_json_alone_reproduces_shapes_and_wall_distances() {
-    reproduces(&common::quick_plan_settings(Strategy::Pm2), true, true);
+    // Without moves planned as paths, which keep this phantom's moves off the walls: here
+    // some move must press on one, so that the wall-force check is exercised.
+    let settings = PlanSettings {
+        path_move: None,
+        ..common::quick_plan_settings(Strategy::Pm2)
+    };
+    reproduces(&settings, true, true);
+}
+
+/// With moves planned as paths (the default): their many legs replayed from plan.json.
+#[test]
+fn a_plan_with_path_moves_reproduces_too() {
+    let file = reproduces(&common::quick_plan_settings(Strategy::Pm2), false, false);
+    let most_legs = file
+        .steps
+        .iter()
+        .filter_map(|s| s.transition.as_ref().map(|t| t.legs.len()))
+        .max();
+    assert!(
+        most_legs > Some(2),
+        "no path move was replayed: {most_legs:?}"
+    );
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
@@ -56,7 +77,7 @@ fn a_thorough_plan_reproduces_too() {
 /// witness and move from plan.json alone; `moves_touch`: at least one move must press on a
 /// wall (so that the wall-force check is exercised); `robust`: the robust figures are
 /// re-solved over the default set, written and reproduced too.
-fn reproduces(settings: &PlanSettings, moves_touch: bool, robust: bool) {
+fn reproduces(settings: &PlanSettings, moves_touch: bool, robust: bool) -> PlanFile {
     let dir = tempfile::tempdir().unwrap();
     let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
@@ -187,6 +208,7 @@ fn reproduces(settings: &PlanSettings, moves_touch: bool, robust: bool) {
         .sum::<f64>()
         / file.steps.len() as f64;
     assert!((mean - file.summary.mean_min_wall_distance_mm).abs() < 1e-9);
+    file
 }
 
 /// Re-makes the move `made` from plan.json alone: from the sample `last` (re-solved under
@@ -388,11 +410,12 @@ fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
     let contact = file
         .contact(CLEAR_ALONE_MARGIN_MM)
         .expect("the narrowing's bends are too tight to pass without touching");
-    // Since magnets keep out of the lumen and its wall (rig.json `wall_thickness_mm`), 4
+    // Since magnets keep out of the lumen and its wall (rig.json `wall_thickness_mm`) and
+    // moves are planned as paths (which change the candidates the final pass keeps), 6
     // touching samples have a condition reached from the robot's state that holds them
-    // clear but that the plan's step conditions do not take (before: none). A regression
-    // guard until the final pass takes them.
-    assert!(contact.clear_from_robot <= 4, "{contact:?}");
+    // clear but that the plan's step conditions do not take (before both: none). A
+    // regression guard until the final pass takes them.
+    assert!(contact.clear_from_robot <= 6, "{contact:?}");
     // From here on only plan.json is used.
     let robot: Robot = serde_json::from_value(file.robot.clone()).unwrap();
     let rig: Rig = serde_json::from_value(file.rig.clone()).unwrap();
