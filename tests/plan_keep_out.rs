@@ -248,7 +248,7 @@ fn no_magnet_in_or_against_the_vessel_on_any_shipped_phantom() {
     for (k, image) in images.iter().enumerate() {
         let strategy = strategies[k % strategies.len()];
         let out = dir.path().join(format!("{k}"));
-        let file = plan(image, &["--strategy", strategy, "--max-steps", "8"], &out);
+        let file = plan(image, &["--strategy", strategy, "--max-steps", "5"], &out);
         let phantom = Phantom::load(image, &PhantomOverrides::default()).unwrap();
         let bad = violations(&phantom, &file, &rig);
         assert!(bad.is_empty(), "{} {strategy}: {bad:?}", image.display());

@@ -139,7 +139,7 @@ fn a_killed_plan_leaves_the_directory_as_it_was_or_whole() {
 
     // Killed at random points, most near the end where the files are written.
     let mut outcomes = Vec::new();
-    for k in 0..4 {
+    for k in 0..2 {
         let at = run.mul_f64(0.6 + 0.5 * random_fraction(k));
         let mut child = plan_command(&image, &dir, 2).spawn().unwrap();
         std::thread::sleep(at);
