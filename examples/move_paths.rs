@@ -38,12 +38,14 @@ fn main() {
         p.worst_min_clearance() * 1e3,
         t.elapsed().as_secs_f64()
     );
+    // The planner's own evaluator of moves (its background field too), walls on.
     let mover = Evaluator {
         walls: true,
-        ..Evaluator::new(
+        ..settings.evaluator(
             &robot,
             &rig,
             &phantom,
+            None,
             settings.coarse_solver,
             settings.refine_model,
         )
