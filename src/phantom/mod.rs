@@ -116,8 +116,12 @@ pub struct PhantomSettings {
     /// Spacing of the output centerline, mm (SPEC §7: at most 0.5).
     pub spacing_mm: f64,
     /// The fast wall distance covers the lumen and this many pixels around it; farther
-    /// out, [`Phantom::wall_distance`] falls back to the exact query.
-    pub exact_band_px: usize,
+    /// out, [`Phantom::wall_distance`] falls back to the exact query. `None` (the
+    /// default): the whole working raster, so that the magnets' keep-out
+    /// ([`crate::plan::keep_out`]), which asks about points millimetres to centimetres
+    /// outside the lumen for every condition the planner looks at, is as fast as the
+    /// robot's own clearance (beyond the raster the exact query still answers).
+    pub exact_band_px: Option<usize>,
 }
 
 impl Default for PhantomSettings {
@@ -129,7 +133,7 @@ impl Default for PhantomSettings {
             spur_factor: 2.0,
             refine: RefineSettings::default(),
             spacing_mm: 0.25,
-            exact_band_px: 16,
+            exact_band_px: None,
         }
     }
 }
@@ -585,7 +589,10 @@ impl Phantom {
 
         // 3. Walls and the distance field.
         let segs = walls::marching_squares(&field);
-        let band = dilate(&mask, settings.exact_band_px);
+        let band = match settings.exact_band_px {
+            Some(r) => dilate(&mask, r),
+            None => Grid::new(mask.width, mask.height, 1u8),
+        };
         let nearest = NearestWall::new(&segs, &band);
 
         // 4. Skeleton, pruned; protect ends in the padding (they run out of openings).

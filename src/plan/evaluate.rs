@@ -170,6 +170,15 @@ impl<'a> Evaluator<'a> {
             .collect()
     }
 
+    /// What `cond` puts on the rig, for solving many samples under it
+    /// ([`Evaluator::sample_placed`]).
+    pub fn place(&self, cond: &Condition) -> Placed {
+        Placed {
+            sources: self.sources(cond),
+            lumen_margin: self.lumen_margin(cond),
+        }
+    }
+
     /// Solves one equilibrium and measures it. `start = None` starts centred.
     pub fn sample(
         &self,
@@ -178,6 +187,31 @@ impl<'a> Evaluator<'a> {
         pose: &SamplePose,
         start: Option<&Equilibrium>,
     ) -> SampleState {
+        let eq = self.solve(sources, pose, start);
+        self.measure(cond, pose, eq)
+    }
+
+    /// [`Evaluator::sample`] under a condition placed once ([`Evaluator::place`]): its
+    /// keep-out margin, a walk round every magnet's footprint, is not found again for
+    /// each sample.
+    pub fn sample_placed(
+        &self,
+        cond: &Condition,
+        placed: &Placed,
+        pose: &SamplePose,
+        start: Option<&Equilibrium>,
+    ) -> SampleState {
+        let eq = self.solve(&placed.sources, pose, start);
+        self.measure_placed(cond, placed.lumen_margin, pose, eq)
+    }
+
+    /// The equilibrium at `pose` under `sources`, from `start` (centred where `None`).
+    fn solve(
+        &self,
+        sources: &Sources,
+        pose: &SamplePose,
+        start: Option<&Equilibrium>,
+    ) -> Equilibrium {
         let (free, rod) = self.rod(pose);
         let problem = RodProblem {
             robot: &free,
@@ -185,18 +219,28 @@ impl<'a> Evaluator<'a> {
             field: sources,
             contact: self.contact(),
         };
-        let eq = match start {
+        match start {
             Some(e) => solve_discrete(&rod, &problem, &self.solver, Start::Warm(e)),
             None => {
                 let a = self.centred_angles(pose, &rod);
                 solve_discrete(&rod, &problem, &self.solver, Start::Angles(&a))
             }
-        };
-        self.measure(cond, pose, eq)
+        }
     }
 
     /// Clearance, gap and EM-sphere facts of an equilibrium.
     pub fn measure(&self, cond: &Condition, pose: &SamplePose, eq: Equilibrium) -> SampleState {
+        self.measure_placed(cond, self.lumen_margin(cond), pose, eq)
+    }
+
+    /// [`Evaluator::measure`] with the condition's keep-out margin known (m).
+    fn measure_placed(
+        &self,
+        cond: &Condition,
+        lumen_margin: f64,
+        pose: &SamplePose,
+        eq: Equilibrium,
+    ) -> SampleState {
         let mut node_clearance: Vec<f64> = eq
             .centerline
             .iter()
@@ -209,7 +253,6 @@ impl<'a> Evaluator<'a> {
             clearance = score.clearance;
         }
         let gap_margin = self.gap_margin(cond, pose, &eq.centerline);
-        let lumen_margin = self.lumen_margin(cond);
         let inside_em = self.rig.electromagnet.contains_all(&eq.centerline);
         let off_route = self.off_route(pose, &eq.centerline, &node_clearance);
         let wall_force = self
@@ -305,6 +348,12 @@ impl<'a> Evaluator<'a> {
         super::keep_out::lumen_margin(self.rig, self.lumen, cond)
     }
 
+    /// One placed magnet's keep-out margin from the lumen, m
+    /// ([`super::keep_out::magnet_margin`]).
+    pub fn magnet_margin(&self, magnet: &super::condition::PlacedMagnet) -> f64 {
+        super::keep_out::magnet_margin(self.rig, self.lumen, magnet)
+    }
+
     /// Equilibria at `poses` in insertion order under one condition, each warm-started from
     /// the one before (continuation along the insertion); the first from `first` or centred.
     pub fn run(
@@ -336,13 +385,13 @@ impl<'a> Evaluator<'a> {
         first: Option<&Equilibrium>,
         walls: bool,
     ) -> Vec<SampleState> {
-        let sources = self.sources(cond);
+        let placed = self.place(cond);
         let mut out: Vec<SampleState> = Vec::with_capacity(poses.len());
         for pose in poses {
             let start = out.last().map(|s| &s.eq).or(first);
-            let mut s = self.sample(cond, &sources, pose, start);
+            let mut s = self.sample_placed(cond, &placed, pose, start);
             if walls && (s.clearance < 0.0 || !s.is_sound()) {
-                let c = self.sample(cond, &sources, pose, None);
+                let c = self.sample_placed(cond, &placed, pose, None);
                 if c.is_sound() && (c.clearance > s.clearance || !s.is_sound()) {
                     s = c;
                 }
@@ -351,4 +400,13 @@ impl<'a> Evaluator<'a> {
         }
         out
     }
+}
+
+/// What a condition puts on the rig, found once for every sample solved under it
+/// ([`Evaluator::place`]).
+pub struct Placed {
+    /// Its field, with the evaluator's background.
+    pub sources: Sources,
+    /// Its keep-out margin from the lumen, m ([`super::keep_out::lumen_margin`]).
+    pub lumen_margin: f64,
 }

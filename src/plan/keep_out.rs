@@ -11,7 +11,7 @@
 
 use nalgebra::Point2;
 
-use super::condition::Condition;
+use super::condition::{Condition, PlacedMagnet};
 use crate::rig::{Cylinder, Rig};
 use crate::rod::Walls;
 
@@ -111,19 +111,27 @@ pub const MARGIN_CAP: f64 = 2e-3;
 /// less the rig's wall thickness over its magnets that must keep out (lowest point below
 /// the phantom's top); negative where the rule is broken; +∞ with none.
 pub fn lumen_margin(rig: &Rig, lumen: &dyn Walls, cond: &Condition) -> f64 {
-    let thickness = rig.wall_thickness();
     cond.magnets
         .iter()
-        .map(|m| m.body(&rig.arms[m.arm]))
-        .filter(|body| rig.keeps_out_of_lumen(body))
-        .map(|body| magnet_clearance(lumen, &body) - thickness)
+        .map(|m| magnet_margin(rig, lumen, m))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The keep-out margin of one placed magnet, m: its footprint's clearance from the lumen
+/// less the rig's wall thickness where its lowest point is below the phantom's top; +∞
+/// where it is above.
+pub fn magnet_margin(rig: &Rig, lumen: &dyn Walls, magnet: &PlacedMagnet) -> f64 {
+    let body = magnet.body(&rig.arms[magnet.arm]);
+    if rig.keeps_out_of_lumen(&body) {
+        magnet_clearance(lumen, &body) - rig.wall_thickness()
+    } else {
+        f64::INFINITY
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::condition::PlacedMagnet;
     use nalgebra::Point3;
 
     /// The band |y| < 3 mm.

@@ -152,11 +152,11 @@ fn resolve(
     poses: &[SamplePose],
     from: &[SampleState],
 ) -> Vec<SampleState> {
-    let sources = ev.sources(cond);
+    let placed = ev.place(cond);
     poses
         .iter()
         .zip(from)
-        .map(|(p, f)| ev.sample(cond, &sources, p, Some(&f.eq)))
+        .map(|(p, f)| ev.sample_placed(cond, &placed, p, Some(&f.eq)))
         .collect()
 }
 

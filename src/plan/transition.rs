@@ -10,7 +10,7 @@
 use nalgebra::Point3;
 
 use super::condition::{Condition, PlacedMagnet};
-use super::evaluate::{Evaluator, SampleState};
+use super::evaluate::{Evaluator, Placed, SampleState};
 use super::insertion::SamplePose;
 
 /// Settings of [`simulate`] (m, rad, T).
@@ -327,34 +327,59 @@ impl Transition {
 
     /// The smallest keep-out margin from the lumen ([`super::keep_out::lumen_margin`])
     /// over the magnets' paths from fractions `t0` to `t1`, at every point between, not
-    /// only the ends: halved until either both halves' ends keep a margin larger than half
-    /// the most any footprint point moves within them (the wall distance is 1-Lipschitz,
-    /// so nothing between can break the rule), or no point moves more than
-    /// [`SWEEP_RESOLUTION`]. The value is the smallest at the points looked at.
+    /// only the ends ([`Transition::sweep`]). The value is the smallest at the points
+    /// looked at.
     pub fn swept_lumen_margin(&self, ev: &Evaluator, t0: &[f64], t1: &[f64]) -> f64 {
-        let (c0, c1) = (self.at(t0), self.at(t1));
-        let (m0, m1) = (ev.lumen_margin(&c0), ev.lumen_margin(&c1));
-        self.sweep(ev, (t0, &c0, m0), (t1, &c1, m1), 0)
+        let (a, b) = (SweepPoint::new(ev, self, t0), SweepPoint::new(ev, self, t1));
+        let open: Vec<usize> = a.cond.magnets.iter().map(|m| m.arm).collect();
+        self.sweep(ev, &a, &b, &open, 0)
     }
 
+    /// The keep-out sweep from `a` to `b` over the magnets (arms) in `open`, halved until
+    /// each magnet is shown to keep out between the two: the wall distance is
+    /// 1-Lipschitz, so a magnet whose footprint points move at most `travel` keeps a
+    /// margin of at least `(m_a + m_b − travel) / 2` between ends where its margins are
+    /// `m_a` and `m_b` (the smaller less half the travel where one end is above the
+    /// phantom), or until no point of its footprint moves more than [`SWEEP_RESOLUTION`].
+    /// Each magnet is judged on its own travel, so one that stands still is never halved
+    /// for the other's move. The smallest margin at the points looked at.
     fn sweep(
         &self,
         ev: &Evaluator,
-        a: (&[f64], &Condition, f64),
-        b: (&[f64], &Condition, f64),
+        a: &SweepPoint,
+        b: &SweepPoint,
+        open: &[usize],
         depth: usize,
     ) -> f64 {
-        let low = a.2.min(b.2);
-        let travel = footprint_travel(ev, a.1, b.1);
-        if low - 0.5 * travel >= 0.0 || travel <= SWEEP_RESOLUTION || depth >= 16 {
+        let low = a.margin().min(b.margin());
+        if depth >= 16 {
             return low;
         }
-        let tm: Vec<f64> = a.0.iter().zip(b.0).map(|(x, y)| 0.5 * (x + y)).collect();
-        let cm = self.at(&tm);
-        let mm = ev.lumen_margin(&cm);
-        let left = self.sweep(ev, a, (&tm, &cm, mm), depth + 1);
-        let right = self.sweep(ev, (&tm, &cm, mm), b, depth + 1);
-        left.min(right)
+        let still: Vec<usize> = open
+            .iter()
+            .copied()
+            .filter(|&arm| {
+                let (Some((m, ma)), Some((n, mb))) = (a.magnet(arm), b.magnet(arm)) else {
+                    // Parked above its place at one end: it moves straight up or down.
+                    return false;
+                };
+                let travel = footprint_travel(ev, m, n);
+                let proven = if ma.is_finite() && mb.is_finite() {
+                    0.5 * (ma + mb - travel) >= 0.0
+                } else {
+                    ma.min(mb) - 0.5 * travel >= 0.0
+                };
+                !proven && travel > SWEEP_RESOLUTION
+            })
+            .collect();
+        if still.is_empty() {
+            return low;
+        }
+        let tm: Vec<f64> = a.t.iter().zip(&b.t).map(|(x, y)| 0.5 * (x + y)).collect();
+        let mid = SweepPoint::only(ev, self, tm, &still);
+        let left = self.sweep(ev, a, &mid, &still, depth + 1);
+        let right = self.sweep(ev, &mid, b, &still, depth + 1);
+        low.min(left).min(right)
     }
 
     /// The conditions along the move from `from` to `to`, all sources together or one
@@ -396,20 +421,67 @@ fn angle_between(a: f64, b: f64) -> f64 {
 /// than this, m.
 pub const SWEEP_RESOLUTION: f64 = 0.05e-3;
 
-/// The most any point of a magnet's footprint moves in the plane from `a` to `b`, m: its
-/// centre's travel plus its turn times half its diagonal, for the magnets in both (one in
-/// only one is parked above its place, straight up or down).
-fn footprint_travel(ev: &Evaluator, a: &Condition, b: &Condition) -> f64 {
-    a.magnets
-        .iter()
-        .filter_map(|m| {
-            let n = b.magnets.iter().find(|n| n.arm == m.arm)?;
-            let magnet = &ev.rig.arms[m.arm].magnet;
-            let half_diagonal = (0.5 * magnet.length()).hypot(0.5 * magnet.diameter());
-            let turn = angle_between(m.angle, n.angle);
-            Some((n.center.xy() - m.center.xy()).norm() + turn.abs() * half_diagonal)
-        })
-        .fold(0.0, f64::max)
+/// The most any point of a magnet's footprint moves in the plane from `a` to `b` (the
+/// same arm's placements), m: its centre's travel plus its turn times half its diagonal.
+fn footprint_travel(ev: &Evaluator, a: &PlacedMagnet, b: &PlacedMagnet) -> f64 {
+    let magnet = &ev.rig.arms[a.arm].magnet;
+    let half_diagonal = (0.5 * magnet.length()).hypot(0.5 * magnet.diameter());
+    let turn = angle_between(a.angle, b.angle);
+    (b.center.xy() - a.center.xy()).norm() + turn.abs() * half_diagonal
+}
+
+/// A point of a move that the keep-out sweep looks at: its fractions, its condition and
+/// each of its magnets' keep-out margin (m, in the condition's order; +∞ for a magnet not
+/// looked at).
+struct SweepPoint {
+    t: Vec<f64>,
+    cond: Condition,
+    margins: Vec<f64>,
+}
+
+impl SweepPoint {
+    /// The move at fractions `t`, every magnet looked at.
+    fn new(ev: &Evaluator, tr: &Transition, t: &[f64]) -> Self {
+        let cond = tr.at(t);
+        let margins = cond.magnets.iter().map(|m| ev.magnet_margin(m)).collect();
+        Self {
+            t: t.to_vec(),
+            cond,
+            margins,
+        }
+    }
+
+    /// The move at fractions `t`, only the magnets on `arms` looked at.
+    fn only(ev: &Evaluator, tr: &Transition, t: Vec<f64>, arms: &[usize]) -> Self {
+        let cond = tr.at(&t);
+        let margins = cond
+            .magnets
+            .iter()
+            .map(|m| {
+                if arms.contains(&m.arm) {
+                    ev.magnet_margin(m)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        Self { t, cond, margins }
+    }
+
+    /// The smallest margin looked at, m.
+    fn margin(&self) -> f64 {
+        self.margins.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The magnet on `arm` and its margin, where it is placed.
+    fn magnet(&self, arm: usize) -> Option<(&PlacedMagnet, f64)> {
+        self.cond
+            .magnets
+            .iter()
+            .zip(&self.margins)
+            .find(|(m, _)| m.arm == arm)
+            .map(|(m, &v)| (m, v))
+    }
 }
 
 fn max_jump(a: &SampleState, b: &SampleState) -> f64 {
@@ -437,12 +509,22 @@ fn follow(
     let mut count = 0;
     let solve = |t: &[f64], from: &SampleState| {
         let c = tr.at(t);
-        let src = ev.sources(&c);
-        ev.sample(&c, &src, pose, Some(&from.eq))
+        ev.sample(&c, &ev.sources(&c), pose, Some(&from.eq))
     };
+    // Each increment's end is placed once: its magnets' keep-out margins serve the sweep
+    // to it, its sample and the sweep from it.
+    let mut from = ts.first().map(|t| SweepPoint::new(ev, tr, t));
     for w in ts.windows(2) {
-        lumen = lumen.min(tr.swept_lumen_margin(ev, &w[0], &w[1]));
-        let mut next = solve(&w[1], &prev);
+        let a = from.take().expect("the increment's start is placed");
+        let b = SweepPoint::new(ev, tr, &w[1]);
+        let open: Vec<usize> = a.cond.magnets.iter().map(|m| m.arm).collect();
+        lumen = lumen.min(tr.sweep(ev, &a, &b, &open, 0));
+        let placed = Placed {
+            sources: ev.sources(&b.cond),
+            lumen_margin: b.margin(),
+        };
+        let mut next = ev.sample_placed(&b.cond, &placed, pose, Some(&prev.eq));
+        from = Some(b);
         count += 1;
         let mut j = max_jump(&prev, &next);
         if j > s.max_jump {
@@ -850,6 +932,123 @@ mod tests {
         let swapped = replay(&ev, &a, &other, &pose, &start, &strict).unwrap();
         let path = |r: &TransitionResult| (r.min_clearance, r.max_jump);
         assert_ne!(path(&swapped), path(&moves[1].0));
+    }
+
+    /// A [`Channel`](crate::plan::test_lumen::Channel) that counts its wall-distance
+    /// queries.
+    struct Counted(
+        crate::plan::test_lumen::Channel,
+        std::sync::atomic::AtomicUsize,
+    );
+
+    impl crate::rod::Walls for Counted {
+        fn wall_distance(&self, p: &nalgebra::Point2<f64>) -> f64 {
+            self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            self.0.wall_distance(p)
+        }
+    }
+
+    impl super::super::insertion::Lumen for Counted {
+        fn centerline(&self) -> &crate::phantom::Centerline {
+            self.0.centerline()
+        }
+    }
+
+    #[test]
+    fn the_keep_out_sweep_finds_every_crossing_that_dense_sampling_does() {
+        let lumen = Counted(
+            crate::plan::test_lumen::Channel::new(0.0),
+            Default::default(),
+        );
+        let (robot, rig) = (crate::rod::Robot::default(), crate::rig::Rig::default());
+        let ev = Evaluator::new(
+            &robot,
+            &rig,
+            &lumen,
+            Default::default(),
+            crate::field::FieldModel::Dipole,
+        );
+        // Two magnets either side of the 6 mm channel (|y| < 3 mm), each moved anywhere
+        // from 6.5 to 14 mm off its axis, now and then across it.
+        let mut seed = 7u64;
+        let mut uniform = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut placed = |arm: usize| PlacedMagnet {
+            arm,
+            center: Point3::new(
+                0.04 * uniform(),
+                (6.5e-3 + 7.5e-3 * uniform())
+                    * if (arm == 0) == (uniform() < 0.85) {
+                        1.0
+                    } else {
+                        -1.0
+                    },
+                0.0,
+            ),
+            angle: 6.0 * uniform(),
+        };
+        let (mut crossings, mut clear) = (0, 0);
+        for _ in 0..60 {
+            let cond = |a: PlacedMagnet, b: PlacedMagnet| Condition {
+                magnets: vec![a, b],
+                em: Vector2::zeros(),
+            };
+            let from = cond(placed(0), placed(1));
+            let to = cond(placed(0), placed(1));
+            let tr = Transition::new(&from, &to, 0.06);
+            let swept = tr.swept_lumen_margin(&ev, &[0.0; 3], &[1.0; 3]);
+            let dense = (0..=4000)
+                .map(|i| ev.lumen_margin(&tr.at(&[i as f64 / 4000.0; 3])))
+                .fold(f64::INFINITY, f64::min);
+            // Never below the truth: it is the least of true margins.
+            assert!(swept >= dense - SWEEP_RESOLUTION, "{swept} {dense}");
+            if dense < -SWEEP_RESOLUTION {
+                crossings += 1;
+                assert!(swept < 0.0, "a crossing missed: {swept} vs {dense}");
+            } else if swept >= 0.0 {
+                clear += 1;
+                assert!(dense >= -SWEEP_RESOLUTION, "{swept} {dense}");
+            }
+        }
+        assert!(crossings > 5 && clear > 5, "{crossings} {clear}");
+
+        // One magnet standing 0.01 mm outside the band while the other moves 30 mm far from
+        // it: the standing one is not looked at again along the way.
+        let standing = PlacedMagnet {
+            arm: 0,
+            center: Point3::new(0.0, 3e-3 + 1.5e-3 + 1.75e-3 + 0.01e-3, 0.0),
+            angle: 0.0,
+        };
+        let far = |x: f64| PlacedMagnet {
+            arm: 1,
+            center: Point3::new(x, -0.03, 0.0),
+            angle: 0.0,
+        };
+        let from = Condition {
+            magnets: vec![standing, far(0.0)],
+            em: Vector2::zeros(),
+        };
+        let to = Condition {
+            magnets: vec![standing, far(0.03)],
+            ..from.clone()
+        };
+        let tr = Transition::new(&from, &to, 0.06);
+        let count = || lumen.1.load(std::sync::atomic::Ordering::Relaxed);
+        let before = count();
+        ev.lumen_margin(&from);
+        ev.lumen_margin(&to);
+        let ends = count() - before;
+        let swept = tr.swept_lumen_margin(&ev, &[0.0; 3], &[1.0; 3]);
+        let queries = count() - before - ends;
+        assert!((swept - 0.01e-3).abs() < 0.03e-3, "{swept}");
+        // The ends alone: the far magnet's travel is less than twice its margin, and the
+        // standing one does not move. Judged on the far one's travel, the standing one
+        // would be halved down to the sweep's resolution, some 600 times.
+        assert_eq!(queries, ends, "wall-distance queries");
     }
 
     #[test]
