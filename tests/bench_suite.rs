@@ -1,6 +1,7 @@
 //! `magplan bench` on a small suite: two tiny synthetic phantoms and a broken image.
 //! The broken one is reported and the others planned; bench.json is the same on a second
-//! run apart from its timing fields; bench.md has a row per phantom × strategy.
+//! run apart from its timing fields; bench.md has a row per phantom × strategy × mode;
+//! continuous rows sit beside step rows.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -86,7 +87,7 @@ fn a_small_suite_is_planned_reported_and_deterministic() {
             out.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{stderr}");
-        assert!(stdout.contains("| bend | em |"), "{stdout}");
+        assert!(stdout.contains("| bend | em | step |"), "{stdout}");
     }
     let report: BenchReport =
         serde_json::from_str(&std::fs::read_to_string(outs[0].join("bench.json")).unwrap())
@@ -156,13 +157,77 @@ fn a_small_suite_is_planned_reported_and_deterministic() {
     for (phantom, strategy) in &names {
         let rows = md
             .lines()
-            .filter(|l| l.starts_with(&format!("| {phantom} | {strategy} |")))
+            .filter(|l| l.starts_with(&format!("| {phantom} | {strategy} | step |")))
             .count();
         assert_eq!(rows, 1, "{phantom}/{strategy} in\n{md}");
     }
     assert_eq!(md.lines().count(), 2 + names.len());
     let png = image::open(outs[0].join("bench.png")).unwrap();
     assert_eq!(png.height() % 3, 0, "a panel per phantom");
+}
+
+#[test]
+fn continuous_rows_sit_beside_step_rows_with_samples_as_steps_and_links_as_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    write_phantom(dir.path(), "bend", 20.0);
+    let out = dir.path().join("out");
+    let (code, stdout, stderr) = bench(&[
+        dir.path().to_str().unwrap(),
+        "--strategies",
+        "pm1",
+        "--modes",
+        "step,continuous",
+        "--max-steps",
+        "2",
+        "--check-draws",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("| bend | pm1 | step |"), "{stdout}");
+    assert!(stdout.contains("| bend | pm1 | continuous |"), "{stdout}");
+    assert!(
+        stdout.contains("1 phantoms x 1 strategies x 2 modes"),
+        "{stdout}"
+    );
+    let report: BenchReport =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    assert_eq!(report.modes, ["step", "continuous"]);
+    let modes: Vec<&str> = report.results.iter().map(|r| r.mode.as_str()).collect();
+    assert_eq!(modes, ["step", "continuous"]);
+    let (step, cont) = (&report.results[0], &report.results[1]);
+    assert_eq!(cont.error, None);
+    assert!(step.steps.unwrap() <= 2);
+    // A step per sample, at most 1 mm apart, and a link between each two.
+    let n = cont.steps.unwrap();
+    assert!(n > 10, "{n} samples");
+    assert_eq!(cont.samples, Some(n));
+    assert_eq!(cont.moves, Some(n - 1));
+    assert!(
+        cont.per_step
+            .iter()
+            .all(|s| s.insertion_mm[0] == s.insertion_mm[1])
+    );
+    assert!(
+        cont.per_step
+            .windows(2)
+            .all(|w| w[1].insertion_mm[0] - w[0].insertion_mm[0] <= 1.0 + 1e-9)
+    );
+    let run_min = cont.run_min_wall_distance_mm.unwrap();
+    assert!(run_min <= cont.worst_min_wall_distance_mm.unwrap() + 1e-9);
+    assert!(cont.moves_touching.unwrap() < n);
+    let (snaps, jump) = (cont.snap_throughs.unwrap(), cont.largest_jump_mm.unwrap());
+    assert_eq!(
+        snaps > 0,
+        jump > 1.0,
+        "{snaps} snap-throughs, largest jump {jump} mm"
+    );
+    // Only the step plan is checked: `magplan check` makes moves at a held insertion.
+    assert!(step.check.is_some());
+    assert!(cont.check.is_none());
+    let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    assert_eq!(md.lines().count(), 2 + 2, "{md}");
 }
 
 #[test]
@@ -192,6 +257,14 @@ fn bad_input_exits_2_with_a_message_naming_it() {
         (
             vec![dir.path().to_str().unwrap(), "--beam", "0"],
             "--beam".into(),
+        ),
+        (
+            vec![dir.path().to_str().unwrap(), "--modes", "step,cont"],
+            "cont".into(),
+        ),
+        (
+            vec![dir.path().to_str().unwrap(), "--modes", "step,"],
+            "empty mode".into(),
         ),
     ];
     for (mut args, names) in cases {

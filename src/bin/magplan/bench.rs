@@ -1,5 +1,5 @@
-//! `magplan bench`: every phantom of a directory planned with every strategy, in
-//! parallel; writes bench.json, bench.md and bench.png and prints the table.
+//! `magplan bench`: every phantom of a directory planned with every strategy, in each
+//! plan mode, in parallel; writes bench.json, bench.md and bench.png and prints the table.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use magplan::check::CheckSettings;
 use magplan::plan::Strategy;
 use magplan::report::bench::{
-    BenchJob, BenchProgress, BenchRobust, BenchSettings, find_phantoms, run_bench,
+    BenchJob, BenchProgress, BenchRobust, BenchSettings, PlanMode, find_phantoms, run_bench,
 };
 use magplan::report::{BENCH_FILES, OutputDir, OwnFiles};
 
@@ -28,6 +28,14 @@ pub struct Args {
     /// electromagnet's sphere (shipped: phantoms/tortuous.png; see `magplan plan --help`).
     #[arg(long, value_name = "LIST", default_value = "em,pm1,pm2,hybrid", value_parser = parse_strategies)]
     strategies: Strategies,
+    /// Plan modes, comma-separated: step (held steps, as `magplan plan`) and continuous
+    /// (a condition per sample, as `magplan plan --continuous`, for rigs whose arms move
+    /// while the robot advances). Default step: continuous plans add about half again to
+    /// the bench's time (the narrowing phantom's take a minute each), and only some rigs
+    /// can run them. Continuous rows count samples as steps and links as moves, ignore
+    /// --max-steps, --beam and --step-mean, and are not checked (--check-draws).
+    #[arg(long, value_name = "LIST", default_value = "step", value_parser = parse_modes)]
+    modes: Modes,
     /// Output directory for bench.json, bench.md and bench.png (default: out/bench/).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -61,6 +69,26 @@ fn parse_strategies(s: &str) -> Result<Strategies, String> {
         }
     }
     Ok(Strategies(out))
+}
+
+/// A parsed `--modes` list.
+#[derive(Debug, Clone)]
+struct Modes(Vec<PlanMode>);
+
+fn parse_modes(s: &str) -> Result<Modes, String> {
+    let mut out = Vec::new();
+    for name in s.split(',').map(str::trim) {
+        if name.is_empty() {
+            return Err(format!(
+                "`{s}` has an empty mode name; write a comma-separated list such as step,continuous"
+            ));
+        }
+        let mode: PlanMode = name.parse()?;
+        if !out.contains(&mode) {
+            out.push(mode);
+        }
+    }
+    Ok(Modes(out))
 }
 
 /// The shipped phantoms, looked up in the working directory, then in the source tree.
@@ -109,7 +137,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let uncertainty = plan.uncertainty.clone();
     let settings = BenchSettings {
         strategies: args.strategies.0.clone(),
+        modes: args.modes.0.clone(),
         plan,
+        continuous: Default::default(),
         robust: (args.check_draws > 0).then(|| BenchRobust {
             uncertainty,
             check: CheckSettings {
@@ -129,7 +159,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         )));
     }
 
-    let total = (images.len() * settings.strategies.len()) as u64;
+    let total = (images.len() * settings.strategies.len() * settings.modes.len()) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("[{bar:30}] {pos}/{len} jobs {elapsed} {wide_msg}")
@@ -149,10 +179,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
 
     print!("{}", report.to_markdown());
     print!("{}", report.robust_markdown());
+    let modes: Vec<&str> = settings.modes.iter().map(|m| m.name()).collect();
     println!(
-        "{} phantoms x {} strategies in {:.1} s ({} failed); wrote {}",
+        "{} phantoms x {} strategies x {} ({}) in {:.1} s ({} failed); wrote {}",
         images.len(),
         settings.strategies.len(),
+        if modes.len() == 1 {
+            "1 mode".to_string()
+        } else {
+            format!("{} modes", modes.len())
+        },
+        modes.join(", "),
         report.wall_time_s,
         report.failures(),
         out.display()

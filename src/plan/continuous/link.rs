@@ -1,0 +1,133 @@
+//! Links simulated as the rig makes them: the robot advances while every axis moves.
+
+use super::{ContinuousSettings, LOAD_TOLERANCE, change_in_increments};
+use crate::plan::condition::Condition;
+use crate::plan::evaluate::{Evaluator, SampleState};
+use crate::plan::insertion::SamplePose;
+use crate::plan::transition::{Leg, Transition, TransitionResult, TransitionSettings, Watch};
+
+/// The largest movement of a point of the robot from `a` to `b` beyond the insertion's
+/// `advance` (m): nodes compared from the tip back (the tip is the same material point at
+/// every depth), so what inserting alone moves is not a jump.
+fn advance_jump(a: &SampleState, b: &SampleState, advance: f64) -> f64 {
+    let most =
+        a.eq.centerline
+            .iter()
+            .rev()
+            .zip(b.eq.centerline.iter().rev())
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
+    (most - advance.abs()).max(0.0)
+}
+
+/// The link from `start` (the equilibrium under `from` at `a`) to `to` at `b`: the robot
+/// advances from `a` to `b` while every axis moves linearly from `from` to `to`, in
+/// increments of at most [`ContinuousSettings::link_increment`] of insertion and one move
+/// increment of `ts`, each equilibrium continued from the one before.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_link(
+    ev: &Evaluator,
+    from: &Condition,
+    to: &Condition,
+    a: &SamplePose,
+    b: &SamplePose,
+    start: &SampleState,
+    ts: &TransitionSettings,
+    settings: &ContinuousSettings,
+) -> TransitionResult {
+    let advance = b.insertion - a.insertion;
+    // A link over the limit is a fast move: lifted over the robot, as the step plans'
+    // moves that would pass through it are.
+    let over = settings
+        .link_load(from, to, advance)
+        .is_none_or(|l| l > 1.0 + LOAD_TOLERANCE);
+    let ts = &TransitionSettings {
+        lift: if over { ts.lift_height } else { 0.0 },
+        ..*ts
+    };
+    let tr = Transition::new(from, to, ts.park_height).lifted(ts.lift);
+    let m = tr.movers();
+    let by_insertion = (advance.abs() / settings.link_increment).ceil();
+    // Half the moves' increments: the magnets and the insertion move together.
+    let subs = (by_insertion.max(2.0 * link_move_increments(from, to, ts)) as usize).max(1);
+    let mut prev = start.clone();
+    let mut watch = Watch::new(start);
+    let (mut jump, mut lumen) = (0.0f64, start.lumen_margin);
+    let mut t_prev = 0.0;
+    for i in 1..=subs {
+        let t = i as f64 / subs as f64;
+        let (pose, cond) = if i == subs {
+            (*b, to.clone())
+        } else {
+            (ev.pose(a.insertion + advance * t), tr.at(&vec![t; m]))
+        };
+        lumen = lumen.min(tr.swept_lumen_margin(ev, &vec![t_prev; m], &vec![t; m]));
+        let s = ev.sample(&cond, &ev.sources(&cond), &pose, Some(&prev.eq));
+        jump = jump.max(advance_jump(&prev, &s, advance / subs as f64));
+        watch.see(&s);
+        prev = s;
+        t_prev = t;
+    }
+    TransitionResult {
+        min_clearance: watch.min_clearance,
+        max_jump: jump,
+        max_wall_force: watch.max_wall_force,
+        increments: subs,
+        legs: vec![Leg {
+            to: to.clone(),
+            order: None,
+            lift: ts.lift,
+        }],
+        end: prev,
+        sound: watch.sound,
+        off_route: watch.off_route,
+        gap_margin: watch.gap_margin,
+        lumen_margin: lumen,
+    }
+}
+
+/// Increments of `ts` the move from `from` to `to` needs: for magnets on other arms, each
+/// parked or fetched from its park at the moves' pace.
+fn link_move_increments(from: &Condition, to: &Condition, ts: &TransitionSettings) -> f64 {
+    let arms = |c: &Condition| c.magnets.iter().map(|m| m.arm).collect::<Vec<_>>();
+    let n = if arms(from) == arms(to) {
+        change_in_increments(from, to, ts)
+    } else {
+        let em = (to.em - from.em).norm() / ts.max_em_change;
+        (2.0 * ts.park_height / ts.max_move).max(em)
+    };
+    n.ceil()
+}
+
+/// The path `conds` (one per pose) made as the rig makes it: the first sample from the
+/// centred shape, then every link in order ([`simulate_link`]). The samples and the links
+/// (one fewer).
+pub fn follow_path(
+    ev: &Evaluator,
+    conds: &[Condition],
+    poses: &[SamplePose],
+    ts: &TransitionSettings,
+    settings: &ContinuousSettings,
+    tick: &dyn Fn(),
+) -> (Vec<SampleState>, Vec<TransitionResult>) {
+    let first = ev.run_in_lumen(&conds[0], &poses[..1], None).remove(0);
+    let mut samples = vec![first];
+    let mut links = Vec::with_capacity(conds.len().saturating_sub(1));
+    for k in 1..conds.len() {
+        let start = samples.last().expect("a sample");
+        let link = simulate_link(
+            ev,
+            &conds[k - 1],
+            &conds[k],
+            &poses[k - 1],
+            &poses[k],
+            start,
+            ts,
+            settings,
+        );
+        samples.push(link.end.clone());
+        links.push(link);
+        tick();
+    }
+    (samples, links)
+}
