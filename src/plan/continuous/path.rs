@@ -180,13 +180,15 @@ mod tests {
             best_path(&p, &depths, &settings, &LinkPenalties::new()),
             [0, 0, 0]
         );
-        // The link into `a` at the last depth costs more than `a` gains there (1 mm):
+        // The links into `a` at the last depth cost more than `a` gains there (1 mm):
         // the path ends on `b`.
         let mut penalties = LinkPenalties::new();
         penalties.insert((2, 0, 0), 1.5e-3);
+        penalties.insert((2, 1, 0), 1.5e-3);
         assert_eq!(best_path(&p, &depths, &settings, &penalties), [0, 0, 1]);
-        // Costing less than the gain, it is kept.
+        // Costing less than the gain, they are taken.
         penalties.insert((2, 0, 0), 0.5e-3);
+        penalties.insert((2, 1, 0), 0.5e-3);
         assert_eq!(best_path(&p, &depths, &settings, &penalties), [0, 0, 0]);
     }
 }
