@@ -13,7 +13,7 @@ const GREY: Rgb<u8> = Rgb([200, 200, 200]);
 pub(super) const WIDTH: u32 = 1000;
 pub(super) const PANEL_HEIGHT: u32 = 320;
 pub(super) const LEFT: i32 = 80;
-pub(super) const RIGHT: i32 = 170;
+pub(super) const RIGHT: i32 = 240;
 const TOP: i32 = 40;
 const BOTTOM: i32 = 50;
 
@@ -161,11 +161,15 @@ fn draw_panel(img: &mut RgbImage, y0: i32, name: &str, rows: &[&BenchRow], repor
     );
     draw_label(img, 6, (y0 + TOP + y_bottom) / 2 - 8, 15.0, BLACK, "mm");
 
-    // One staircase per strategy, the ideal dashed underneath.
+    // One staircase per strategy, the ideal dashed underneath (a sample's from the one
+    // before it).
     for r in rows {
+        let mut last_end: Option<f32> = None;
         for s in &r.per_step {
             let (a, b) = (xp(s.insertion_mm[0]), xp(s.insertion_mm[1]));
             let yi = yp(s.ideal_min_wall_distance_mm);
+            let a = if b > a { a } else { last_end.unwrap_or(a) };
+            last_end = Some(b);
             let mut t = a;
             while t < b {
                 draw_line_segment_mut(img, (t, yi), ((t + 4.0).min(b), yi), Rgb([130, 130, 130]));

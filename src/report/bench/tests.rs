@@ -139,6 +139,20 @@ fn picture_draws_each_strategy_and_mode_in_its_colour_in_its_panel() {
 }
 
 #[test]
+fn a_continuous_rows_ideal_is_drawn_along_its_samples() {
+    let mut r = report();
+    r.results.retain(|row| row.mode == "continuous");
+    let img = bench_picture(&r);
+    let grey = Rgb([130, 130, 130]);
+    let dashes = (0..PANEL_HEIGHT)
+        .flat_map(|y| (0..(WIDTH as i32 - RIGHT) as u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.get_pixel(x, y) == &grey)
+        .count();
+    // Dashes half of the 28 mm of samples, about 330 px.
+    assert!(dashes > 200, "{dashes} grey pixels");
+}
+
+#[test]
 fn ticks_are_round() {
     assert_eq!(nice_tick(120.0), 20.0);
     assert_eq!(nice_tick(30.0), 5.0);
