@@ -20,7 +20,10 @@ pub enum Objective {
     /// The first-order robust clearance over the uncertainty set
     /// ([`crate::robust::estimate`]); a sample whose worst case lies near a fold scores
     /// the smaller of that and its worst case re-solved by continuation
-    /// ([`crate::robust::resolve`]), the clearance after the jump.
+    /// ([`crate::robust::resolve`]), the clearance after the jump. Each node's is counted
+    /// at a small slope below the robot's radius (the walls stop it there) and mixed with
+    /// its nominal distance ([`RobustScoring::blend`]), so that where the worst case
+    /// reaches a wall whatever the condition, the nominal clearance decides.
     Robust,
 }
 
@@ -66,7 +69,7 @@ pub struct RobustScoring {
 pub struct RobustScore {
     /// Per node: its first-order worst-case wall distance (for the nodes that cannot be the
     /// minimum, a lower bound of it), and near a fold no more than the re-solved worst
-    /// case's, m.
+    /// case's, blended with its nominal one ([`RobustScoring::blend`]), m.
     pub node_clearance: Vec<f64>,
     /// Their minimum, m.
     pub clearance: f64,
@@ -114,12 +117,43 @@ impl RobustScoring {
                 *c = c.min(lumen.wall_distance(p));
             }
         }
+        let radius = at
+            .robot
+            .sections
+            .last()
+            .map_or(0.0, |s| s.diameter_mm * 0.5e-3);
+        for (c, p) in node_clearance.iter_mut().zip(&eq.centerline) {
+            *c = self.blend(*c, lumen.wall_distance(p), radius);
+        }
         let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
         Some(RobustScore {
             node_clearance,
             clearance,
             near_fold: est.fold.near_fold,
         })
+    }
+}
+
+impl RobustScoring {
+    /// One node's score from its robust and nominal wall distances (m) and the robot's
+    /// radius (m): the robust distance, counted at
+    /// [`EstimateSettings::score_beyond_contact_slope`] below the radius and never above
+    /// the nominal one, mixed with the nominal distance by
+    /// [`EstimateSettings::score_nominal_weight`]. Equal to the nominal distance where the
+    /// robust one is; never above it.
+    pub fn blend(&self, robust: f64, nominal: f64, radius: f64) -> f64 {
+        let EstimateSettings {
+            score_nominal_weight: w,
+            score_beyond_contact_slope: slope,
+            ..
+        } = self.estimate;
+        let r = if robust < radius {
+            radius - slope * (radius - robust)
+        } else {
+            robust
+        };
+        let r = r.min(nominal);
+        r + w * (nominal - r)
     }
 }
 
@@ -182,6 +216,28 @@ mod tests {
         let none = bent(&bench, Some(&empty));
         assert_eq!(none.clearance, nominal.clearance);
         assert_eq!(none.node_clearance, nominal.node_clearance);
+    }
+
+    #[test]
+    fn a_robot_clear_of_the_walls_outscores_one_they_hold_still() {
+        let set = scoring(Uncertainty::default());
+        let radius = 0.3e-3;
+        // Pressed on the wall nominally: the walls keep it there in every case.
+        let pressed = set.blend(0.29e-3, 0.3e-3, radius);
+        // 2 mm clear nominally, its worst case predicted 2 mm through the wall.
+        let clear = set.blend(-2e-3, 2e-3, radius);
+        assert!(clear > pressed + 0.2e-3, "{clear} vs {pressed}");
+        // Of two conditions whose worst cases reach the wall, the nominally clearer wins.
+        assert!(set.blend(-1e-3, 2.5e-3, radius) > set.blend(-1e-3, 1.5e-3, radius));
+        // Above the radius the robust distance counts in full, and never above nominal.
+        let a = set.blend(1.0e-3, 2.0e-3, radius);
+        let b = set.blend(1.2e-3, 2.0e-3, radius);
+        assert!((b - a - 0.7 * 0.2e-3).abs() < 1e-12);
+        for (r, n) in [(1e-3, 1e-3), (0.5e-3, 0.2e-3), (-3e-3, 0.1e-3), (0.4e-3, 3e-3)] {
+            let v = set.blend(r, n, radius);
+            assert!(v <= n + 1e-15, "{v} above {n}");
+        }
+        assert_eq!(set.blend(1.5e-3, 1.5e-3, radius), 1.5e-3);
     }
 
     #[test]

@@ -50,6 +50,10 @@ pub struct SampledSeedSettings {
     pub single_fraction: f64,
     /// Candidates kept.
     pub keep: usize,
+    /// Under the robust objective ([`Evaluator::robust`]), only this many of the best by
+    /// nominal clearance are scored robustly (the estimate costs several solves; a
+    /// condition that holds the robot poorly nominally holds it no better under the set).
+    pub robust_shortlist: usize,
 }
 
 impl Default for SampledSeedSettings {
@@ -60,6 +64,7 @@ impl Default for SampledSeedSettings {
             outer_radius: 0.05,
             single_fraction: 1.0 / 3.0,
             keep: 6,
+            robust_shortlist: 30,
         }
     }
 }
@@ -216,17 +221,34 @@ impl Seeder for SampledSeeder {
         } else {
             0
         };
-        let mut pool: Vec<Candidate> = std::iter::once(Condition::none())
+        // Ranked nominally first; under the robust objective the best few then robustly.
+        let nominal = Evaluator {
+            robust: None,
+            ..*ev
+        };
+        let mut pool: Vec<(Candidate, SampleState)> = std::iter::once(Condition::none())
             .chain((0..samples).filter_map(|i| self.condition(i, ev, strategy, anchor, em_allowed)))
-            .map(|condition| Candidate {
-                score: Self::score(ev, &condition, anchor, em_allowed),
-                condition,
+            .filter_map(|condition| {
+                let s = nominal.sample(&condition, &nominal.sources(&condition), anchor, None);
+                feasible(&s, &condition, em_allowed).then(|| {
+                    let c = Candidate {
+                        score: s.clearance,
+                        condition,
+                    };
+                    (c, s)
+                })
             })
-            .filter(|c| c.score > f64::NEG_INFINITY)
             .collect();
-        pool.sort_by(|a, b| b.score.total_cmp(&a.score));
+        pool.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+        if ev.robust.is_some() {
+            pool.truncate(self.settings.robust_shortlist.max(self.settings.keep));
+            for (c, s) in &mut pool {
+                c.score = ev.measure(&c.condition, anchor, s.eq.clone()).clearance;
+            }
+            pool.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+        }
         pool.truncate(self.settings.keep);
-        pool
+        pool.into_iter().map(|(c, _)| c).collect()
     }
 }
 
@@ -241,6 +263,9 @@ pub struct WindowSearchSettings {
     pub followed: usize,
     /// How many of those are returned, best first.
     pub keep: usize,
+    /// Under the robust objective ([`Evaluator::robust`]), the followed conditions are
+    /// scored nominally and only this many of the best of them robustly.
+    pub robust_shortlist: usize,
 }
 
 impl Default for WindowSearchSettings {
@@ -250,6 +275,7 @@ impl Default for WindowSearchSettings {
             proxy_iterations: 2,
             followed: 100,
             keep: 2,
+            robust_shortlist: 10,
         }
     }
 }
@@ -279,7 +305,7 @@ pub fn window_search(
     if !any_source(ev, strategy, em_allowed) {
         return Vec::new();
     }
-    let mut proxy = *ev;
+    let mut proxy = Evaluator { robust: None, ..*ev };
     proxy.solver.max_iterations = settings.proxy_iterations;
     proxy.solver.continuation = false;
     let mut ranked: Vec<(f64, Condition)> = (0..settings.samples)
@@ -291,20 +317,34 @@ pub fn window_search(
         .collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
     ranked.truncate(settings.followed);
-    let mut out: Vec<Candidate> = ranked
+    // Followed nominally; under the robust objective the best few then scored robustly.
+    let nominal = Evaluator { robust: None, ..*ev };
+    let mut out: Vec<(Candidate, Vec<SampleState>)> = ranked
         .into_iter()
         .map(|(_, condition)| {
-            let states = ev.run(&condition, poses, None);
-            Candidate {
+            let states = nominal.run(&condition, poses, None);
+            let c = Candidate {
                 score: step_score(&states, &condition, em_allowed),
                 condition,
-            }
+            };
+            (c, states)
         })
-        .filter(|c| c.score > f64::NEG_INFINITY)
+        .filter(|c| c.0.score > f64::NEG_INFINITY)
         .collect();
-    out.sort_by(|a, b| b.score.total_cmp(&a.score));
+    out.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+    if ev.robust.is_some() {
+        out.truncate(settings.robust_shortlist.max(settings.keep));
+        for (c, states) in &mut out {
+            let scored: Vec<SampleState> = states
+                .drain(..)
+                .map(|s| ev.measure(&c.condition, &s.pose, s.eq))
+                .collect();
+            c.score = step_score(&scored, &c.condition, em_allowed);
+        }
+        out.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+    }
     out.truncate(settings.keep);
-    out
+    out.into_iter().map(|(c, _)| c).collect()
 }
 
 #[cfg(test)]
