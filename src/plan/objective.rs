@@ -122,8 +122,15 @@ impl RobustScoring {
             .sections
             .last()
             .map_or(0.0, |s| s.diameter_mm * 0.5e-3);
+        // Where the walls push back they stop the worst case at the wall: a prediction
+        // through it counts as the wall.
+        let slope = if at.contact.is_some() {
+            0.0
+        } else {
+            self.estimate.score_beyond_contact_slope
+        };
         for (c, p) in node_clearance.iter_mut().zip(&eq.centerline) {
-            *c = self.blend(*c, lumen.wall_distance(p), radius);
+            *c = self.blend(*c, lumen.wall_distance(p), radius, slope);
         }
         let clearance = node_clearance.iter().copied().fold(f64::INFINITY, f64::min);
         Some(RobustScore {
@@ -136,17 +143,13 @@ impl RobustScoring {
 
 impl RobustScoring {
     /// One node's score from its robust and nominal wall distances (m) and the robot's
-    /// radius (m): the robust distance, counted at
-    /// [`EstimateSettings::score_beyond_contact_slope`] below the radius and never above
-    /// the nominal one, mixed with the nominal distance by
-    /// [`EstimateSettings::score_nominal_weight`]. Equal to the nominal distance where the
-    /// robust one is; never above it.
-    pub fn blend(&self, robust: f64, nominal: f64, radius: f64) -> f64 {
-        let EstimateSettings {
-            score_nominal_weight: w,
-            score_beyond_contact_slope: slope,
-            ..
-        } = self.estimate;
+    /// radius (m): the robust distance, counted at `slope` below the radius (the
+    /// score uses [`EstimateSettings::score_beyond_contact_slope`] where the walls are not
+    /// modelled, 0 where they push back) and never above the nominal one, mixed with the
+    /// nominal distance by [`EstimateSettings::score_nominal_weight`]. Equal to the nominal
+    /// distance where the robust one is; never above it.
+    pub fn blend(&self, robust: f64, nominal: f64, radius: f64, slope: f64) -> f64 {
+        let w = self.estimate.score_nominal_weight;
         let r = if robust < radius {
             radius - slope * (radius - robust)
         } else {
@@ -221,23 +224,76 @@ mod tests {
     #[test]
     fn a_robot_clear_of_the_walls_outscores_one_they_hold_still() {
         let set = scoring(Uncertainty::default());
-        let radius = 0.3e-3;
+        let (radius, slope) = (0.3e-3, set.estimate.score_beyond_contact_slope);
         // Pressed on the wall nominally: the walls keep it there in every case.
-        let pressed = set.blend(0.29e-3, 0.3e-3, radius);
+        let pressed = set.blend(0.29e-3, 0.3e-3, radius, slope);
         // 2 mm clear nominally, its worst case predicted 2 mm through the wall.
-        let clear = set.blend(-2e-3, 2e-3, radius);
-        assert!(clear > pressed + 0.2e-3, "{clear} vs {pressed}");
+        let clear = set.blend(-2e-3, 2e-3, radius, slope);
+        assert!(clear > pressed + 0.05e-3, "{clear} vs {pressed}");
         // Of two conditions whose worst cases reach the wall, the nominally clearer wins.
-        assert!(set.blend(-1e-3, 2.5e-3, radius) > set.blend(-1e-3, 1.5e-3, radius));
+        for s in [slope, 0.0] {
+            assert!(set.blend(-1e-3, 2.5e-3, radius, s) > set.blend(-1e-3, 1.5e-3, radius, s));
+        }
         // Above the radius the robust distance counts in full, and never above nominal.
-        let a = set.blend(1.0e-3, 2.0e-3, radius);
-        let b = set.blend(1.2e-3, 2.0e-3, radius);
-        assert!((b - a - 0.7 * 0.2e-3).abs() < 1e-12);
-        for (r, n) in [(1e-3, 1e-3), (0.5e-3, 0.2e-3), (-3e-3, 0.1e-3), (0.4e-3, 3e-3)] {
-            let v = set.blend(r, n, radius);
+        let a = set.blend(1.0e-3, 2.0e-3, radius, slope);
+        let b = set.blend(1.2e-3, 2.0e-3, radius, slope);
+        let w = set.estimate.score_nominal_weight;
+        assert!((b - a - (1.0 - w) * 0.2e-3).abs() < 1e-12);
+        for (r, n) in [
+            (1e-3, 1e-3),
+            (0.5e-3, 0.2e-3),
+            (-3e-3, 0.1e-3),
+            (0.4e-3, 3e-3),
+        ] {
+            let v = set.blend(r, n, radius, slope);
             assert!(v <= n + 1e-15, "{v} above {n}");
         }
-        assert_eq!(set.blend(1.5e-3, 1.5e-3, radius), 1.5e-3);
+        assert_eq!(set.blend(1.5e-3, 1.5e-3, radius, slope), 1.5e-3);
+    }
+
+    /// The free part of 25 mm under a uniform field `by` (T) across the channel, the walls
+    /// pushing back, scored by `set`.
+    fn across(bench: &ChannelBench, set: &RobustScoring, by: f64) -> (f64, f64, f64) {
+        let ev = crate::plan::evaluate::Evaluator {
+            robust: Some(set),
+            walls: true,
+            ..bench.evaluator(solver_with_elements_of(1e-3), FieldModel::Exact)
+        };
+        let cond = Condition {
+            magnets: Vec::new(),
+            em: Vector2::new(0.0, by),
+        };
+        let s = ev.sample(&cond, &ev.sources(&cond), &ev.pose(0.025), None);
+        assert!(s.is_sound());
+        (s.nominal_clearance, s.clearance, s.wall_force)
+    }
+
+    #[test]
+    fn with_the_walls_a_robot_they_hold_still_does_not_outscore_a_clear_one() {
+        let bench = ChannelBench::new(0.0);
+        let raw = RobustScoring {
+            estimate: EstimateSettings {
+                score_nominal_weight: 0.0,
+                score_beyond_contact_slope: 1.0,
+                ..Default::default()
+            },
+            ..scoring(Uncertainty::default())
+        };
+        let set = scoring(Uncertainty::default());
+        // Pressed on the wall by 0.3 mT: the walls hold it still, so its first-order worst
+        // case stays at the wall.
+        let (n_pressed, raw_pressed, force) = across(&bench, &raw, 0.3e-3);
+        assert!(force > 0.0 && n_pressed < 0.31e-3, "{n_pressed} {force}");
+        let (_, pressed, _) = across(&bench, &set, 0.3e-3);
+        for by_mt in [0.01, 0.04, 0.08] {
+            let (n, r, f) = across(&bench, &raw, by_mt * 1e-3);
+            assert!(f == 0.0 && n > 0.9e-3, "{by_mt} mT: {n} {f}");
+            // The linearisation predicts the clear robot through the wall, and alone it
+            // would rank the pressed one first.
+            assert!(r < raw_pressed, "{by_mt} mT: raw {r} vs {raw_pressed}");
+            let (_, b, _) = across(&bench, &set, by_mt * 1e-3);
+            assert!(b > pressed + 0.05e-3, "{by_mt} mT: {b} vs {pressed}");
+        }
     }
 
     #[test]

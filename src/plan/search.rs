@@ -305,7 +305,10 @@ pub fn window_search(
     if !any_source(ev, strategy, em_allowed) {
         return Vec::new();
     }
-    let mut proxy = Evaluator { robust: None, ..*ev };
+    let mut proxy = Evaluator {
+        robust: None,
+        ..*ev
+    };
     proxy.solver.max_iterations = settings.proxy_iterations;
     proxy.solver.continuation = false;
     let mut ranked: Vec<(f64, Condition)> = (0..settings.samples)
@@ -318,7 +321,10 @@ pub fn window_search(
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
     ranked.truncate(settings.followed);
     // Followed nominally; under the robust objective the best few then scored robustly.
-    let nominal = Evaluator { robust: None, ..*ev };
+    let nominal = Evaluator {
+        robust: None,
+        ..*ev
+    };
     let mut out: Vec<(Candidate, Vec<SampleState>)> = ranked
         .into_iter()
         .map(|(_, condition)| {

@@ -46,12 +46,13 @@ pub struct EstimateSettings {
     pub trust_rotation_rad: f64,
     /// The planner's robust score ([`crate::plan::RobustScoring`], not [`estimate`]
     /// itself): the weight of each node's nominal wall distance beside its robust one
-    /// (0: the robust distance alone; default 0.3). Where every condition's worst case
+    /// (0: the robust distance alone; default 0.15). Where every condition's worst case
     /// reaches a wall, the robust distances tie at the wall and the nominal one decides.
     pub score_nominal_weight: f64,
-    /// The planner's robust score: the slope at which a robust wall distance counts below
-    /// the robot's radius, where the worst case would press it on the wall (default 0.1;
-    /// 1: as predicted). The walls stop the robot there, so a linear prediction far
+    /// The planner's robust score where the walls are not modelled (the search and the
+    /// refinement): the slope at which a robust wall distance counts below the robot's
+    /// radius, where the worst case would press it on the wall (default 0.1; 1: as
+    /// predicted; where the walls push back, 0). The walls stop the robot there, so a linear prediction far
     /// through a wall is no worse a fact than one just at it, and a robot pressed on the
     /// wall nominally (which the walls hold still) must not outscore one that is clear.
     pub score_beyond_contact_slope: f64,
@@ -62,7 +63,7 @@ impl Default for EstimateSettings {
         Self {
             fold_safety: 2.0,
             trust_rotation_rad: 0.5,
-            score_nominal_weight: 0.3,
+            score_nominal_weight: 0.15,
             score_beyond_contact_slope: 0.1,
         }
     }
