@@ -223,3 +223,31 @@ fn bad_input_exits_2_naming_it_and_writes_nothing() {
         assert!(!out.exists(), "{args:?} left an output");
     }
 }
+
+#[test]
+fn a_plan_of_the_built_in_phantom_is_checked_from_any_directory() {
+    // plan.json as `magplan plan` with no image writes it: the built-in's name, scale,
+    // entry, target and path length; no such file where it is checked.
+    let builtin = magplan::phantom::builtin::load(&PhantomOverrides::default()).unwrap();
+    let mut file = PlanFile::read(&planned().1).unwrap();
+    let c = builtin.centerline();
+    let mm = |p: nalgebra::Point2<f64>| [p.x * 1e3, p.y * 1e3];
+    file.phantom = magplan::report::PlanPhantom {
+        image: magplan::phantom::builtin::NAME.to_string(),
+        mm_per_px: builtin.mm_per_px(),
+        entry_mm: mm(c.point_at(0.0)),
+        target_mm: mm(c.point_at(c.length())),
+        path_length_mm: c.length() * 1e3,
+    };
+    let elsewhere = tempfile::tempdir().unwrap();
+    let path = elsewhere.path().join("plan.json");
+    let run = PlanRun::new(&file, &path, None, None).unwrap();
+    assert_eq!(
+        run.phantom.centerline().points(),
+        builtin.centerline().points()
+    );
+    // Another phantom of that name (a longer path): not taken for the built-in.
+    file.phantom.path_length_mm += 5.0;
+    let err = PlanRun::new(&file, &path, None, None).err().unwrap();
+    assert!(err.to_string().contains("serpentine.png"), "{err}");
+}

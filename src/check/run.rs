@@ -12,7 +12,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 
 use super::draw::Draw;
 use crate::field::FieldModel;
-use crate::phantom::{Phantom, PhantomOverrides};
+use crate::phantom::{Phantom, PhantomOverrides, builtin};
 use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::SamplePose;
 use crate::plan::transition::{Leg, Mover, TransitionResult, replay, simulate};
@@ -348,16 +348,29 @@ fn load_phantom(file: &PlanFile, path: &Path) -> Result<Phantom, CheckError> {
         mm_per_px: Some(file.phantom.mm_per_px),
         ..PhantomOverrides::default()
     };
-    if let Ok(p) = Phantom::load(&found, &scale) {
+    let near = |at: nalgebra::Point2<f64>, mm: [f64; 2]| {
+        (at.x * 1e3 - mm[0]).hypot(at.y * 1e3 - mm[1]) <= 0.5
+    };
+    let is_planned = |p: &Phantom| {
         let c = p.centerline();
-        let near = |at: nalgebra::Point2<f64>, mm: [f64; 2]| {
-            (at.x * 1e3 - mm[0]).hypot(at.y * 1e3 - mm[1]) <= 0.5
-        };
-        if near(c.point_at(0.0), file.phantom.entry_mm)
+        near(c.point_at(0.0), file.phantom.entry_mm)
             && near(c.point_at(c.length()), file.phantom.target_mm)
-        {
-            return Ok(p);
-        }
+    };
+    if let Ok(p) = Phantom::load(&found, &scale)
+        && is_planned(&p)
+    {
+        return Ok(p);
+    }
+    // A plan of the built-in phantom (`magplan plan` with no image) names it, but no such
+    // file need exist: where none is found, the built-in is taken if it is the plan's
+    // (the same scale, entry, target and path length).
+    if !found.exists()
+        && file.phantom.image == builtin::NAME
+        && let Ok(p) = builtin::load(&scale)
+        && is_planned(&p)
+        && (p.centerline().length() * 1e3 - file.phantom.path_length_mm).abs() <= 0.5
+    {
+        return Ok(p);
     }
     let overrides = PhantomOverrides {
         entry_mm: Some(file.phantom.entry_mm),
