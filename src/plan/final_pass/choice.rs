@@ -10,8 +10,12 @@ use super::super::transition::TransitionResult;
 /// (its samples at the refinement's rod).
 #[derive(Clone)]
 pub(super) struct Tried {
-    /// The step's minimum clearance (−∞ where a rig limit is broken), m.
+    /// The step's score, what it is ranked by: its minimum clearance under the plan's
+    /// objective (−∞ where a rig limit is broken), m.
     pub(super) step: f64,
+    /// The step's minimum nominal clearance (−∞ where `step` is), m: what a made step's
+    /// own (nominal) minimum is held to. The same as `step` under the nominal objective.
+    pub(super) nominal: f64,
     /// Whether the move into it is clean (no jump, no wall contact; true for the first).
     pub(super) clean: bool,
     /// The move's minimum clearance (+∞ for the first step), m.
@@ -101,14 +105,15 @@ pub(super) fn make_first_passing(
     settings: &PlanSettings,
     attempt: impl Fn(usize) -> Made,
 ) -> Made {
-    let floor = tried[best].step - settings.safe_move_tolerance;
+    // Made steps are nominal: they are held to their candidates' nominal figures.
+    let floor = tried[best].nominal - settings.safe_move_tolerance;
     let mut fallback: Option<Made> = None;
     let mut passed: Option<Made> = None;
     let mut snapping: Option<Made> = None;
     let mut touching: Option<Made> = None;
     let mut more = 0;
     for i in fallback_order(tried, best) {
-        if (passed.is_some() || touching.is_some()) && tried[i].step < floor {
+        if (passed.is_some() || touching.is_some()) && tried[i].nominal < floor {
             break;
         }
         if touching.is_some() {
@@ -121,7 +126,7 @@ pub(super) fn make_first_passing(
         if first_step {
             return a;
         }
-        let ranked = a.limits && a.min_clearance >= tried[i].step - settings.final_tolerance;
+        let ranked = a.limits && a.min_clearance >= tried[i].nominal - settings.final_tolerance;
         let passes = ranked && !a.snaps;
         if passes && a.safe && a.min_clearance >= floor {
             if a.clean {
@@ -153,6 +158,7 @@ mod tests {
     fn tried(step: f64, clean: bool, move_min: f64) -> Tried {
         Tried {
             step,
+            nominal: step,
             clean,
             move_min,
             touching: 0,

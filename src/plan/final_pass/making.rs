@@ -95,12 +95,22 @@ impl Making<'_, '_> {
         };
         // A move that takes the robot into another branch is as bad as a step that does.
         let on_route = transition.as_ref().is_none_or(|t| !t.off_route);
+        let step = if on_route {
+            step_score(&samples, &condition, self.cands.allowed)
+        } else {
+            f64::NEG_INFINITY
+        };
+        let nominal = if step > f64::NEG_INFINITY {
+            samples
+                .iter()
+                .map(|s| s.nominal_clearance)
+                .fold(f64::INFINITY, f64::min)
+        } else {
+            step
+        };
         Tried {
-            step: if on_route {
-                step_score(&samples, &condition, self.cands.allowed)
-            } else {
-                f64::NEG_INFINITY
-            },
+            step,
+            nominal,
             clean: transition
                 .as_ref()
                 .is_none_or(|t| t.is_clean(&settings.transition)),

@@ -392,7 +392,7 @@ impl FinalPass<'_> {
             .filter(|a| {
                 a.limits
                     && !a.snaps
-                    && a.min_clearance >= tried[a.pick].step - settings.final_tolerance
+                    && a.min_clearance >= tried[a.pick].nominal - settings.final_tolerance
             })
             .collect();
         std::iter::once(made)
