@@ -44,6 +44,15 @@ fn towards(
     Some(c)
 }
 
+/// The samples up to `reach` after `anchor` and up to `reach` before it (of `n`), each run
+/// in the order a track walks it: away from the anchor.
+fn runs_from(anchor: usize, reach: usize, n: usize) -> [Vec<usize>; 2] {
+    [
+        (anchor + 1..(anchor + reach + 1).min(n)).collect(),
+        (anchor.saturating_sub(reach)..anchor).rev().collect(),
+    ]
+}
+
 /// One anchor's optimum followed `reach` samples forward and back: at each depth refined
 /// from the previous depth's condition and moved towards the result within the link
 /// limit, so that consecutive conditions of a track always make a link within it.
@@ -54,16 +63,11 @@ fn track_from(
     settings: &ContinuousSettings,
     park_height: f64,
 ) -> Vec<(usize, Condition)> {
-    let n = work.poses.len();
     let Some(start) = work.tracked[anchor].clone() else {
         return Vec::new();
     };
     let mut out = vec![(anchor, start.clone())];
-    let forward: Vec<usize> = (anchor + 1..(anchor + settings.track_reach + 1).min(n)).collect();
-    let back: Vec<usize> = (anchor.saturating_sub(settings.track_reach)..anchor)
-        .rev()
-        .collect();
-    for run in [forward, back] {
+    for run in runs_from(anchor, settings.track_reach, work.poses.len()) {
         let (mut cond, mut at) = (start.clone(), anchor);
         for k in run {
             let r = refine(
@@ -98,14 +102,11 @@ fn pursuit_from(
     settings: &ContinuousSettings,
     park_height: f64,
 ) -> Vec<(usize, Condition)> {
-    let n = work.poses.len();
     let Some(start) = work.tracked[anchor].clone() else {
         return Vec::new();
     };
-    let forward: Vec<usize> = (anchor + 1..(anchor + reach + 1).min(n)).collect();
-    let back: Vec<usize> = (anchor.saturating_sub(reach)..anchor).rev().collect();
     let mut out = Vec::new();
-    for run in [forward, back] {
+    for run in runs_from(anchor, reach, work.poses.len()) {
         let (mut cond, mut at) = (start.clone(), anchor);
         for k in run {
             let advance = (work.depths[k] - work.depths[at]).abs();
