@@ -331,8 +331,13 @@ impl Transition {
     /// looked at.
     pub fn swept_lumen_margin(&self, ev: &Evaluator, t0: &[f64], t1: &[f64]) -> f64 {
         let (a, b) = (SweepPoint::new(ev, self, t0), SweepPoint::new(ev, self, t1));
+        self.sweep_between(ev, &a, &b)
+    }
+
+    /// [`Transition::sweep`] from `a` to `b` over all of `a`'s magnets.
+    fn sweep_between(&self, ev: &Evaluator, a: &SweepPoint, b: &SweepPoint) -> f64 {
         let open: Vec<usize> = a.cond.magnets.iter().map(|m| m.arm).collect();
-        self.sweep(ev, &a, &b, &open, 0)
+        self.sweep(ev, a, b, &open, 0)
     }
 
     /// The keep-out sweep from `a` to `b` over the magnets (arms) in `open`, halved until
@@ -517,8 +522,7 @@ fn follow(
     for w in ts.windows(2) {
         let a = from.take().expect("the increment's start is placed");
         let b = SweepPoint::new(ev, tr, &w[1]);
-        let open: Vec<usize> = a.cond.magnets.iter().map(|m| m.arm).collect();
-        lumen = lumen.min(tr.sweep(ev, &a, &b, &open, 0));
+        lumen = lumen.min(tr.sweep_between(ev, &a, &b));
         let placed = Placed {
             sources: ev.sources(&b.cond),
             lumen_margin: b.margin(),

@@ -56,19 +56,7 @@ pub struct Args {
 struct Strategies(Vec<Strategy>);
 
 fn parse_strategies(s: &str) -> Result<Strategies, String> {
-    let mut out = Vec::new();
-    for name in s.split(',').map(str::trim) {
-        if name.is_empty() {
-            return Err(format!(
-                "`{s}` has an empty strategy name; write a comma-separated list such as em,pm1,pm2,hybrid"
-            ));
-        }
-        let strategy: Strategy = name.parse()?;
-        if !out.contains(&strategy) {
-            out.push(strategy);
-        }
-    }
-    Ok(Strategies(out))
+    parse_list(s, "strategy", "em,pm1,pm2,hybrid").map(Strategies)
 }
 
 /// A parsed `--modes` list.
@@ -76,19 +64,28 @@ fn parse_strategies(s: &str) -> Result<Strategies, String> {
 struct Modes(Vec<PlanMode>);
 
 fn parse_modes(s: &str) -> Result<Modes, String> {
+    parse_list(s, "mode", "step,continuous").map(Modes)
+}
+
+/// A comma-separated list of `what` names, each parsed once (repeats dropped); `example`
+/// is a good list, for the message when a name is empty.
+fn parse_list<T>(s: &str, what: &str, example: &str) -> Result<Vec<T>, String>
+where
+    T: std::str::FromStr<Err = String> + PartialEq,
+{
     let mut out = Vec::new();
     for name in s.split(',').map(str::trim) {
         if name.is_empty() {
             return Err(format!(
-                "`{s}` has an empty mode name; write a comma-separated list such as step,continuous"
+                "`{s}` has an empty {what} name; write a comma-separated list such as {example}"
             ));
         }
-        let mode: PlanMode = name.parse()?;
-        if !out.contains(&mode) {
-            out.push(mode);
+        let item: T = name.parse()?;
+        if !out.contains(&item) {
+            out.push(item);
         }
     }
-    Ok(Modes(out))
+    Ok(out)
 }
 
 /// The shipped phantoms, looked up in the working directory, then in the source tree.
