@@ -8,7 +8,7 @@
 //! step k to step k + 1)
 
 use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::plan::evaluate::{Evaluator, SampleState};
+use magplan::plan::evaluate::SampleState;
 use magplan::plan::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
 use magplan::plan::transition::{TransitionResult, simulate};
 use magplan::plan::{NoProgress, PlanSettings, plan};
@@ -39,17 +39,7 @@ fn main() {
         t.elapsed().as_secs_f64()
     );
     // The planner's own evaluator of moves (its background field too), walls on.
-    let mover = Evaluator {
-        walls: true,
-        ..settings.evaluator(
-            &robot,
-            &rig,
-            &phantom,
-            None,
-            settings.coarse_solver,
-            settings.refine_model,
-        )
-    };
+    let mover = settings.mover(&robot, &rig, &phantom);
     let ts = settings.transition;
     let path = PathSettings::default();
     let show = |name: &str, r: &TransitionResult, secs: f64| {

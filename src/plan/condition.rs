@@ -74,6 +74,20 @@ impl Condition {
         Sources::new(magnets, em, model)
     }
 
+    /// This condition with only `arm`'s magnet placed (the others parked), the
+    /// electromagnet as it is.
+    pub fn with_magnet_alone(&self, arm: usize) -> Condition {
+        Condition {
+            magnets: self
+                .magnets
+                .iter()
+                .filter(|m| m.arm == arm)
+                .cloned()
+                .collect(),
+            em: self.em,
+        }
+    }
+
     /// Magnet travel to `other` (m): the sum over arms of centre displacement, an arm that
     /// appears or disappears counting as no travel.
     pub fn travel_to(&self, other: &Condition) -> f64 {

@@ -15,6 +15,7 @@ pub mod objective;
 pub mod path_move;
 pub mod planner;
 pub mod refine;
+pub mod relay;
 pub mod robustness;
 pub mod search;
 pub mod segment;

@@ -196,6 +196,55 @@ pub fn path_move(m: &PathMove, from: &Condition, to: &Condition) -> Option<Trans
     })
 }
 
+/// Every reference route [`best_path_move`] tries, in order: the sources together, then
+/// one at a time forward, then backward, each lifted just over the phantom ([`low_lift`]),
+/// lifted in full ([`TransitionSettings::lift_height`], where higher) and straight; as
+/// (lift, sequence).
+pub fn routes(rig: &Rig, ts: &TransitionSettings) -> Vec<(f64, Sequence)> {
+    let low = low_lift(rig);
+    let full = (ts.lift_height > low).then_some(ts.lift_height);
+    Sequence::ALL
+        .into_iter()
+        .flat_map(|q| [Some(low), full, Some(0.0)].map(|l| l.map(|l| (l, q))))
+        .flatten()
+        .collect()
+}
+
+/// The move from `from` to `to` planned as a path ([`path_move`]) along each of the
+/// reference [`routes`] in turn (`m`'s own lift and sequence are not used), two at a time
+/// in parallel until one is clean, each given up as soon as it touches a wall: the best
+/// of them and `best`, the move it would replace.
+pub fn best_path_move(
+    m: &PathMove,
+    from: &Condition,
+    to: &Condition,
+    best: TransitionResult,
+) -> TransitionResult {
+    let ts = m.transition;
+    let along = |&(lift, sequence): &(f64, Sequence)| {
+        let m = PathMove {
+            lift,
+            sequence,
+            give_up_below: ts.contact_clearance,
+            ..*m
+        };
+        path_move(&m, from, to)
+    };
+    let mut best = best;
+    for pair in routes(m.ev.rig, ts).chunks(2) {
+        let made: Vec<TransitionResult> = pair.par_iter().filter_map(along).collect();
+        for r in made {
+            if r.is_better_than(&best, ts) {
+                best = r;
+            }
+        }
+        if best.is_clean(ts) {
+            break;
+        }
+    }
+    best
+}
+
 /// The reference route's nodes, from `from` to `to`: no magnet travelling or turning, nor
 /// the electromagnet changing, more than the settings allow between two, and at most
 /// [`PathSettings::max_legs`] legs (the spacing widened to fit).

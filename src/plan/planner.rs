@@ -265,6 +265,23 @@ impl PlanSettings {
         }
     }
 
+    /// The planner's evaluator of the moves between steps: the search's rod and the
+    /// refinement's field model, the walls pushing back, scored nominally whatever the
+    /// objective (moves are simulated and reported nominally).
+    pub fn mover<'a>(&self, robot: &'a Robot, rig: &'a Rig, lumen: &'a dyn Lumen) -> Evaluator<'a> {
+        Evaluator {
+            walls: true,
+            ..self.evaluator(
+                robot,
+                rig,
+                lumen,
+                None,
+                self.coarse_solver,
+                self.refine_model,
+            )
+        }
+    }
+
     /// How the planner's evaluators score samples: `Some` under [`Objective::Robust`].
     pub fn robust_scoring(&self) -> Option<RobustScoring> {
         (self.objective == Objective::Robust).then(|| RobustScoring {
@@ -778,10 +795,7 @@ pub fn plan_with_seeder(
         ..evaluator(settings.final_solver, FieldModel::Exact, 0.0)
     });
     // The moves are simulated and reported nominally, whatever the objective.
-    let mover = walled(Evaluator {
-        robust: None,
-        ..coarse
-    });
+    let mover = settings.mover(robot, rig, lumen);
     // Candidates are ranked at the refinement's rod, followed on like the final pass.
     let rank_ev = walled(evaluator(
         SolverSettings {

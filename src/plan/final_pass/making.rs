@@ -1,5 +1,5 @@
 //! One step being made from one partial plan ([`Making`]): its candidates previewed, the
-//! kept one's move in full (straight, lifted, through a waypoint, or planned as a path),
+//! kept one made (its move in full: [`super::moves`]),
 //! its samples, and the lift-off.
 
 use rayon::prelude::*;
@@ -9,11 +9,10 @@ use super::super::condition::Condition;
 use super::super::evaluate::SampleState;
 use super::super::evolve::evolve;
 use super::super::insertion::SamplePose;
-use super::super::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
 use super::super::planner::PlannedStep;
 use super::super::refine::{StepSamples, refine_from, refine_over, step_score};
 use super::super::segment::Interval;
-use super::super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
+use super::super::transition::simulate;
 use super::beam::avoidable_in;
 use super::choice::{Made, Tried};
 use super::{FinalPass, StepCandidates};
@@ -169,140 +168,6 @@ impl Making<'_, '_> {
         let lifted = ranked[top].lifted;
         ranked.push(self.preview((r.condition, Some(r.min_clearance)), lifted));
         Some(ranked)
-    }
-
-    /// The move into `cond` in full on the route it was ranked on (straight, or lifted
-    /// over the robot): bisected and reordered where it jumps. Where it is still not clean
-    /// (it jumps, leaves the route, brings a magnet inside the minimum gap or presses the
-    /// robot on a wall), the best of it, the move split through a waypoint (one of the
-    /// pool's conditions that hold the robot best at this depth) and the move on the
-    /// other route: safe first, then the furthest from the walls.
-    pub(super) fn full_move(
-        &self,
-        (prev, start): (&PlannedStep, &SampleState),
-        cond: &Condition,
-        lifted: bool,
-    ) -> TransitionResult {
-        let FinalPass {
-            settings,
-            rows,
-            pool,
-            mover,
-            ..
-        } = self.pass;
-        let range = self.range;
-        let run =
-            |ts: &TransitionSettings| simulate(mover, &prev.condition, cond, &range[0], start, ts);
-        let (straight, over) = (settings.transition, settings.transition.lifted());
-        let (first, other) = if lifted {
-            (over, straight)
-        } else {
-            (straight, over)
-        };
-        let ranked = run(&first);
-        if ranked.is_clean(&settings.transition) {
-            return ranked;
-        }
-        let k = self.iv.start;
-        let mut via: Vec<(f64, usize)> = rows
-            .iter()
-            .enumerate()
-            .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-            .map(|(ci, row)| (row[k], ci))
-            .collect();
-        via.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let via: Vec<Condition> = via
-            .iter()
-            .take(settings.transition_waypoints)
-            .map(|&(_, ci)| pool[ci].clone())
-            .collect();
-        let (split, other) = rayon::join(
-            || {
-                split_move(
-                    mover,
-                    &prev.condition,
-                    cond,
-                    &via,
-                    &range[0],
-                    start,
-                    &settings.transition,
-                )
-            },
-            || run(&other),
-        );
-        let best = [split, Some(other)]
-            .into_iter()
-            .flatten()
-            .fold(ranked, |best, m| {
-                if m.is_better_than(&best, &settings.transition) {
-                    m
-                } else {
-                    best
-                }
-            });
-        let ends_clear = |s: &SampleState| s.clearance >= settings.transition.contact_clearance;
-        match &settings.path_move {
-            Some(path)
-                if !best.is_clean(&settings.transition)
-                    && ends_clear(start)
-                    && ends_clear(&best.end) =>
-            {
-                self.path_moves((prev, start), cond, path, best)
-            }
-            _ => best,
-        }
-    }
-
-    /// The move into `cond` planned as a path ([`path_move`]) along the reference routes
-    /// (lifted just over the phantom ([`low_lift`]), lifted in full and straight, the
-    /// sources together or one at a time either way), two at a time in parallel until one
-    /// is clean; the best of them and `best`. A route is given up as soon as it touches a
-    /// wall. None is tried where the robot touches one before the move or where the move
-    /// leaves it: no path between can be clean.
-    pub(super) fn path_moves(
-        &self,
-        (prev, start): (&PlannedStep, &SampleState),
-        cond: &Condition,
-        path: &PathSettings,
-        best: TransitionResult,
-    ) -> TransitionResult {
-        let ts = &self.pass.settings.transition;
-        let low = low_lift(self.pass.mover.rig);
-        let full = (ts.lift_height > low).then_some(ts.lift_height);
-        let routes: Vec<(f64, Sequence)> = Sequence::ALL
-            .into_iter()
-            .flat_map(|q| [Some(low), full, Some(0.0)].map(|l| l.map(|l| (l, q))))
-            .flatten()
-            .collect();
-        // A route that touches a wall is no cleaner than `best`: given up there.
-        let give_up_below = ts.contact_clearance;
-        let along = |&(lift, sequence): &(f64, Sequence)| {
-            let m = PathMove {
-                ev: self.pass.mover,
-                pose: &self.range[0],
-                start,
-                em_allowed: self.cands.allowed,
-                lift,
-                sequence,
-                transition: ts,
-                path,
-                give_up_below,
-            };
-            path_move(&m, &prev.condition, cond)
-        };
-        let mut best = best;
-        for pair in routes.chunks(2) {
-            let made: Vec<TransitionResult> = pair.par_iter().filter_map(along).collect();
-            for m in made {
-                if m.is_better_than(&best, ts) {
-                    best = m;
-                }
-            }
-            if best.is_clean(ts) {
-                break;
-            }
-        }
-        best
     }
 
     /// The candidate `t` (index `pick`) made for real: its move in full, then its samples

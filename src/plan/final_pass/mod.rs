@@ -15,6 +15,7 @@
 mod beam;
 mod choice;
 mod making;
+mod moves;
 
 use rayon::prelude::*;
 
