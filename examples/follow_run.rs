@@ -32,7 +32,6 @@ use std::time::Instant;
 use follow_support::{World, measured_free};
 use magplan::check::PlanRun;
 use magplan::follow::{FollowSettings, History, HistoryFrame, ReplanSettings, follow, plan_id};
-use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::SampleState;
 use magplan::plan::export::{PhantomInfo, to_plan_file};
@@ -43,35 +42,13 @@ use magplan::rod::Robot;
 
 const RADIUS: f64 = 0.3e-3;
 
+/// The S-bend ([`magplan::phantom::s_bend`]) saved as `s_bend.png` in `dir`.
 fn s_bend(dir: &Path) -> PathBuf {
-    let tube = Tube::from_pieces(
-        [-43.0, -4.0],
-        0.0,
-        &[
-            Piece::Straight(18.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: 35.0,
-            },
-            Piece::Straight(8.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: -35.0,
-            },
-            Piece::Straight(45.0),
-        ],
-        3.0,
-    );
-    let img = SyntheticPhantom {
-        width_px: 800,
-        height_px: 500,
-        mm_per_px: 0.1,
-        tubes: vec![tube],
-        lumen_bright: true,
-    }
-    .render();
     let path = dir.join("s_bend.png");
-    img.save(&path).expect("writes the S-bend");
+    magplan::phantom::s_bend::phantom()
+        .render()
+        .save(&path)
+        .expect("writes the S-bend");
     path
 }
 

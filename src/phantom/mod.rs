@@ -34,6 +34,7 @@ mod overlay;
 mod pipeline;
 mod raster;
 mod route;
+pub mod s_bend;
 pub mod segment;
 mod sidecar;
 mod skeleton;

@@ -25,38 +25,14 @@ impl Dir {
     }
 }
 
-/// A short S-shaped 6 mm lumen in an 80 × 50 mm image at 0.1 mm/px (fast enough to plan
-/// in a test), saved as `s.png` in `dir`.
+/// The S-bend ([`magplan::phantom::s_bend`]: a short S-shaped 6 mm lumen in an 80 × 50 mm
+/// image at 0.1 mm/px, fast enough to plan in a test), saved as `s.png` in `dir`.
 pub fn s_bend_phantom(dir: &std::path::Path) -> PathBuf {
-    use magplan::phantom::synthetic::{Piece, SyntheticPhantom, Tube};
-    let tube = Tube::from_pieces(
-        [-43.0, -4.0],
-        0.0,
-        &[
-            Piece::Straight(18.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: 35.0,
-            },
-            Piece::Straight(8.0),
-            Piece::Arc {
-                radius_mm: 20.0,
-                turn_deg: -35.0,
-            },
-            Piece::Straight(45.0),
-        ],
-        3.0,
-    );
-    let img = SyntheticPhantom {
-        width_px: 800,
-        height_px: 500,
-        mm_per_px: 0.1,
-        tubes: vec![tube],
-        lumen_bright: true,
-    }
-    .render();
     let path = dir.join("s.png");
-    img.save(&path).unwrap();
+    magplan::phantom::s_bend::phantom()
+        .render()
+        .save(&path)
+        .unwrap();
     path
 }
 
