@@ -2,7 +2,8 @@
 //! planning each as a path ([`magplan::plan::path_move`]) changes. The plan is made with
 //! path moves switched off; each of its moves that touches a wall is then made again:
 //! straight and lifted, the clearance at each node of the reference route (followed by
-//! continuation), and as a path along both routes.
+//! continuation), as a path along every route, and relayed through each holder (one
+//! magnet alone holding the robot while the other crosses, [`magplan::plan::relay`]).
 //!
 //! `cargo run --release --example move_paths [IMAGE] [MOVE]` (MOVE k: only the move from
 //! step k to step k + 1)
@@ -10,6 +11,7 @@
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::evaluate::SampleState;
 use magplan::plan::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
+use magplan::plan::relay::{Relay, holders, relay_through};
 use magplan::plan::transition::{TransitionResult, simulate};
 use magplan::plan::{NoProgress, PlanSettings, plan};
 use magplan::rig::Rig;
@@ -104,6 +106,42 @@ fn main() {
                     t.elapsed().as_secs_f64(),
                 );
             }
+        }
+        let relay = Relay {
+            path: PathMove {
+                ev: &mover,
+                pose: &pose,
+                start,
+                em_allowed: step.em_allowed,
+                lift: 0.0,
+                sequence: Sequence::Together,
+                transition: &ts,
+                path: &path,
+                give_up_below: ts.contact_clearance,
+            },
+            refine: &settings.refine,
+        };
+        for h in holders(&relay, &prev.condition, &step.condition, &[]) {
+            let t = std::time::Instant::now();
+            let Some(r) = relay_through(&relay, &prev.condition, &h, &step.condition) else {
+                println!(
+                    "  relay arm{}: its leg in touches",
+                    h.condition.magnets[0].arm + 1
+                );
+                continue;
+            };
+            let m = &h.condition.magnets[0];
+            show(
+                &format!(
+                    "relay arm{} ({:.0},{:.0}) {:.2}",
+                    m.arm + 1,
+                    m.center.x * 1e3,
+                    m.center.y * 1e3,
+                    h.clearance * 1e3
+                ),
+                &r,
+                t.elapsed().as_secs_f64(),
+            );
         }
     }
 }

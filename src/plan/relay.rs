@@ -40,16 +40,31 @@ pub struct Holder {
 }
 
 /// The holders of the move from `from` to `to`: each magnet of either condition alone,
-/// refined at the move's depth from the robot's state before it ([`refine_from`]) so that
-/// it holds the robot as far from the walls as it can by itself; those that do not hold
-/// it clear of them are left out. Best first.
-pub fn holders(r: &Relay, from: &Condition, to: &Condition) -> Vec<Holder> {
+/// and each magnet of `helpers` (conditions that hold the robot well at this depth) on an
+/// arm that is not in both conditions, alone (a magnet fetched to hold the robot while the
+/// other moves); each refined at the move's depth from the robot's state before it
+/// ([`refine_from`]) so that it holds the robot as far from the walls as it can by itself.
+/// Those that do not hold it clear of them are left out. Best first.
+pub fn holders(r: &Relay, from: &Condition, to: &Condition, helpers: &[Condition]) -> Vec<Holder> {
     let m = &r.path;
-    let seeds: Vec<Condition> = [from, to]
+    let in_both = |arm: usize| {
+        [from, to]
+            .iter()
+            .all(|c| c.magnets.iter().any(|g| g.arm == arm))
+    };
+    let fetched = helpers.iter().flat_map(|c| {
+        c.magnets
+            .iter()
+            .filter(|g| !in_both(g.arm))
+            .map(|g| c.with_magnet_alone(g.arm))
+    });
+    let mut seeds: Vec<Condition> = [from, to]
         .iter()
         .flat_map(|c| c.magnets.iter().map(|g| c.with_magnet_alone(g.arm)))
+        .chain(fetched)
         .filter(|h| h.magnets.len() == 1 && h != from && h != to)
         .collect();
+    seeds.dedup();
     let pose = std::slice::from_ref(m.pose);
     let mut found: Vec<Holder> = seeds
         .par_iter()
@@ -67,32 +82,44 @@ pub fn holders(r: &Relay, from: &Condition, to: &Condition) -> Vec<Holder> {
 }
 
 /// The move from `from` (the robot in `r.path.start`) to `to` relayed through each of its
-/// [`holders`] in parallel, each leg straight or, where that is not clean, planned as a
-/// path ([`best_path_move`]); a holder whose leg in is not clean is dropped. The best of
-/// the relays and `best`, the move it would replace.
+/// [`holders`] (with `helpers`) in parallel ([`relay_through`]); a holder whose leg in is
+/// not clean is dropped. The best of the relays and `best`, the move it would replace.
 pub fn relay_move(
     r: &Relay,
     from: &Condition,
     to: &Condition,
+    helpers: &[Condition],
     best: TransitionResult,
 ) -> TransitionResult {
     let ts = r.path.transition;
-    let relays: Vec<TransitionResult> = holders(r, from, to)
+    let relays: Vec<TransitionResult> = holders(r, from, to, helpers)
         .par_iter()
-        .filter_map(|h| {
-            let into = leg(r, from, r.path.start, &h.condition);
-            into.is_clean(ts).then(|| {
-                let on = leg(r, &h.condition, &into.end, to);
-                chain(into, on)
-            })
-        })
+        .filter_map(|h| relay_through(r, from, h, to))
         .collect();
-    relays.into_iter().fold(
-        best,
-        |best, m| {
-            if m.is_better_than(&best, ts) { m } else { best }
-        },
-    )
+    let mut best = best;
+    for m in relays {
+        if m.is_better_than(&best, ts) {
+            best = m;
+        }
+    }
+    best
+}
+
+/// The move from `from` (the robot in `r.path.start`) to `to` through `holder`: into it,
+/// then on from wherever that leaves the robot, each leg straight or, where that is not
+/// clean, planned as a path ([`best_path_move`]). `None` where the leg into the holder is
+/// not clean.
+pub fn relay_through(
+    r: &Relay,
+    from: &Condition,
+    holder: &Holder,
+    to: &Condition,
+) -> Option<TransitionResult> {
+    let into = leg(r, from, r.path.start, &holder.condition);
+    into.is_clean(r.path.transition).then(|| {
+        let on = leg(r, &holder.condition, &into.end, to);
+        chain(into, on)
+    })
 }
 
 /// One leg of a relay: straight, all sources together (reordered where one jumps), or

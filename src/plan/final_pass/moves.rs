@@ -115,6 +115,6 @@ impl Making<'_, '_> {
             path: m,
             refine: &settings.refine,
         };
-        relay_move(&relay, &prev.condition, cond, best)
+        relay_move(&relay, &prev.condition, cond, &via, best)
     }
 }
