@@ -96,19 +96,12 @@ fn a_relay_through_a_holder_keeps_the_robot_off_the_walls_where_no_direct_path_d
     let found = holders(&relay, &from, &to, &[]);
     assert!(found.len() >= 2, "{} holders", found.len());
     assert!(found.iter().all(|h| h.condition.magnets.len() == 1));
-    // A move of one magnet (arm 2 in both conditions) is relayed through the other arm's
-    // magnet, fetched from a condition that holds the robot here: never through a second
-    // arm-2 holder taken from it.
+    // A move of one magnet (arm 2 in both conditions) has no holder of its own; the other
+    // arm's magnet, fetched from a condition that holds the robot here, holds it.
     let (lone_from, lone_to) = (from.with_magnet_alone(1), to.with_magnet_alone(1));
+    assert!(holders(&relay, &lone_from, &lone_to, &[]).is_empty());
     let fetched = holders(&relay, &lone_from, &lone_to, std::slice::from_ref(&from));
     assert!(fetched.iter().any(|h| h.condition.magnets[0].arm == 0));
-    assert_eq!(
-        fetched
-            .iter()
-            .filter(|h| h.condition.magnets[0].arm == 1)
-            .count(),
-        holders(&relay, &lone_from, &lone_to, &[]).len(),
-    );
     let made = relay_move(&relay, &from, &to, &[], direct);
     assert!(
         made.is_clean(&ts) && made.min_clearance >= 0.5e-3,

@@ -39,30 +39,25 @@ pub struct Holder {
     pub clearance: f64,
 }
 
-/// The holders of the move from `from` to `to`: each magnet of either condition alone,
-/// and each magnet of `helpers` (conditions that hold the robot well at this depth) on an
-/// arm that is not in both conditions, alone (a magnet fetched to hold the robot while the
-/// other moves); each refined at the move's depth from the robot's state before it
-/// ([`refine_from`]) so that it holds the robot as far from the walls as it can by itself.
-/// Those that do not hold it clear of them are left out. Best first.
+/// Most holders a relay tries ([`holders`]): on the default serpentine four leave a move
+/// touching that six keep clear, and all of them (up to ten) cost a quarter more planning
+/// time for the same figures.
+pub const MAX_HOLDERS: usize = 6;
+
+/// The holders of the move from `from` to `to`: each magnet of either condition alone, and
+/// each magnet of `helpers` (conditions that hold the robot well at this depth) alone (a
+/// magnet fetched to hold the robot while the other moves); each refined at the move's
+/// depth from the robot's state before it ([`refine_from`]) so that it holds the robot as
+/// far from the walls as it can by itself. Those that do not hold it clear of them are
+/// left out; of the rest, the [`MAX_HOLDERS`] that hold it furthest from the walls, best
+/// first.
 pub fn holders(r: &Relay, from: &Condition, to: &Condition, helpers: &[Condition]) -> Vec<Holder> {
     let m = &r.path;
-    let in_both = |arm: usize| {
-        [from, to]
-            .iter()
-            .all(|c| c.magnets.iter().any(|g| g.arm == arm))
-    };
-    let fetched = helpers.iter().flat_map(|c| {
-        c.magnets
-            .iter()
-            .filter(|g| !in_both(g.arm))
-            .map(|g| c.with_magnet_alone(g.arm))
-    });
     let mut seeds: Vec<Condition> = [from, to]
-        .iter()
+        .into_iter()
+        .chain(helpers)
         .flat_map(|c| c.magnets.iter().map(|g| c.with_magnet_alone(g.arm)))
-        .chain(fetched)
-        .filter(|h| h.magnets.len() == 1 && h != from && h != to)
+        .filter(|h| h != from && h != to)
         .collect();
     seeds.dedup();
     let pose = std::slice::from_ref(m.pose);
@@ -78,6 +73,7 @@ pub fn holders(r: &Relay, from: &Condition, to: &Condition, helpers: &[Condition
         .filter(|h| h.clearance >= m.transition.contact_clearance)
         .collect();
     found.sort_by(|a, b| b.clearance.total_cmp(&a.clearance));
+    found.truncate(MAX_HOLDERS);
     found
 }
 
