@@ -55,7 +55,8 @@ impl Progress for NoProgress {
     fn tick(&self) {}
 }
 
-/// The planner's evaluators, made once from its settings.
+/// The planner's evaluators, all made from its settings in one place: once by the
+/// groundwork, once for the stages after it (the [`Groundwork`] holds no borrows).
 struct Evaluators<'a> {
     /// The global search's sampling (its rod, field model and extra gap), scored as the
     /// objective asks.
