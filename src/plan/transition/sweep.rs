@@ -8,8 +8,9 @@ use crate::plan::evaluate::Evaluator;
 impl Transition {
     /// The smallest keep-out margin from the lumen ([`crate::plan::keep_out::lumen_margin`])
     /// over the magnets' paths from fractions `t0` to `t1`, at every point between, not
-    /// only the ends ([`Transition::sweep`]). The value is the smallest at the points
-    /// looked at.
+    /// only the ends (the move is halved until each magnet is shown to keep out between
+    /// the points looked at, or moves less than [`SWEEP_RESOLUTION`] between them). The
+    /// value is the smallest at the points looked at.
     pub fn swept_lumen_margin(&self, ev: &Evaluator, t0: &[f64], t1: &[f64]) -> f64 {
         let (a, b) = (SweepPoint::new(ev, self, t0), SweepPoint::new(ev, self, t1));
         self.sweep_between(ev, &a, &b)
