@@ -27,11 +27,7 @@ impl Making<'_, '_> {
         lifted: bool,
     ) -> TransitionResult {
         let FinalPass {
-            settings,
-            rows,
-            pool,
-            mover,
-            ..
+            settings, mover, ..
         } = self.pass;
         let range = self.range;
         let run =
@@ -46,19 +42,7 @@ impl Making<'_, '_> {
         if ranked.is_clean(&settings.transition) {
             return ranked;
         }
-        let k = self.iv.start;
-        let mut via: Vec<(f64, usize)> = rows
-            .iter()
-            .enumerate()
-            .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
-            .map(|(ci, row)| (row[k], ci))
-            .collect();
-        via.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let via: Vec<Condition> = via
-            .iter()
-            .take(settings.transition_waypoints)
-            .map(|&(_, ci)| pool[ci].clone())
-            .collect();
+        let via = self.waypoints();
         let (split, other) = rayon::join(
             || {
                 split_move(
@@ -116,5 +100,29 @@ impl Making<'_, '_> {
             refine: &settings.refine,
         };
         relay_move(&relay, &prev.condition, cond, &via, best)
+    }
+
+    /// The pool's conditions that hold the robot best at the step's first depth: the
+    /// waypoints of a split move and the relay's helpers, best first
+    /// ([`PlanSettings::transition_waypoints`](super::super::planner::PlanSettings) of them).
+    fn waypoints(&self) -> Vec<Condition> {
+        let FinalPass {
+            settings,
+            rows,
+            pool,
+            ..
+        } = self.pass;
+        let k = self.iv.start;
+        let mut via: Vec<(f64, usize)> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, row)| row[k] > f64::NEG_INFINITY)
+            .map(|(ci, row)| (row[k], ci))
+            .collect();
+        via.sort_by(|a, b| b.0.total_cmp(&a.0));
+        via.iter()
+            .take(settings.transition_waypoints)
+            .map(|&(_, ci)| pool[ci].clone())
+            .collect()
     }
 }
