@@ -51,7 +51,9 @@ use super::bound::{depth_bounds, witnesses};
 use super::condition::Condition;
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::Lumen;
-use super::planner::{Groundwork, Plan, PlanError, PlanSettings, PlannedStep, Progress};
+use super::planner::{
+    Groundwork, Plan, PlanError, PlanSettings, PlannedStep, Progress, StageClock,
+};
 use super::refine::RefineSettings;
 use super::search::Seeder;
 use super::transition::{Transition, TransitionResult, TransitionSettings};
@@ -292,12 +294,7 @@ pub fn plan_continuous(
 ) -> Result<Plan, PlanError> {
     let t0 = std::time::Instant::now();
     let work = super::planner::groundwork(lumen, robot, rig, settings, seeder, progress)?;
-    let mut stage_times_s = work.stage_times_s.clone();
-    let mut lap = std::time::Instant::now();
-    let mut mark = |name: &'static str| {
-        stage_times_s.push((name, lap.elapsed().as_secs_f64()));
-        lap = std::time::Instant::now();
-    };
+    let mut clock = StageClock::continuing(work.stage_times_s.clone());
     let scoring = settings.robust_scoring();
     let fine_ev = settings.evaluator(
         robot,
@@ -317,7 +314,7 @@ pub fn plan_continuous(
             insertion_mm: work.depths[k] * 1e3,
         });
     }
-    mark("depth pools");
+    clock.mark("depth pools");
     // What the plan reports: the rig's run, nominal, exact field, walls pushing back.
     let fin = Evaluator {
         walls: true,
@@ -340,14 +337,14 @@ pub fn plan_continuous(
         links,
         ..
     } = choose_and_follow(&evs, &work, &pools, settings, continuous, progress);
-    mark("path rounds");
+    clock.mark("path rounds");
     progress.stage("depth bound", n as u64);
     let found = witnesses(&fin, &work.tracked, &work.poses, &work.em_ok, &|| {
         progress.tick()
     });
     let reached: Vec<Option<f64>> = samples.iter().map(|s| Some(s.clearance)).collect();
     let bound = depth_bounds(found, &reached);
-    mark("depth bound");
+    clock.mark("depth bound");
     let mut links = links.into_iter();
     let steps = samples
         .into_iter()
@@ -372,6 +369,6 @@ pub fn plan_continuous(
         steps,
         depths: work.depths,
         planning_time_s: t0.elapsed().as_secs_f64(),
-        stage_times_s,
+        stage_times_s: clock.into_times(),
     })
 }

@@ -2,8 +2,6 @@
 //! the continuous plans): the samples along the insertion, the global search at anchors
 //! and each depth's own optimum.
 
-use std::time::Instant;
-
 use rayon::prelude::*;
 
 use super::super::bound::track;
@@ -12,7 +10,7 @@ use super::super::evaluate::Evaluator;
 use super::super::insertion::{InsertionModel, Lumen, SamplePose, centred_free_part};
 use super::super::refine::refine;
 use super::super::search::Seeder;
-use super::{Evaluators, PlanError, PlanSettings, Progress, check_input};
+use super::{Evaluators, PlanError, PlanSettings, Progress, StageClock, check_input};
 use crate::rig::Rig;
 use crate::rod::Robot;
 
@@ -63,12 +61,7 @@ pub(in crate::plan) fn groundwork(
     if *anchors.last().unwrap() != n - 1 {
         anchors.push(n - 1);
     }
-    let mut stage_times_s = Vec::new();
-    let mut lap = Instant::now();
-    let mut mark = |name: &'static str| {
-        stage_times_s.push((name, lap.elapsed().as_secs_f64()));
-        lap = Instant::now();
-    };
+    let mut clock = StageClock::continuing(Vec::new());
     progress.stage("global search", anchors.len() as u64);
     let at = Anchors {
         settings,
@@ -87,7 +80,7 @@ pub(in crate::plan) fn groundwork(
         })
         .collect();
     let (seeds, starts): (Vec<Vec<Condition>>, Vec<_>) = seeds.into_iter().unzip();
-    mark("global search");
+    clock.mark("global search");
 
     // 2. Each depth's own optimum, followed from the anchors' best (the per-depth bound's
     // witnesses and extra starts for the steps' refinement).
@@ -97,7 +90,7 @@ pub(in crate::plan) fn groundwork(
     let tracked = track(&ev.fine, &starts, &poses, &em_ok, &settings.bound, &|| {
         progress.tick()
     });
-    mark("tracking");
+    clock.mark("tracking");
     Ok(Groundwork {
         depths,
         poses,
@@ -106,7 +99,7 @@ pub(in crate::plan) fn groundwork(
         anchors,
         seeds,
         tracked,
-        stage_times_s,
+        stage_times_s: clock.into_times(),
     })
 }
 

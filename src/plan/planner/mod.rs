@@ -16,6 +16,7 @@ mod input;
 mod pool;
 mod result;
 mod settings;
+mod stage_clock;
 mod steps;
 
 use std::time::Instant;
@@ -37,6 +38,7 @@ pub(super) use groundwork::{Groundwork, groundwork};
 pub use input::{PlanError, check_input};
 pub use result::{Plan, PlannedStep};
 pub use settings::PlanSettings;
+pub(in crate::plan) use stage_clock::StageClock;
 
 /// Progress callbacks: a stage name and a count done of a total.
 pub trait Progress: Sync {
@@ -145,7 +147,7 @@ pub fn plan_with_seeder(
     let t0 = Instant::now();
     let mut work = groundwork(lumen, robot, rig, settings, seeder, progress)?;
     let seeds = std::mem::take(&mut work.seeds);
-    let mut stage_times_s = std::mem::take(&mut work.stage_times_s);
+    let times = std::mem::take(&mut work.stage_times_s);
     let scoring = settings.robust_scoring();
     let ev = Evaluators::new(settings, robot, rig, lumen, scoring.as_ref());
     let planning = Planning {
@@ -154,23 +156,19 @@ pub fn plan_with_seeder(
         work: &work,
         ev: &ev,
     };
-    let mut lap = Instant::now();
-    let mut mark = |name: &'static str| {
-        stage_times_s.push((name, lap.elapsed().as_secs_f64()));
-        lap = Instant::now();
-    };
+    let mut clock = StageClock::continuing(times);
     let pool = planning.pool(seeds)?;
     let (scores, seg) = planning.segmentation(&pool.rows, pool.conditions)?;
-    mark("segmentation");
+    clock.mark("segmentation");
     let refined = planning.refine_steps(&pool.rows, &scores, &seg.steps);
-    mark("refinement");
-    let steps = planning.final_pass(&pool.rows, &scores.pool, (&seg.steps, &refined), &mut mark);
+    clock.mark("refinement");
+    let steps = planning.final_pass(&pool.rows, &scores.pool, (&seg.steps, &refined), &mut clock);
     Ok(Plan {
         strategy: settings.strategy,
         steps,
         depths: work.depths,
         planning_time_s: t0.elapsed().as_secs_f64(),
-        stage_times_s,
+        stage_times_s: clock.into_times(),
     })
 }
 
@@ -179,14 +177,14 @@ impl Planning<'_> {
     /// `candidates` (`rows` of the `pool`), then the per-depth bound of its steps. What the
     /// plan reports is solved with the walls pushing back, as on the rig
     /// ([`Evaluators::fin`], [`Evaluators::mover`]): the moves, which would otherwise carry
-    /// the free part across the bends' walls, and the samples that follow them. `mark`
+    /// the free part across the bends' walls, and the samples that follow them. `clock`
     /// times the stages.
     fn final_pass(
         &self,
         rows: &[Vec<f64>],
         pool: &[Condition],
         (steps, candidates): (&[Interval], &[StepCandidates]),
-        mark: &mut dyn FnMut(&'static str),
+        clock: &mut StageClock,
     ) -> Vec<PlannedStep> {
         let (settings, work, progress) = (self.settings, self.work, self.progress);
         let n = work.poses.len();
@@ -197,7 +195,7 @@ impl Planning<'_> {
         let witness = witnesses(fin, &work.tracked, &work.poses, &work.em_ok, &|| {
             progress.tick()
         });
-        mark("depth bound");
+        clock.mark("depth bound");
         progress.stage("final pass", steps.len() as u64);
         let pass = FinalPass {
             settings,
@@ -214,7 +212,7 @@ impl Planning<'_> {
             em_ok: &work.em_ok,
         };
         let mut planned = pass.run(steps, candidates, progress);
-        mark("final pass");
+        clock.mark("final pass");
         // 7. The per-depth bound: each depth's witness, or the plan's own sample where that
         // is better.
         let reached = super::final_pass::reached(&planned, n);
