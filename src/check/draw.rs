@@ -1,7 +1,10 @@
 //! One draw from the uncertainty set (SPEC §8): the rig and robot as they really are in
 //! one run. Robot parameters, each arm's magnet and the background hold for the whole run;
-//! every placement of the arms (each step's condition, each waypoint of a move) brings its
-//! own magnet and electromagnet errors.
+//! every step's placement of the arms brings its own magnet and electromagnet errors. A
+//! move's waypoints are poses the arms pass through on their way from one step's
+//! placement to the next, so their errors run from the one step's to the other's
+//! ([`Placement::between`]): an arm's error is a smooth function of its pose (kinematic
+//! calibration, backlash), not a new throw at every point of its path.
 //!
 //! Each parameter is drawn uniformly over its half-range, the background uniformly over
 //! its disc about the known field.
@@ -33,6 +36,28 @@ impl Placement {
             magnet_offset: vec![Vector2::zeros(); arms],
             magnet_turn: vec![0.0; arms],
             em_error: Vector2::zeros(),
+        }
+    }
+
+    /// The errors part `t` of the way from `self` (t = 0) to `next` (t = 1), each linearly:
+    /// where the arms are between two placements.
+    ///
+    /// ```
+    /// use magplan::check::Placement;
+    /// let (a, mut b) = (Placement::exact(1), Placement::exact(1));
+    /// b.magnet_turn[0] = 0.02;
+    /// assert!((a.between(&b, 0.25).magnet_turn[0] - 0.005).abs() < 1e-15);
+    /// ```
+    pub fn between(&self, next: &Placement, t: f64) -> Placement {
+        let lerp2 = |a: &Vector2<f64>, b: &Vector2<f64>| a * (1.0 - t) + b * t;
+        Placement {
+            magnet_offset: (self.magnet_offset.iter().zip(&next.magnet_offset))
+                .map(|(a, b)| lerp2(a, b))
+                .collect(),
+            magnet_turn: (self.magnet_turn.iter().zip(&next.magnet_turn))
+                .map(|(a, b)| a * (1.0 - t) + b * t)
+                .collect(),
+            em_error: lerp2(&self.em_error, &next.em_error),
         }
     }
 
@@ -73,13 +98,13 @@ pub struct Draw {
     pub remanence_factor: Vec<f64>,
     /// The room's in-plane background field, T (the known one plus its error).
     pub background: Vector2<f64>,
-    /// The errors of each placement, in the order the run makes them.
+    /// The errors of each step's placement, in the order the run makes them.
     pub placements: Vec<Placement>,
 }
 
 impl Draw {
     /// The nominal run (no error) in the set's known background, for `arms` arms and
-    /// `placements` placements.
+    /// `placements` placements (one per step).
     pub fn nominal(set: &Uncertainty, arms: usize, placements: usize) -> Self {
         Self {
             stiffness_factor: 1.0,
@@ -90,7 +115,7 @@ impl Draw {
         }
     }
 
-    /// A random run from `set` for `arms` arms and `placements` placements.
+    /// A random run from `set` for `arms` arms and `placements` placements (one per step).
     pub fn random(set: &Uncertainty, arms: usize, placements: usize, rng: &mut Rng) -> Self {
         let stiffness_factor = 1.0 + set.stiffness_rel * rng.symmetric();
         let magnetization_factor = 1.0 + set.magnetization_rel * rng.symmetric();
@@ -211,6 +236,26 @@ mod tests {
         assert!((inner as f64 / n as f64 - 0.5).abs() < 0.05, "{inner}");
         // The same seed gives the same draw.
         assert_eq!(Draw::random(&set, 2, 3, &mut Rng::for_draw(7, 5)), draws[5]);
+    }
+
+    #[test]
+    fn a_waypoint_lies_between_the_placements_of_its_two_steps() {
+        let set = Uncertainty::default();
+        let d = Draw::random(&set, 2, 2, &mut Rng::for_draw(3, 0));
+        let (a, b) = (&d.placements[0], &d.placements[1]);
+        assert_ne!(a, b, "two steps draw two placements");
+        assert_eq!(&a.between(b, 0.0), a);
+        assert_eq!(&a.between(b, 1.0), b);
+        let mid = a.between(b, 0.5);
+        for arm in 0..2 {
+            let want = (a.magnet_offset[arm] + b.magnet_offset[arm]) / 2.0;
+            assert!((mid.magnet_offset[arm] - want).norm() < 1e-18);
+            let turn = (a.magnet_turn[arm] + b.magnet_turn[arm]) / 2.0;
+            assert!((mid.magnet_turn[arm] - turn).abs() < 1e-15);
+            // Inside the set wherever along the move.
+            assert!(mid.magnet_offset[arm].amax() <= set.magnet_position());
+        }
+        assert!((mid.em_error - (a.em_error + b.em_error) / 2.0).norm() < 1e-18);
     }
 
     #[test]

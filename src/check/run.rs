@@ -244,12 +244,10 @@ impl PlanRun {
         }
     }
 
-    /// How many placements a run makes: each step's condition and each waypoint of a move.
+    /// How many placements a run makes: one per step (a move's waypoints lie between two,
+    /// [`Placement::between`]).
     pub fn placements(&self) -> usize {
-        self.steps
-            .iter()
-            .map(|s| 1 + s.legs.len().saturating_sub(1))
-            .sum()
+        self.steps.len()
     }
 
     /// The robot's radius at its tip, m: within it of a wall the robot touches.
@@ -267,17 +265,13 @@ impl PlanRun {
         let fin = self.evaluator(&robot, &rig, false);
         let mover = self.evaluator(&robot, &rig, true);
         let ts = &self.settings.transition;
-        let mut placement = draw.placements.iter();
-        let mut place = |c: &Condition| {
-            let p = placement.next().expect("a placement per condition");
-            p.apply(c, draw.background)
-        };
+        let placements = &draw.placements;
         let mut out = RunOutcome {
             steps: Vec::with_capacity(self.steps.len()),
             moves: Vec::with_capacity(self.steps.len().saturating_sub(1)),
             unsound: 0,
         };
-        let mut cond = place(&self.steps[0].condition);
+        let mut cond = placements[0].apply(&self.steps[0].condition, draw.background);
         let mut states = fin.run_in_lumen(&cond, &self.steps[0].poses, None);
         for (k, step) in self.steps.iter().enumerate() {
             out.unsound += states.iter().filter(|s| !s.is_sound()).count();
@@ -286,14 +280,16 @@ impl PlanRun {
                 break;
             };
             let last = states.last().expect("a step has samples");
-            // The move's waypoints are placements of their own; its last leg ends at the
-            // next step's condition as placed.
+            // The move's waypoints lie between this step's placement and the next's; its
+            // last leg ends at the next step's condition as placed.
+            let (here, there) = (&placements[k], &placements[k + 1]);
             let mut legs: Vec<Leg> = step.legs.clone();
-            let waypoints = legs.len().saturating_sub(1);
-            for leg in legs.iter_mut().take(waypoints) {
-                leg.to = place(&leg.to);
+            let n = legs.len();
+            for (j, leg) in legs.iter_mut().enumerate().take(n.saturating_sub(1)) {
+                let t = (j + 1) as f64 / n as f64;
+                leg.to = here.between(there, t).apply(&leg.to, draw.background);
             }
-            let to = place(&next.condition);
+            let to = there.apply(&next.condition, draw.background);
             let moved = self.make_move(&mover, &cond, &to, legs, last, ts);
             out.unsound += usize::from(!moved.sound);
             out.moves.push(moved.min_clearance);
