@@ -3,12 +3,14 @@
 //! main branch's lumen outside the trunk and the side branch and more than 8 mm from the
 //! junction (within 8 mm the two branches' lumens still merge into one junction). And it
 //! rests on a wall only at depths where nothing found holds it clear: neither the
-//! per-depth bound's witness nor another of the plan's samples there.
+//! per-depth bound's witness nor another of the plan's samples there (under the nominal
+//! objective, which maximises exactly that clearance; the robust one may trade a nominal
+//! touch for clearance over the uncertainty set).
 
 use magplan::phantom::synthetic::shipped;
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::{NoProgress, PlanSettings, plan};
+use magplan::plan::{NoProgress, Objective, PlanSettings, plan};
 use magplan::report::CLEAR_ALONE_MARGIN_MM;
 use magplan::rig::Rig;
 use magplan::rod::Robot;
@@ -23,11 +25,15 @@ fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
     // The sidecar's target is the side branch's end.
     let t = phantom.target();
     assert!(side.nearest([t.x * 1e3, t.y * 1e3]).distance_mm < 1.0);
+    let settings = PlanSettings {
+        objective: Objective::Nominal,
+        ..PlanSettings::default()
+    };
     let planned = plan(
         &phantom,
         &Robot::default(),
         &Rig::default(),
-        &PlanSettings::default(),
+        &settings,
         &NoProgress,
     )
     .unwrap();
@@ -73,7 +79,7 @@ fn the_robot_never_enters_the_branch_that_is_not_the_targets() {
         &info,
         &Robot::default(),
         &Rig::default(),
-        &PlanSettings::default(),
+        &settings,
     );
     let contact = file
         .contact(CLEAR_ALONE_MARGIN_MM)

@@ -462,6 +462,18 @@ impl PlanFile {
         })
     }
 
+    /// The insertion depths (mm, in order) of the samples whose equilibrium is not a
+    /// converged, stable one: shapes and distances there are not to be trusted, and
+    /// `magplan plan` says so.
+    pub fn unsound_samples_mm(&self) -> Vec<f64> {
+        self.steps
+            .iter()
+            .flat_map(|s| &s.samples)
+            .filter(|x| !(x.converged && x.stable))
+            .map(|x| x.insertion_mm)
+            .collect()
+    }
+
     /// The smallest wall distance of the whole run, mm: over every sample of every step and
     /// every move between steps (`+∞` for a plan with neither).
     pub fn run_min_wall_distance_mm(&self) -> f64 {

@@ -163,6 +163,16 @@ fn contact_counts_touching_samples_those_clear_at_their_depth_alone_and_from_the
 }
 
 #[test]
+fn samples_not_converged_or_not_stable_are_listed_by_depth() {
+    let mut plan = example();
+    assert!(plan.unsound_samples_mm().is_empty());
+    plan.steps[1].samples[0].stable = false;
+    assert_eq!(plan.unsound_samples_mm(), vec![25.0]);
+    plan.steps[0].samples[0].converged = false;
+    assert_eq!(plan.unsound_samples_mm(), vec![25.0, 25.0]);
+}
+
+#[test]
 fn the_run_minimum_covers_samples_and_moves_and_touching_moves_are_counted() {
     let mut plan = example();
     // Samples at 2.71 mm, the one move at 2.5 mm pressing on a wall (1/3 mN).

@@ -288,6 +288,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
             off.len()
         );
     }
+    let unsound = file.unsound_samples_mm();
+    if let (Some(first), Some(last)) = (unsound.first(), unsound.last()) {
+        eprintln!(
+            "warning: at {} samples ({first:.1}-{last:.1} mm insertion) the robot's equilibrium is not converged and stable (converged/stable false in plan.json): their shapes and wall distances are not to be trusted",
+            unsound.len()
+        );
+    }
     // Contact, and how much of it another condition found would keep clear at that depth
     // alone (a step holds one condition; the per-depth bound has one per depth), and how
     // much of that from the robot's own state.
