@@ -63,6 +63,9 @@ pub(super) struct Made {
     pub(super) samples: Vec<SampleState>,
     /// The samples' minimum clearance, m.
     pub(super) min_clearance: f64,
+    /// Whether every sample's equilibrium converged and is stable: a made step with a
+    /// failed solve passes only where no sound one does.
+    pub(super) sound: bool,
     /// Whether the move keeps the rig's limits (route, gap).
     pub(super) limits: bool,
     /// Whether the move is safe (also sound and without a jump).
@@ -89,15 +92,16 @@ pub(super) fn fallback_order(tried: &[Tried], chosen: usize) -> Vec<usize> {
 }
 
 /// Makes candidates (`attempt`) in [`fallback_order`] until one passes, and returns the
-/// one to keep. Passing: the move keeps the rig's limits, does not snap through, and the
-/// step comes within `final_tolerance` of its ranking. A move whose increment failed to
+/// one to keep. Passing: the move keeps the rig's limits, does not snap through, every
+/// sample's equilibrium is sound, and the step comes within `final_tolerance` of its
+/// ranking. A move whose increment failed to
 /// converge is traded for another candidate's safe one only within
 /// `safe_move_tolerance` of the chosen candidate's ranking, and so is a safe move that
 /// touches a wall for a clean one (trying at most `clean_move_attempts` more). One that
 /// snaps through is
 /// taken only where none passes (the first such that keeps its ranking); failing all, the
-/// best made (limits, then no snap, then clearance). The first step has no move: its
-/// chosen candidate is kept.
+/// best made (limits, then soundness, then no snap, then clearance). The first step has no
+/// move: its chosen candidate is kept where its samples are sound.
 pub(super) fn make_first_passing(
     tried: &[Tried],
     best: usize,
@@ -123,10 +127,11 @@ pub(super) fn make_first_passing(
             more += 1;
         }
         let a = attempt(i);
-        if first_step {
+        if first_step && a.sound {
             return a;
         }
-        let ranked = a.limits && a.min_clearance >= tried[i].nominal - settings.final_tolerance;
+        let ranked =
+            a.limits && a.sound && a.min_clearance >= tried[i].nominal - settings.final_tolerance;
         let passes = ranked && !a.snaps;
         if passes && a.safe && a.min_clearance >= floor {
             if a.clean {
@@ -135,7 +140,7 @@ pub(super) fn make_first_passing(
             touching.get_or_insert(a);
             continue;
         }
-        let key = |m: &Made| (m.limits, !m.snaps, m.min_clearance);
+        let key = |m: &Made| (m.limits, m.sound, !m.snaps, m.min_clearance);
         if passes && passed.is_none() {
             passed = Some(a);
         } else if ranked && a.snaps && snapping.is_none() {
@@ -233,6 +238,7 @@ mod tests {
             transition: None,
             samples: Vec::new(),
             min_clearance: clearance_mm * 1e-3,
+            sound: true,
             limits: true,
             safe,
             clean: safe,
@@ -289,5 +295,28 @@ mod tests {
         // Made far below its ranking (over 0.3 mm): the next.
         let (pick, _) = kept(&[2.0, 1.9], &[(1.5, true, false), (1.9, true, false)]);
         assert_eq!(pick, 1);
+    }
+
+    #[test]
+    fn a_step_with_a_failed_solve_is_kept_only_where_no_sound_one_is_made() {
+        let t: Vec<Tried> = [2.0, 1.0]
+            .iter()
+            .map(|&s| tried(s * 1e-3, false, 0.0))
+            .collect();
+        let keep = |first_step: bool, sound: [bool; 2]| {
+            make_first_passing(&t, 0, first_step, &PlanSettings::default(), |i| Made {
+                sound: sound[i],
+                ..made(i, [2.0, 1.0][i], true, false)
+            })
+            .pick
+        };
+        // The best candidate's last sample did not converge: the sound one 1 mm worse,
+        // far outside the tolerances, on the first step (no move) as on any other.
+        assert_eq!(keep(false, [false, true]), 1);
+        assert_eq!(keep(true, [false, true]), 1);
+        // Sound, it is kept; none sound, the best of them.
+        assert_eq!(keep(false, [true, true]), 0);
+        assert_eq!(keep(false, [false, false]), 0);
+        assert_eq!(keep(true, [false, false]), 0);
     }
 }

@@ -187,6 +187,7 @@ impl Making<'_, '_> {
                 .iter()
                 .map(|s| s.clearance)
                 .fold(f64::INFINITY, f64::min),
+            sound: samples.iter().all(SampleState::is_sound),
             limits: transition.as_ref().is_none_or(|t| t.keeps_rig_limits(ts)),
             safe: transition.as_ref().is_none_or(|t| t.is_safe(ts)),
             clean: transition.as_ref().is_none_or(|t| t.is_clean(ts)),
@@ -237,7 +238,10 @@ impl Making<'_, '_> {
             lift_off: Some((refit.condition.clone(), r.min_clearance)),
             ..self.make(&refit, m.pick)
         };
-        let keeps = l.limits && !l.snaps && l.min_clearance >= m.min_clearance - LIFT_OFF_SLACK;
+        let keeps = l.limits
+            && !l.snaps
+            && (l.sound || !m.sound)
+            && l.min_clearance >= m.min_clearance - LIFT_OFF_SLACK;
         if keeps && avoidable_in(&l.samples, clear_at) < before {
             l
         } else {

@@ -392,6 +392,7 @@ impl FinalPass<'_> {
             .map(|i| m.lift_off(&tried, &clear_at, attempt(i)))
             .filter(|a| {
                 a.limits
+                    && a.sound
                     && !a.snaps
                     && a.min_clearance >= tried[a.pick].nominal - settings.final_tolerance
             })
