@@ -193,11 +193,14 @@ fn footprints(plan: &Value, step_mm: f64) -> Vec<(String, Footprint)> {
     out
 }
 
-/// Plans `image` with `args` through the binary and returns plan.json.
+/// Plans `image` with `args` through the binary and returns plan.json. The keep-out rule
+/// is enforced alike under both objectives (search, refinement, final pass and moves);
+/// these plans are nominal, at about half the robust objective's time in a debug build.
 fn plan(image: &Path, args: &[&str], out: &Path) -> Value {
     let o = Command::new(env!("CARGO_BIN_EXE_magplan"))
         .arg("plan")
         .arg(image)
+        .args(["--objective", "nominal"])
         .args(args)
         .arg("--out")
         .arg(out)

@@ -20,6 +20,8 @@ fn plan_command(image: &Path, out: &Path, max_steps: usize) -> Command {
         .arg("--out")
         .arg(out)
         .args(["--max-steps", &max_steps.to_string()])
+        // What is written, not what is planned, is under test: the faster objective.
+        .args(["--objective", "nominal"])
         .stdout(Stdio::null())
         .stderr(Stdio::null());
     c

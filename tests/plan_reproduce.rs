@@ -14,7 +14,7 @@ use magplan::plan::evaluate::Evaluator;
 use magplan::plan::export::{PhantomInfo, record_robustness, to_plan_file};
 use magplan::plan::robustness::plan_robustness;
 use magplan::plan::transition::{Leg, Mover, replay};
-use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
+use magplan::plan::{Condition, NoProgress, Objective, PlacedMagnet, PlanSettings, Strategy, plan};
 use magplan::report::{CLEAR_ALONE_MARGIN_MM, PlanFile, PlanMagnet, PlanSample};
 use magplan::rig::Rig;
 use magplan::rod::{
@@ -39,9 +39,15 @@ fn plan_json_alone_reproduces_shapes_and_wall_distances() {
 }
 
 /// With moves planned as paths (the default): their many legs replayed from plan.json.
+/// Under the nominal objective, whose plan of this phantom has a path move (the robust
+/// objective's quick plan has none: its moves are straight or through one waypoint).
 #[test]
 fn a_plan_with_path_moves_reproduces_too() {
-    let file = reproduces(&common::quick_plan_settings(Strategy::Pm2), false, false);
+    let settings = PlanSettings {
+        objective: Objective::Nominal,
+        ..common::quick_plan_settings(Strategy::Pm2)
+    };
+    let file = reproduces(&settings, false, false);
     let most_legs = file
         .steps
         .iter()
@@ -54,11 +60,13 @@ fn a_plan_with_path_moves_reproduces_too() {
 }
 
 /// The same with the evolutionary search on every step (`--thorough`), whose candidates
-/// are ranked on their moves both straight and lifted, so lifted legs are replayed too.
+/// are ranked on their moves both straight and lifted, so lifted legs are replayed too
+/// (nominal: the legs, not the objective, are under test here).
 #[test]
 fn a_thorough_plan_reproduces_too() {
     reproduces(
         &PlanSettings {
+            objective: Objective::Nominal,
             evolve: Some(magplan::plan::evolve::EvolveSettings {
                 population: 12,
                 generations: 25,
@@ -387,7 +395,7 @@ fn resolve(
     eq
 }
 
-/// On the shipped narrowing, where the robot must touch over long stretches, the default
+/// On the shipped narrowing, where the robot must touch over long stretches, the nominal
 /// plan rests on a wall only where the robot could not have left it from its own state:
 /// wherever the per-depth bound (solved from the centred shape) holds it clear, its
 /// condition reached from where the robot is one depth earlier does not. And that reach,
@@ -397,16 +405,14 @@ fn the_narrowing_touches_only_where_the_robot_cannot_leave_the_wall() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("phantoms/narrowing.png");
     let phantom = Phantom::load(&path, &PhantomOverrides::default()).unwrap();
     let (robot, rig) = (Robot::default(), Rig::default());
-    let planned = plan(
-        &phantom,
-        &robot,
-        &rig,
-        &PlanSettings::default(),
-        &NoProgress,
-    )
-    .unwrap();
+    // The claim below is about the clearance the nominal objective maximises.
+    let settings = PlanSettings {
+        objective: Objective::Nominal,
+        ..PlanSettings::default()
+    };
+    let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
     let info = PhantomInfo::of(&phantom, &path.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig, &PlanSettings::default());
+    let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
     let contact = file
         .contact(CLEAR_ALONE_MARGIN_MM)
         .expect("the narrowing's bends are too tight to pass without touching");

@@ -14,8 +14,8 @@ use crate::rod::{BasePose, Contact, Equilibrium, Robot, SolverSettings};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Objective {
     /// The nominal model's clearance (the plans made before the uncertainty set existed,
-    /// bit for bit).
-    #[default]
+    /// bit for bit): faster, and clearer in the model, but a clearance the rig's errors
+    /// undo more often.
     Nominal,
     /// The first-order robust clearance over the uncertainty set
     /// ([`crate::robust::estimate`]); a sample whose worst case lies near a fold scores
@@ -23,7 +23,9 @@ pub enum Objective {
     /// ([`crate::robust::resolve`]), the clearance after the jump. Each node's is counted
     /// at a small slope below the robot's radius (the walls stop it there) and mixed with
     /// its nominal distance ([`RobustScoring::blend`]), so that where the worst case
-    /// reaches a wall whatever the condition, the nominal clearance decides.
+    /// reaches a wall whatever the condition, the nominal clearance decides. The default
+    /// (SPEC §7).
+    #[default]
     Robust,
 }
 

@@ -104,10 +104,12 @@ pub struct PlannerArgs {
     /// judged on (figures in BENCHMARKS.md).
     #[arg(long, value_name = "MEAN", default_value = "by-length")]
     pub step_mean: StepMean,
-    /// What the planner maximises: `nominal` (the nominal model's clearance) or `robust`
-    /// (the first-order worst case over the uncertainty set, near-fold samples re-solved;
-    /// slower). The reported samples are nominal either way.
-    #[arg(long, value_name = "OBJECTIVE", default_value = "nominal")]
+    /// What the planner maximises: `robust` (the first-order worst case over the
+    /// uncertainty set, near-fold samples re-solved) or `nominal` (the nominal model's
+    /// clearance: in about 0.6 of the time, a plan clearer in the model that the rig's
+    /// errors undo more often; `magplan check` measures both). The reported samples are
+    /// nominal either way.
+    #[arg(long, value_name = "OBJECTIVE", default_value = "robust")]
     pub objective: Objective,
     /// Uncertainty set (uncertainty.json, SPEC §8); default: the SPEC's defaults. Its known
     /// background field is added to every field the planner computes.

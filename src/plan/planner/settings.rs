@@ -23,8 +23,8 @@ pub struct PlanSettings {
     /// Which sources to use.
     pub strategy: Strategy,
     /// What the search, the segmentation, the refinement and the final pass's ranking
-    /// maximise: the nominal clearance (default) or the robust clearance over
-    /// [`PlanSettings::uncertainty`]. The samples plan.json reports are nominal either way.
+    /// maximise: the robust clearance over [`PlanSettings::uncertainty`] (default, SPEC §7)
+    /// or the nominal clearance. The samples plan.json reports are nominal either way.
     pub objective: Objective,
     /// The uncertainty set (SPEC §8): its known background field enters every evaluator's
     /// field under both objectives; the set scores samples under [`Objective::Robust`].
@@ -149,7 +149,7 @@ impl Default for PlanSettings {
         };
         Self {
             strategy: Strategy::Hybrid,
-            objective: Objective::Nominal,
+            objective: Objective::Robust,
             uncertainty: Uncertainty::default(),
             max_steps: 20,
             step_mean: StepMean::ByLength,
