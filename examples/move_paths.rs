@@ -13,7 +13,7 @@ use magplan::plan::evaluate::SampleState;
 use magplan::plan::path_move::{PathMove, PathSettings, Sequence, low_lift, path_move};
 use magplan::plan::relay::{Relay, holders, relay_through};
 use magplan::plan::transition::{TransitionResult, simulate};
-use magplan::plan::{NoProgress, PlanSettings, plan};
+use magplan::plan::{NoProgress, Objective, PlanSettings, plan};
 use magplan::rig::Rig;
 use magplan::rod::Robot;
 
@@ -28,8 +28,10 @@ fn main() {
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());
+    // Nominal, as BENCHMARKS.md's figures of it.
     let settings = PlanSettings {
         path_move: None,
+        objective: Objective::Nominal,
         ..PlanSettings::default()
     };
     let t = std::time::Instant::now();
