@@ -252,155 +252,25 @@ pub fn refine_within(
     while iterations < max_iterations {
         iterations += 1;
         let x = params.to_vector(&cond);
-        // Rows: the critical nodes of each counted sample.
-        let rows: Vec<(usize, usize)> = samples
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| step.counts(*k))
-            .flat_map(|(k, s)| {
-                critical_nodes(s, settings.rows_per_sample)
-                    .into_iter()
-                    .map(move |i| (k, i))
-            })
-            .collect();
-        let g: Vec<f64> = rows
-            .iter()
-            .map(|&(k, i)| charged(&samples[k], samples[k].node_clearance[i], settings) * 1e3)
-            .collect();
-        let gap0 = samples
-            .iter()
-            .map(|s| s.gap_margin)
-            .fold(f64::INFINITY, f64::min);
-        let mut jac = vec![vec![0.0; list.len()]; rows.len()];
-        let mut gap_grad = vec![0.0; list.len()];
-        // The magnets' keep-out from the lumen, linearised like the gap where it is near
-        // enough to matter (and exact: [`keep_out::MARGIN_CAP`]).
-        let lumen0 = ev.lumen_margin(&cond);
-        let lumen_active = lumen0 < 0.5 * keep_out::MARGIN_CAP;
-        let mut lumen_grad = vec![0.0; list.len()];
-        for (p, (h, _)) in scales.iter().enumerate() {
-            let mut xp = x.clone();
-            xp[p] += h;
-            let cp = params.apply(&cond, &xp);
-            if lumen_active {
-                lumen_grad[p] = (ev.lumen_margin(&cp) - lumen0) * 1e3 / h;
-            }
-            let sp = resolve(ev, &cp, poses, &samples);
-            for (r, &(k, i)) in rows.iter().enumerate() {
-                let v = sp[k]
-                    .node_clearance
-                    .get(i)
-                    .copied()
-                    .unwrap_or(samples[k].node_clearance[i]);
-                let base = charged(&samples[k], samples[k].node_clearance[i], settings);
-                jac[r][p] = (charged(&sp[k], v, settings) - base) * 1e3 / h;
-            }
-            let gp = sp
-                .iter()
-                .map(|s| s.gap_margin)
-                .fold(f64::INFINITY, f64::min);
-            if gp.is_finite() && gap0.is_finite() {
-                gap_grad[p] = (gp - gap0) * 1e3 / h;
-            }
-        }
-        let mut sub = Subproblem {
-            clearance: g,
-            jacobian: jac,
-            trust_radius: trust.clone(),
-            lower: bounds.map_or_else(
-                || vec![f64::NEG_INFINITY; list.len()],
-                |b| {
-                    b.lower
-                        .iter()
-                        .zip(&x)
-                        .map(|(l, v)| (l - v).min(0.0))
-                        .collect()
-                },
-            ),
-            upper: bounds.map_or_else(
-                || vec![f64::INFINITY; list.len()],
-                |b| {
-                    b.upper
-                        .iter()
-                        .zip(&x)
-                        .map(|(u, v)| (u - v).max(0.0))
-                        .collect()
-                },
-            ),
-            proximal_weight: settings.proximal_weight,
-            ..Default::default()
+        let at = Iterate {
+            params: &params,
+            cond: &cond,
+            x: &x,
+            samples: &samples,
         };
-        if gap0.is_finite() {
-            // gap0 + ∇gap·Δ ≥ 0.
-            sub.linear.push(LinearConstraint {
-                a: gap_grad.iter().map(|v| -v).collect(),
-                b: gap0 * 1e3,
-            });
-        }
-        if lumen_active {
-            // lumen0 + ∇lumen·Δ ≥ 0.
-            sub.linear.push(LinearConstraint {
-                a: lumen_grad.iter().map(|v| -v).collect(),
-                b: lumen0 * 1e3,
-            });
-        }
-        for (k, m) in cond.magnets.iter().enumerate() {
-            // Reach: lo ≤ |c − base| ≤ hi, linearised in the magnet's x, y (mm).
-            let arm = &ev.rig.arms[m.arm];
-            let d = m.center - arm.base();
-            let dist = d.norm();
-            let (lo, hi) = arm.reach();
-            let mut a = vec![0.0; list.len()];
-            for (p, par) in list.iter().enumerate() {
-                match *par {
-                    Parameter::X(j) if j == k => a[p] = d.x / dist,
-                    Parameter::Y(j) if j == k => a[p] = d.y / dist,
-                    _ => {}
-                }
-            }
-            sub.linear.push(LinearConstraint {
-                a: a.clone(),
-                b: (hi - dist) * 1e3,
-            });
-            sub.linear.push(LinearConstraint {
-                a: a.iter().map(|v| -v).collect(),
-                b: (dist - lo) * 1e3,
-            });
-        }
-        if params.em_free {
-            let ib = list
-                .iter()
-                .position(|p| *p == Parameter::Bx)
-                .expect("em parameters");
-            sub.norms.push(NormLimit {
-                indices: vec![ib, ib + 1],
-                centre: vec![x[ib], x[ib + 1]],
-                radius: ev.rig.electromagnet.max_field_mt,
-            });
-        }
+        let lin = linearise(ev, &at, step, settings);
+        let sub = subproblem(ev, &at, lin, &trust, bounds, settings);
         let Ok(sol) = solve(&sub) else { break };
         if !sol.is_usable() {
             break;
         }
-        let mut delta = sol.step.clone();
-        let mut improved = false;
-        for _ in 0..=settings.line_search_halvings {
-            let xn: Vec<f64> = x.iter().zip(&delta).map(|(a, b)| a + b).collect();
-            let mut cn = params.apply(&cond, &xn);
-            clamp_to_rig(ev, &mut cn);
-            let sn = resolve(ev, &cn, poses, &samples);
-            let score = objective(&sn, &cn, step, settings);
-            if score > best + 1e-7 {
-                best = score;
-                cond = cn;
-                samples = sn;
-                improved = true;
-                accepted += 1;
-                break;
-            }
-            delta.iter_mut().for_each(|v| *v *= 0.5);
-        }
-        if !improved {
+        if let Some((score, cn, sn)) = line_search(ev, &at, sol.step.clone(), best, step, settings)
+        {
+            best = score;
+            cond = cn;
+            samples = sn;
+            accepted += 1;
+        } else {
             trust.iter_mut().for_each(|t| *t *= 0.25);
             if trust
                 .iter()
@@ -420,6 +290,216 @@ pub fn refine_within(
         iterations,
         accepted,
     }
+}
+
+/// A step's clearances linearised in its condition's parameters (forward differences,
+/// each re-solve warm-started from the current samples), mm and mm per scaled unit.
+struct Linearised {
+    /// The charged clearance of each row (the critical nodes of each counted sample).
+    clearance: Vec<f64>,
+    /// Its gradient, one row per clearance.
+    jacobian: Vec<Vec<f64>>,
+    /// The smallest magnet gap margin and its gradient (not finite: no gap to keep).
+    gap: (f64, Vec<f64>),
+    /// The magnets' keep-out margin from the lumen and its gradient, where it is near
+    /// enough to matter (and exact: [`keep_out::MARGIN_CAP`]).
+    lumen: Option<(f64, Vec<f64>)>,
+}
+
+fn linearise(
+    ev: &Evaluator,
+    at: &Iterate,
+    step: &StepSamples,
+    settings: &RefineSettings,
+) -> Linearised {
+    let Iterate {
+        params,
+        cond,
+        x,
+        samples,
+    } = *at;
+    let n = params.parameters().len();
+    let rows: Vec<(usize, usize)> = samples
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| step.counts(*k))
+        .flat_map(|(k, s)| {
+            critical_nodes(s, settings.rows_per_sample)
+                .into_iter()
+                .map(move |i| (k, i))
+        })
+        .collect();
+    let clearance: Vec<f64> = rows
+        .iter()
+        .map(|&(k, i)| charged(&samples[k], samples[k].node_clearance[i], settings) * 1e3)
+        .collect();
+    let min_gap = |ss: &[SampleState]| {
+        ss.iter()
+            .map(|s| s.gap_margin)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let gap0 = min_gap(samples);
+    let mut jacobian = vec![vec![0.0; n]; rows.len()];
+    let mut gap_grad = vec![0.0; n];
+    let lumen0 = ev.lumen_margin(cond);
+    let lumen_active = lumen0 < 0.5 * keep_out::MARGIN_CAP;
+    let mut lumen_grad = vec![0.0; n];
+    for (p, (h, _)) in params.scales().iter().enumerate() {
+        let mut xp = x.to_vec();
+        xp[p] += h;
+        let cp = params.apply(cond, &xp);
+        if lumen_active {
+            lumen_grad[p] = (ev.lumen_margin(&cp) - lumen0) * 1e3 / h;
+        }
+        let sp = resolve(ev, &cp, step.poses, samples);
+        for (r, &(k, i)) in rows.iter().enumerate() {
+            let v = sp[k]
+                .node_clearance
+                .get(i)
+                .copied()
+                .unwrap_or(samples[k].node_clearance[i]);
+            let base = charged(&samples[k], samples[k].node_clearance[i], settings);
+            jacobian[r][p] = (charged(&sp[k], v, settings) - base) * 1e3 / h;
+        }
+        let gp = min_gap(&sp);
+        if gp.is_finite() && gap0.is_finite() {
+            gap_grad[p] = (gp - gap0) * 1e3 / h;
+        }
+    }
+    Linearised {
+        clearance,
+        jacobian,
+        gap: (gap0, gap_grad),
+        lumen: lumen_active.then_some((lumen0, lumen_grad)),
+    }
+}
+
+/// The convex subproblem of one SCP iteration at `x`: the linearised clearances within the
+/// trust region and `bounds`, the gap and keep-out kept, the arms' reach linearised, the
+/// electromagnet within its magnitude.
+fn subproblem(
+    ev: &Evaluator,
+    at: &Iterate,
+    lin: Linearised,
+    trust: &[f64],
+    bounds: Option<&ParameterBounds>,
+    settings: &RefineSettings,
+) -> Subproblem {
+    let Iterate {
+        params, cond, x, ..
+    } = *at;
+    let list = params.parameters();
+    let mut sub = Subproblem {
+        clearance: lin.clearance,
+        jacobian: lin.jacobian,
+        trust_radius: trust.to_vec(),
+        lower: bounds.map_or_else(
+            || vec![f64::NEG_INFINITY; list.len()],
+            |b| {
+                b.lower
+                    .iter()
+                    .zip(x)
+                    .map(|(l, v)| (l - v).min(0.0))
+                    .collect()
+            },
+        ),
+        upper: bounds.map_or_else(
+            || vec![f64::INFINITY; list.len()],
+            |b| {
+                b.upper
+                    .iter()
+                    .zip(x)
+                    .map(|(u, v)| (u - v).max(0.0))
+                    .collect()
+            },
+        ),
+        proximal_weight: settings.proximal_weight,
+        ..Default::default()
+    };
+    let (gap0, gap_grad) = lin.gap;
+    if gap0.is_finite() {
+        // gap0 + ∇gap·Δ ≥ 0.
+        sub.linear.push(LinearConstraint {
+            a: gap_grad.iter().map(|v| -v).collect(),
+            b: gap0 * 1e3,
+        });
+    }
+    if let Some((lumen0, lumen_grad)) = lin.lumen {
+        // lumen0 + ∇lumen·Δ ≥ 0.
+        sub.linear.push(LinearConstraint {
+            a: lumen_grad.iter().map(|v| -v).collect(),
+            b: lumen0 * 1e3,
+        });
+    }
+    for (k, m) in cond.magnets.iter().enumerate() {
+        // Reach: lo ≤ |c − base| ≤ hi, linearised in the magnet's x, y (mm).
+        let arm = &ev.rig.arms[m.arm];
+        let d = m.center - arm.base();
+        let dist = d.norm();
+        let (lo, hi) = arm.reach();
+        let mut a = vec![0.0; list.len()];
+        for (p, par) in list.iter().enumerate() {
+            match *par {
+                Parameter::X(j) if j == k => a[p] = d.x / dist,
+                Parameter::Y(j) if j == k => a[p] = d.y / dist,
+                _ => {}
+            }
+        }
+        sub.linear.push(LinearConstraint {
+            a: a.clone(),
+            b: (hi - dist) * 1e3,
+        });
+        sub.linear.push(LinearConstraint {
+            a: a.iter().map(|v| -v).collect(),
+            b: (dist - lo) * 1e3,
+        });
+    }
+    if params.em_free {
+        let ib = list
+            .iter()
+            .position(|p| *p == Parameter::Bx)
+            .expect("em parameters");
+        sub.norms.push(NormLimit {
+            indices: vec![ib, ib + 1],
+            centre: vec![x[ib], x[ib + 1]],
+            radius: ev.rig.electromagnet.max_field_mt,
+        });
+    }
+    sub
+}
+
+/// Where one SCP iteration starts from: the condition, its parameter vector (scaled
+/// units) and its samples.
+#[derive(Clone, Copy)]
+struct Iterate<'a> {
+    params: &'a Parametrisation,
+    cond: &'a Condition,
+    x: &'a [f64],
+    samples: &'a [SampleState],
+}
+
+/// Backtracking along `delta`: the first of it and its halvings whose re-solved objective
+/// beats `best`, with its condition and samples; `None` if none does.
+fn line_search(
+    ev: &Evaluator,
+    at: &Iterate,
+    mut delta: Vec<f64>,
+    best: f64,
+    step: &StepSamples,
+    settings: &RefineSettings,
+) -> Option<(f64, Condition, Vec<SampleState>)> {
+    for _ in 0..=settings.line_search_halvings {
+        let xn: Vec<f64> = at.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
+        let mut cn = at.params.apply(at.cond, &xn);
+        clamp_to_rig(ev, &mut cn);
+        let sn = resolve(ev, &cn, step.poses, at.samples);
+        let score = objective(&sn, &cn, step, settings);
+        if score > best + 1e-7 {
+            return Some((score, cn, sn));
+        }
+        delta.iter_mut().for_each(|v| *v *= 0.5);
+    }
+    None
 }
 
 /// Pulls a condition back inside hard rig limits the linearisation may overshoot: the

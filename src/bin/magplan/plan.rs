@@ -116,9 +116,43 @@ impl Progress for Bar {
     }
 }
 
-/// Runs the command.
+/// Everything `run` needs, parsed and validated before any work.
+struct Job {
+    out: PathBuf,
+    robot: magplan::rod::Robot,
+    rig: Rig,
+    phantom: Phantom,
+    gray: GrayImage,
+    image: PathBuf,
+    settings: PlanSettings,
+}
+
+/// A plan and what is reported of it: the file, the robustness re-solves and their time.
+struct Planned {
+    plan: magplan::plan::Plan,
+    file: magplan::report::PlanFile,
+    robust: Vec<magplan::plan::robustness::StepRobustness>,
+    robust_time_s: f64,
+}
+
+/// Runs the command: validate, plan, write the directory, then report.
 pub fn run(args: Args) -> Result<(), Failure> {
-    // Validate everything before any work.
+    let job = validate(&args)?;
+    let planned = plan_job(&job)?;
+    write_outputs(&job, &planned)?;
+    print_table(&planned.file);
+    if std::env::var_os("MAGPLAN_STAGE_TIMES").is_some() {
+        for (name, t) in &planned.plan.stage_times_s {
+            eprintln!("{name}: {t:.2} s");
+        }
+    }
+    print_warnings(&job, &planned);
+    print_summary(&job, &planned);
+    Ok(())
+}
+
+/// Parses and checks every input (bad input → exit 2 before anything is written).
+fn validate(args: &Args) -> Result<Job, Failure> {
     let planner = args.planner.settings()?;
     if let Some(x) = args.mm_per_px {
         if !(x.is_finite() && x > 0.0) {
@@ -147,7 +181,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         entry_mm: args.entry,
         target_mm: args.target,
     };
-    let (phantom, mut gray, image) = load_phantom(args.image.as_deref(), &overrides)?;
+    let (phantom, gray, image) = load_phantom(args.image.as_deref(), &overrides)?;
     if args.image.is_none() {
         eprintln!(
             "note: no image given: planning the built-in default phantom ({}, the shipped phantoms/serpentine.png and its sidecar)",
@@ -162,8 +196,27 @@ pub fn run(args: Args) -> Result<(), Failure> {
     };
     magplan::plan::planner::check_input(&phantom, &robot, &rig, &settings)
         .map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
+    Ok(Job {
+        out,
+        robot,
+        rig,
+        phantom,
+        gray,
+        image,
+        settings,
+    })
+}
 
-    // Work.
+/// Plans with a progress bar, re-solves its robustness and builds plan.json's contents.
+fn plan_job(job: &Job) -> Result<Planned, Failure> {
+    let Job {
+        robot,
+        rig,
+        phantom,
+        image,
+        settings,
+        ..
+    } = job;
     let bar = ProgressBar::new(1);
     bar.set_style(
         ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len} {elapsed}")
@@ -171,27 +224,43 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .progress_chars("=> "),
     );
     let progress = Bar(bar);
-    let result = plan(&phantom, &robot, &rig, &settings, &progress);
+    let result = plan(phantom, robot, rig, settings, &progress);
     progress.0.finish_and_clear();
     let planned = result.map_err(|e| bad_input(anyhow!("{}: {e}", image.display())))?;
     let t_robust = std::time::Instant::now();
-    let robust = plan_robustness(&planned, &phantom, &robot, &rig, &settings);
+    let robust = plan_robustness(&planned, phantom, robot, rig, settings);
     let robust_time_s = t_robust.elapsed().as_secs_f64();
-    let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let mut file = to_plan_file(&planned, &info, &robot, &rig, &settings);
-    record_lumen_clearances(&mut file, &planned, &rig, &phantom);
+    let info = PhantomInfo::of(phantom, &image.display().to_string());
+    let mut file = to_plan_file(&planned, &info, robot, rig, settings);
+    record_lumen_clearances(&mut file, &planned, rig, phantom);
     record_robustness(&mut file, &robust, &settings.uncertainty);
+    Ok(Planned {
+        plan: planned,
+        file,
+        robust,
+        robust_time_s,
+    })
+}
 
-    // Everything is written into a staged directory and swapped into place at the end:
-    // `out` is either as it was or holds this plan whole.
-    let dir = OutputDir::stage(&out, OwnFiles::new(PLAN_FILES)).map_err(internal)?;
+/// Writes plan.json, plan.csv, program.csv and the pictures into a staged directory and
+/// swaps it into place at the end: `out` is either as it was or holds this plan whole.
+fn write_outputs(job: &Job, planned: &Planned) -> Result<(), Failure> {
+    let Job {
+        rig,
+        phantom,
+        settings,
+        ..
+    } = job;
+    let file = &planned.file;
+    let dir = OutputDir::stage(&job.out, OwnFiles::new(PLAN_FILES)).map_err(internal)?;
     let staged = dir.path();
     let arms: Vec<ArmFrame> = rig.arms.iter().map(ArmFrame::from).collect();
-    write_plan_csv(&staged.join("plan.csv"), &file, &arms).map_err(internal)?;
+    write_plan_csv(&staged.join("plan.csv"), file, &arms).map_err(internal)?;
     let program = ProgramSettings {
         park_height_mm: settings.transition.park_height * 1e3,
     };
-    write_program_csv(&staged.join("program.csv"), &file, &arms, &program).map_err(internal)?;
+    write_program_csv(&staged.join("program.csv"), file, &arms, &program).map_err(internal)?;
+    let mut gray = job.gray.clone();
     hatch_keep_out(&mut gray, phantom.mm_per_px(), rig.wall_thickness(), &|p| {
         phantom.wall_distance(p)
     });
@@ -199,9 +268,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
         image: &gray,
         mm_per_px: phantom.mm_per_px(),
     };
-    let field_at = |step: &PlanStep, p: [f64; 2]| step_field_mt(&rig, step, p);
+    let field_at = |step: &PlanStep, p: [f64; 2]| step_field_mt(rig, step, p);
     let pics = PictureSettings::default();
     let ideal: Vec<f64> = planned
+        .plan
         .steps
         .iter()
         .map(|s| s.ideal_min_clearance * 1e3)
@@ -209,25 +279,28 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let png = |img| png_bytes(&img).map_err(|e| internal(anyhow!("cannot encode a picture: {e}")));
     write_atomic_bytes(
         &staged.join("overview.png"),
-        &png(overview_picture(&backdrop, &file, &field_at, &pics))?,
+        &png(overview_picture(&backdrop, file, &field_at, &pics))?,
     )
     .map_err(internal)?;
     write_atomic_bytes(
         &staged.join("clearance.png"),
-        &png(clearance_picture(&file, &ideal))?,
+        &png(clearance_picture(file, &ideal))?,
     )
     .map_err(internal)?;
     for k in 0..file.steps.len() {
         let name = format!("step_{:02}.png", k + 1);
         write_atomic_bytes(
             &staged.join(name),
-            &png(step_picture(&backdrop, &file, k, &field_at, &pics))?,
+            &png(step_picture(&backdrop, file, k, &field_at, &pics))?,
         )
         .map_err(internal)?;
     }
     file.write(&staged.join("plan.json")).map_err(internal)?;
-    dir.commit().map_err(internal)?;
+    dir.commit().map_err(internal)
+}
 
+/// The step table on stdout.
+fn print_table(file: &magplan::report::PlanFile) {
     println!(
         "step  insertion_mm    magnets                         em_mT          class  tda_deg  min_wall_mm  move_min/jump/gap_mm  wall_mN  robust_mm"
     );
@@ -268,11 +341,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
             robust_mm
         );
     }
-    if std::env::var_os("MAGPLAN_STAGE_TIMES").is_some() {
-        for (name, t) in &planned.stage_times_s {
-            eprintln!("{name}: {t:.2} s");
-        }
-    }
+}
+
+/// Warnings on stderr: never hidden, whatever the plan's figures.
+fn print_warnings(job: &Job, planned: &Planned) {
+    let Job {
+        robot,
+        rig,
+        settings,
+        ..
+    } = job;
+    let file = &planned.file;
     // Never hidden: samples in a branch that does not lead to the target, and moves that
     // are not safe.
     let off: Vec<f64> = file
@@ -331,7 +410,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             snaps.len()
         );
     }
-    if let Some(note) = em_off_note(&planned, &robot, &rig, &settings) {
+    if let Some(note) = em_off_note(&planned.plan, robot, rig, settings) {
         eprintln!("{note}");
     }
     let keep_out = file.keep_out_violations(KEEP_OUT_TOLERANCE_MM);
@@ -340,6 +419,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "warning: {keep_out} placement(s) bring a magnet's body within the rig's wall_thickness_mm of the lumen (magnet_lumen_clearance_mm on the steps' magnets, min_magnet_lumen_clearance_mm on the moves in plan.json); no condition found keeps them out"
         );
     }
+}
+
+/// The summary lines on stdout: the steps, the whole run and, when re-solved, robustness.
+fn print_summary(job: &Job, planned: &Planned) {
+    let file = &planned.file;
+    let (out, settings) = (&job.out, &job.settings);
+    let (robust, robust_time_s) = (&planned.robust, planned.robust_time_s);
     let sm = &file.summary;
     let moves = file.steps.iter().filter(|s| s.transition.is_some()).count();
     println!(
@@ -370,7 +456,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
             settings.objective,
         );
     }
-    Ok(())
 }
 
 /// Why a plan that may use the electromagnet kept it off at every step, as one line; `None`
