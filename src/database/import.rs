@@ -115,20 +115,14 @@ pub fn read_measurements(path: &Path) -> Result<Vec<Measurement>, ImportError> {
 /// assert_eq!(m[0].actuation.magnets[0].position_mm, [20.0, -15.0]);
 /// ```
 pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, ImportError> {
-    let err = |line: usize, column: &str, problem: String, fix: &str| ImportError {
-        origin: origin.to_string(),
-        line,
-        column: column.to_string(),
-        problem,
-        fix: fix.to_string(),
-    };
+    let err = Blame { origin };
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
     let headers = reader
         .headers()
         .map_err(|e| {
-            err(
+            err.at(
                 1,
                 "",
                 format!("cannot read the header ({e})"),
@@ -136,10 +130,59 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
             )
         })?
         .clone();
-    let col = |name: &str| headers.iter().position(|h| h == name);
+    check_header(&headers, &err)?;
+    let mut out = Vec::new();
+    for (k, record) in reader.records().enumerate() {
+        let line = k + 2;
+        let record = record.map_err(|e| {
+            err.at(
+                line,
+                "",
+                format!("is not a CSV row ({e})"),
+                "give one value per header column",
+            )
+        })?;
+        let row = Row {
+            headers: &headers,
+            record: &record,
+            line,
+            err: &err,
+        };
+        out.push(row.measurement()?);
+    }
+    if out.is_empty() {
+        return Err(err.at(
+            1,
+            "",
+            "has no measurements".into(),
+            "add one row per measured condition",
+        ));
+    }
+    Ok(out)
+}
+
+/// Builds the [`ImportError`]s of one file.
+struct Blame<'a> {
+    origin: &'a str,
+}
+
+impl Blame<'_> {
+    fn at(&self, line: usize, column: &str, problem: String, fix: &str) -> ImportError {
+        ImportError {
+            origin: self.origin.to_string(),
+            line,
+            column: column.to_string(),
+            problem,
+            fix: fix.to_string(),
+        }
+    }
+}
+
+/// Every column known, every required one present.
+fn check_header(headers: &csv::StringRecord, err: &Blame) -> Result<(), ImportError> {
     for h in headers.iter() {
         if !REQUIRED.contains(&h) && !MAGNET.contains(&h) && !OPTIONAL.contains(&h) {
-            return Err(err(
+            return Err(err.at(
                 1,
                 h,
                 "is not a known column".into(),
@@ -148,53 +191,104 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
         }
     }
     for r in REQUIRED {
-        if col(r).is_none() {
-            return Err(err(
-                1,
-                r,
-                "is missing".into(),
-                "add the column to the header",
-            ));
+        if !headers.iter().any(|h| h == r) {
+            return Err(err.at(1, r, "is missing".into(), "add the column to the header"));
         }
     }
-    let mut out = Vec::new();
-    for (k, record) in reader.records().enumerate() {
-        let line = k + 2;
-        let record = record.map_err(|e| {
-            err(
-                line,
-                "",
-                format!("is not a CSV row ({e})"),
-                "give one value per header column",
-            )
-        })?;
-        let cell = |name: &str| col(name).and_then(|i| record.get(i)).unwrap_or("");
-        let number = |name: &str| -> Result<Option<f64>, ImportError> {
-            let s = cell(name);
-            if s.is_empty() {
-                return Ok(None);
-            }
-            match s.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(Some(v)),
-                _ => Err(err(
-                    line,
-                    name,
-                    format!("`{s}` is not a finite number"),
-                    "write a number like 12.5",
-                )),
-            }
-        };
-        let needed = |name: &str| -> Result<f64, ImportError> {
-            number(name)?.ok_or_else(|| err(line, name, "is empty".into(), "give a value"))
-        };
-        let family = Family::from_name(cell("family")).ok_or_else(|| {
-            err(
-                line,
+    Ok(())
+}
+
+/// One data row of the CSV, read cell by cell with errors that name its line and column.
+struct Row<'a> {
+    headers: &'a csv::StringRecord,
+    record: &'a csv::StringRecord,
+    line: usize,
+    err: &'a Blame<'a>,
+}
+
+impl Row<'_> {
+    fn fail(&self, column: &str, problem: String, fix: &str) -> ImportError {
+        self.err.at(self.line, column, problem, fix)
+    }
+
+    /// The cell under `name`, empty where the column or the cell is absent.
+    fn cell(&self, name: &str) -> &str {
+        self.headers
+            .iter()
+            .position(|h| h == name)
+            .and_then(|i| self.record.get(i))
+            .unwrap_or("")
+    }
+
+    /// The finite number under `name`, `None` where the cell is empty.
+    fn number(&self, name: &str) -> Result<Option<f64>, ImportError> {
+        let s = self.cell(name);
+        if s.is_empty() {
+            return Ok(None);
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(Some(v)),
+            _ => Err(self.fail(
+                name,
+                format!("`{s}` is not a finite number"),
+                "write a number like 12.5",
+            )),
+        }
+    }
+
+    /// The number under `name`, which must be given.
+    fn needed(&self, name: &str) -> Result<f64, ImportError> {
+        self.number(name)?
+            .ok_or_else(|| self.fail(name, "is empty".into(), "give a value"))
+    }
+
+    fn measurement(&self) -> Result<Measurement, ImportError> {
+        let family = self.family()?;
+        let magnets = self.magnets(family)?;
+        let tda_deg = self.needed("tda_deg")?;
+        if !(-180.0..=180.0).contains(&tda_deg) {
+            return Err(self.fail(
+                "tda_deg",
+                format!("{tda_deg} is outside [-180, 180]"),
+                "give the TDA in degrees",
+            ));
+        }
+        let class = self.class()?;
+        let free_length_mm = self.number("free_length_mm")?;
+        if let Some(l) = free_length_mm
+            && l <= 0.0
+        {
+            return Err(self.fail(
+                "free_length_mm",
+                format!("{l} is not a length"),
+                "give a positive free length in mm",
+            ));
+        }
+        Ok(Measurement {
+            line: self.line,
+            family,
+            actuation: Actuation {
+                magnets,
+                em_field_mt: [self.needed("em_bx_mT")?, self.needed("em_by_mT")?],
+            },
+            tda_deg,
+            class,
+            free_length_mm,
+        })
+    }
+
+    fn family(&self) -> Result<Family, ImportError> {
+        Family::from_name(self.cell("family")).ok_or_else(|| {
+            self.fail(
                 "family",
-                format!("`{}` is not a family", cell("family")),
+                format!("`{}` is not a family", self.cell("family")),
                 "use one of one-magnet-pull, one-magnet-push, push-pull, pull-pull, push-push, hybrid-em0, hybrid-em90, em-only",
             )
-        })?;
+        })
+    }
+
+    /// The magnets given (each wholly or not at all), as many as `family` has.
+    fn magnets(&self, family: Family) -> Result<Vec<MagnetPose>, ImportError> {
         let mut magnets = Vec::new();
         for slot in 1..=2 {
             let names = [
@@ -202,7 +296,11 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
                 format!("m{slot}_y_mm"),
                 format!("m{slot}_direction_deg"),
             ];
-            let values = [number(&names[0])?, number(&names[1])?, number(&names[2])?];
+            let values = [
+                self.number(&names[0])?,
+                self.number(&names[1])?,
+                self.number(&names[2])?,
+            ];
             match values {
                 [Some(x), Some(y), Some(d)] => magnets.push(MagnetPose {
                     position_mm: [x, y],
@@ -215,8 +313,7 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
                         .zip(&values)
                         .find(|(_, v)| v.is_none())
                         .map(|(n, _)| n.clone());
-                    return Err(err(
-                        line,
+                    return Err(self.fail(
                         &missing.unwrap_or_default(),
                         format!("magnet {slot} is given in part"),
                         "give x, y and direction of the magnet, or leave all three empty",
@@ -225,8 +322,7 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
             }
         }
         if magnets.len() != family.magnet_count() {
-            return Err(err(
-                line,
+            return Err(self.fail(
                 "family",
                 format!(
                     "`{family}` has {} magnet(s) but the row gives {}",
@@ -236,59 +332,20 @@ pub fn parse_measurements(text: &str, origin: &str) -> Result<Vec<Measurement>, 
                 "fill the m1_/m2_ columns for exactly the family's magnets",
             ));
         }
-        let tda_deg = needed("tda_deg")?;
-        if !(-180.0..=180.0).contains(&tda_deg) {
-            return Err(err(
-                line,
-                "tda_deg",
-                format!("{tda_deg} is outside [-180, 180]"),
-                "give the TDA in degrees",
-            ));
-        }
-        let class = cell("shape_class");
-        let class = match class.parse::<u8>() {
-            Ok(c @ 1..=10) => c,
-            _ => {
-                return Err(err(
-                    line,
-                    "shape_class",
-                    format!("`{class}` is not a class"),
-                    "give the body-shape class, 1 to 10",
-                ));
-            }
-        };
-        let free_length_mm = number("free_length_mm")?;
-        if let Some(l) = free_length_mm
-            && l <= 0.0
-        {
-            return Err(err(
-                line,
-                "free_length_mm",
-                format!("{l} is not a length"),
-                "give a positive free length in mm",
-            ));
-        }
-        out.push(Measurement {
-            line,
-            family,
-            actuation: Actuation {
-                magnets,
-                em_field_mt: [needed("em_bx_mT")?, needed("em_by_mT")?],
-            },
-            tda_deg,
-            class,
-            free_length_mm,
-        });
+        Ok(magnets)
     }
-    if out.is_empty() {
-        return Err(err(
-            1,
-            "",
-            "has no measurements".into(),
-            "add one row per measured condition",
-        ));
+
+    fn class(&self) -> Result<u8, ImportError> {
+        let class = self.cell("shape_class");
+        match class.parse::<u8>() {
+            Ok(c @ 1..=10) => Ok(c),
+            _ => Err(self.fail(
+                "shape_class",
+                format!("`{class}` is not a class"),
+                "give the body-shape class, 1 to 10",
+            )),
+        }
     }
-    Ok(out)
 }
 
 #[cfg(test)]

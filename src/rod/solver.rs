@@ -13,10 +13,10 @@
 //! unstable instead. When a direct solve fails it restarts from the straight rod and raises
 //! the load in adaptive steps, each warm-started from the last.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Point2};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Matrix2, Point2};
 
 use super::Robot;
-use super::contact::Contact;
+use super::contact::{Contact, Screen};
 use super::discrete::{BasePose, DiscreteRod, Discretisation, Loading, Sample};
 use crate::field::FieldSource;
 
@@ -281,7 +281,6 @@ fn newton(
     settings: &SolverSettings,
     history: &mut Vec<f64>,
 ) -> Run {
-    let n = rod.elements();
     let diag = DVector::from_vec(rod.elastic_diagonal());
     let delta = settings.hessian_fd_step_m;
     let residual_of = |g: &DVector<f64>| rod.residual_rad(g.as_slice());
@@ -361,22 +360,7 @@ fn newton(
         iterations += 1;
         let h = hessian_at(&cur, false);
 
-        // Factor H + µD, raising µ until positive definite.
-        let mut unshifted_pd = None;
-        let chol = loop {
-            let mut hm = h.clone();
-            for j in 0..n {
-                hm[(j, j)] += mu * diag[j];
-            }
-            let c = hm.cholesky();
-            if mu == 0.0 {
-                unshifted_pd = Some(c.is_some());
-            }
-            if c.is_some() || mu > 1e12 {
-                break c;
-            }
-            mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
-        };
+        let (chol, unshifted_pd) = shifted_cholesky(h, &diag, &mut mu);
         let Some(chol) = chol else {
             return stop(
                 theta, cur.energy, false, false, iterations, residual, escapes,
@@ -387,36 +371,7 @@ fn newton(
         if big > settings.max_step_rad {
             d *= settings.max_step_rad / big;
         }
-        let slope = cur.gradient.dot(&d);
-        let armijo = |t: f64, e: f64| e <= cur.energy + 1e-4 * t * slope;
-        let step_to =
-            |t: f64| -> Vec<f64> { theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect() };
-        // The full step is usually accepted: sample its gradient along with its energy.
-        // When the predicted decrease is below the energy's round-off (the last steps of a
-        // converging solve), a full step that lowers the residual is accepted instead.
-        let full = step_to(1.0);
-        let trial = rod.sample(load, &full, screen);
-        let noise = ENERGY_ROUND_OFF * cur.energy.abs();
-        let lost_in_round_off = -slope < noise
-            && trial.energy <= cur.energy + noise
-            && residual_of(&trial.gradient) < residual;
-        let accepted = if armijo(1.0, trial.energy) || lost_in_round_off {
-            Some((full, trial, 1.0))
-        } else {
-            let mut t = 0.5;
-            let mut found = None;
-            for _ in 0..40 {
-                let th = step_to(t);
-                let e = rod.energy_screened(load, &th, screen);
-                if armijo(t, e) {
-                    let sample = rod.sample(load, &th, screen);
-                    found = Some((th, sample, t));
-                    break;
-                }
-                t *= 0.5;
-            }
-            found
-        };
+        let accepted = line_search(rod, load, screen, &theta, &d, &cur, residual);
         let Some((new_theta, new_sample, t)) = accepted else {
             // No decrease along a descent direction: round-off level, report what was reached.
             return stop(
@@ -435,6 +390,74 @@ fn newton(
         cur = new_sample;
         history.push(cur.energy);
     }
+}
+
+/// Factors H + µD (D the elastic diagonal), raising µ from its current value tenfold
+/// (from 10⁻⁶ when 0) until it is positive definite or µ passes 10¹²; also whether H
+/// itself was positive definite, when µ was 0 on entry.
+fn shifted_cholesky(
+    h: DMatrix<f64>,
+    diag: &DVector<f64>,
+    mu: &mut f64,
+) -> (Option<Cholesky<f64, Dyn>>, Option<bool>) {
+    let mut unshifted_pd = None;
+    let chol = loop {
+        let mut hm = h.clone();
+        for j in 0..hm.nrows() {
+            hm[(j, j)] += *mu * diag[j];
+        }
+        let c = hm.cholesky();
+        if *mu == 0.0 {
+            unshifted_pd = Some(c.is_some());
+        }
+        if c.is_some() || *mu > 1e12 {
+            break c;
+        }
+        *mu = if *mu == 0.0 { 1e-6 } else { *mu * 10.0 };
+    };
+    (chol, unshifted_pd)
+}
+
+/// Backtracking (Armijo) along the Newton direction `d` from `theta` (at `cur`, whose
+/// residual is `residual`): the accepted point, its sample and the step fraction, or
+/// `None` when no fraction down to 2⁻⁴⁰ decreases the energy.
+///
+/// The full step is usually accepted, so its gradient is sampled along with its energy.
+/// When the predicted decrease is below the energy's round-off (the last steps of a
+/// converging solve), a full step that lowers the residual is accepted instead.
+fn line_search(
+    rod: &DiscreteRod,
+    load: &Loading,
+    screen: Option<&Screen>,
+    theta: &[f64],
+    d: &DVector<f64>,
+    cur: &Sample,
+    residual: f64,
+) -> Option<(Vec<f64>, Sample, f64)> {
+    let slope = cur.gradient.dot(d);
+    let armijo = |t: f64, e: f64| e <= cur.energy + 1e-4 * t * slope;
+    let step_to =
+        |t: f64| -> Vec<f64> { theta.iter().zip(d.iter()).map(|(a, b)| a + t * b).collect() };
+    let full = step_to(1.0);
+    let trial = rod.sample(load, &full, screen);
+    let noise = ENERGY_ROUND_OFF * cur.energy.abs();
+    let lost_in_round_off = -slope < noise
+        && trial.energy <= cur.energy + noise
+        && rod.residual_rad(trial.gradient.as_slice()) < residual;
+    if armijo(1.0, trial.energy) || lost_in_round_off {
+        return Some((full, trial, 1.0));
+    }
+    let mut t = 0.5;
+    for _ in 0..40 {
+        let th = step_to(t);
+        let e = rod.energy_screened(load, &th, screen);
+        if armijo(t, e) {
+            let sample = rod.sample(load, &th, screen);
+            return Some((th, sample, t));
+        }
+        t *= 0.5;
+    }
+    None
 }
 
 /// Field curvatures of the Hessian and the element midpoints where they were taken.
