@@ -276,8 +276,20 @@ impl<'a> Measured<'a> {
     }
 }
 
+/// How far, m, a frame's equilibrium solved again from the straight rod (by continuation)
+/// may lie from where a stalled solve from the measured shape stopped and still count as
+/// the same equilibrium: a twentieth of the measurement's accuracy.
+pub const SAME_BRANCH_M: f64 = 1e-6;
+
 /// The equilibrium of `frame` for `robot` in a room with `background` (T), with the walls
 /// pushing back, started from the measured shape.
+///
+/// Newton from the measured shape can stall within some 50 nm of the equilibrium, where
+/// the energy's decrease is lost in round-off and the residual stays above the refit's
+/// tight tolerance (seen on the default serpentine's frames in a room 12% off). Such a
+/// solve is done again from the straight rod by continuation, and that answer is taken
+/// when it lands within [`SAME_BRANCH_M`] of where the stalled one stopped (the same
+/// branch); otherwise the stalled solve is returned, not converged, as the failure it is.
 pub fn frame_equilibrium(
     robot: &Robot,
     rig: &Rig,
@@ -301,7 +313,26 @@ pub fn frame_equilibrium(
     };
     let measured = Measured::new(&frame.measured);
     let start = measured.angles(&rod.element_midpoints_s(), frame.pose.heading);
-    solve_discrete(&rod, &problem, solver, Start::Angles(&start))
+    let eq = solve_discrete(&rod, &problem, solver, Start::Angles(&start));
+    if eq.converged {
+        return eq;
+    }
+    let stepped = SolverSettings {
+        continuation: true,
+        ..*solver
+    };
+    let again = solve_discrete(&rod, &problem, &stepped, Start::Straight);
+    let apart = again
+        .centerline
+        .iter()
+        .zip(&eq.centerline)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    if again.converged && again.stable && apart <= SAME_BRANCH_M {
+        again
+    } else {
+        eq
+    }
 }
 
 /// Measured minus simulated points along the free part, every `spacing` from the base to
