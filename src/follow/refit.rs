@@ -322,13 +322,7 @@ pub fn frame_equilibrium(
         ..*solver
     };
     let again = solve_discrete(&rod, &problem, &stepped, Start::Straight);
-    let apart = again
-        .centerline
-        .iter()
-        .zip(&eq.centerline)
-        .map(|(a, b)| (a - b).norm())
-        .fold(0.0, f64::max);
-    if again.converged && again.stable && apart <= SAME_BRANCH_M {
+    if again.converged && again.stable && again.largest_node_distance(&eq) <= SAME_BRANCH_M {
         again
     } else {
         eq

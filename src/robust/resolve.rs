@@ -103,12 +103,7 @@ pub fn resolve(
         };
         let eq = solve_discrete(&rod, &problem, &solver, Start::Angles(&current.theta));
         out.solves += 1;
-        let moved = eq
-            .centerline
-            .iter()
-            .zip(&current.centerline)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
+        let moved = eq.largest_node_distance(&current);
         let sound = eq.converged && eq.stable;
         let at_smallest = step <= smallest * (1.0 + 1e-9);
         if sound && (moved <= settings.max_node_move_m || at_smallest) {

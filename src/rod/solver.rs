@@ -120,6 +120,36 @@ impl Equilibrium {
     pub fn tip(&self) -> Point2<f64> {
         *self.centerline.last().expect("a centerline has the base")
     }
+
+    /// The largest distance between matching nodes of two equilibria of the same rod, m:
+    /// how far a point of the robot moves from one to the other.
+    ///
+    /// ```
+    /// use magplan::field::UniformField;
+    /// use magplan::rod::{BasePose, Robot, RodProblem, SolverSettings, Start, solve};
+    /// use nalgebra::{Point2, Vector3};
+    ///
+    /// let tip = Robot::default().free_part(0.025).unwrap();
+    /// let base = BasePose::new(Point2::origin(), 0.0);
+    /// let none = UniformField::everywhere(Vector3::zeros());
+    /// let up = UniformField::everywhere(Vector3::new(0.0, 0.01, 0.0)); // 10 mT along +y
+    /// let solve_in = |field: &UniformField| {
+    ///     let problem = RodProblem { robot: &tip, base, field, contact: None };
+    ///     solve(&problem, &SolverSettings::default(), Start::Straight)
+    /// };
+    /// let (straight, bent) = (solve_in(&none), solve_in(&up));
+    /// // The tip moves furthest; no node moves further than it.
+    /// let tip_moved = (bent.tip() - straight.tip()).norm();
+    /// assert_eq!(straight.largest_node_distance(&bent), tip_moved);
+    /// assert_eq!(straight.largest_node_distance(&straight), 0.0);
+    /// ```
+    pub fn largest_node_distance(&self, other: &Equilibrium) -> f64 {
+        self.centerline
+            .iter()
+            .zip(&other.centerline)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max)
+    }
 }
 
 /// The rod problem: the free part of a robot, clamped at a base pose, in a field.

@@ -190,11 +190,7 @@ impl TransitionResult {
 }
 
 fn max_jump(a: &SampleState, b: &SampleState) -> f64 {
-    a.eq.centerline
-        .iter()
-        .zip(&b.eq.centerline)
-        .map(|(p, q)| (p - q).norm())
-        .fold(0.0, f64::max)
+    a.eq.largest_node_distance(&b.eq)
 }
 
 /// Simulates the move along the schedule `ts` (fractions per mover, from all-0 to all-1),
