@@ -16,7 +16,15 @@ use imageproc::rect::Rect;
 
 use super::plan_file::{PlanFile, PlanMagnet, PlanStep};
 
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSansMono.ttf");
+mod clearance;
+mod overview;
+mod step;
+
+pub use clearance::clearance_picture;
+pub use overview::overview_picture;
+pub use step::step_picture;
+
+static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSansMono.ttf");
 
 fn font() -> FontRef<'static> {
     FontRef::try_from_slice(FONT_BYTES).expect("the embedded font parses")
@@ -38,6 +46,11 @@ pub const PALETTE: [Rgb<u8>; 10] = [
 
 const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
+/// The per-depth bound's colour on the clearance plot.
+const BOUND_BLUE: Rgb<u8> = Rgb([31, 80, 200]);
+/// The robust figures' colour on the clearance plot and the worst cases' shapes on the
+/// step pictures.
+const ROBUST_ORANGE: Rgb<u8> = Rgb([230, 120, 10]);
 /// Shapes that rest on a wall.
 const CONTACT: Rgb<u8> = Rgb([220, 20, 20]);
 
@@ -146,6 +159,15 @@ pub fn draw_polyline_mm(
     for w in pts.windows(2) {
         draw_thick_segment(img, view.to_px(w[0]), view.to_px(w[1]), color, width_px);
     }
+}
+
+/// The drawn width of the robot's shapes, mm (the default tip's diameter).
+const ROBOT_WIDTH_MM: f64 = 0.6;
+
+/// Draws a robot's centerline (phantom-frame points) at the robot's width.
+fn draw_robot_mm(img: &mut RgbImage, view: &View, centerline_mm: &[[f64; 2]], color: Rgb<u8>) {
+    let width_px = ROBOT_WIDTH_MM as f32 / view.mm_per_px as f32;
+    draw_polyline_mm(img, view, centerline_mm, color, width_px);
 }
 
 /// A segment of a given thickness: a filled quad with round caps.
@@ -321,59 +343,6 @@ fn arrow(field_mt: [f64; 2], settings: &PictureSettings) -> [f64; 2] {
     [field_mt[0] / mag * len, field_mt[1] / mag * len]
 }
 
-/// The overview: the phantom with each step's last predicted shape in the step's colour,
-/// its magnets, and an arrow of the field at the middle of the free part.
-pub fn overview_picture(
-    backdrop: &Backdrop,
-    plan: &PlanFile,
-    field_at: &FieldAt,
-    settings: &PictureSettings,
-) -> RgbImage {
-    let (view, mut img) = canvas(backdrop, plan, settings);
-    for (k, step) in plan.steps.iter().enumerate() {
-        let col = PALETTE[k % PALETTE.len()];
-        if let Some(s) = step.samples.last() {
-            draw_polyline_mm(
-                &mut img,
-                &view,
-                &s.centerline_mm,
-                col,
-                0.6 / view.mm_per_px as f32,
-            );
-            let mid = s.centerline_mm[s.centerline_mm.len() / 2];
-            draw_arrow_mm(
-                &mut img,
-                &view,
-                mid,
-                arrow(field_at(step, mid), settings),
-                col,
-            );
-        }
-        for m in &step.magnets {
-            draw_magnet(&mut img, &view, m);
-            let (x, y) = view.to_px([m.center_mm[0], m.center_mm[1]]);
-            draw_label(
-                &mut img,
-                x as i32 + 14,
-                y as i32 - 10,
-                20.0,
-                col,
-                &step.index.to_string(),
-            );
-        }
-    }
-    let title = format!(
-        "{}  {} steps  mean min wall distance {:.2} mm (ideal {:.2})  worst {:.2} mm",
-        plan.strategy,
-        plan.summary.steps,
-        plan.summary.mean_min_wall_distance_mm,
-        plan.summary.ideal_mean_min_wall_distance_mm,
-        plan.summary.worst_min_wall_distance_mm
-    );
-    draw_label(&mut img, 10, 8, 24.0, BLACK, &title);
-    img
-}
-
 /// Hatches the rig's keep-out band on a phantom image (SPEC §3): the pixels outside the
 /// lumen within `thickness_m` of it, where no magnet below the phantom's top may reach.
 /// `wall_distance` is the phantom's signed wall distance (m, positive inside), `mm_per_px`
@@ -411,295 +380,6 @@ pub fn hatch_keep_out(
             px.0[0] = 128;
         }
     }
-}
-
-/// One step: every sample's shape, the magnets, and the field on a grid of arrows.
-pub fn step_picture(
-    backdrop: &Backdrop,
-    plan: &PlanFile,
-    k: usize,
-    field_at: &FieldAt,
-    settings: &PictureSettings,
-) -> RgbImage {
-    let (view, mut img) = canvas(backdrop, plan, settings);
-    let step = &plan.steps[k];
-    let sp = settings.arrow_spacing_mm;
-    let (nx, ny) = (
-        (view.width_px as f64 * view.mm_per_px / sp) as i64,
-        (view.height_px as f64 * view.mm_per_px / sp) as i64,
-    );
-    for i in 0..=nx {
-        for j in 0..=ny {
-            let p = [
-                view.x_min_mm + (i as f64 + 0.5) * sp,
-                view.y_max_mm - (j as f64 + 0.5) * sp,
-            ];
-            draw_arrow_mm(
-                &mut img,
-                &view,
-                p,
-                arrow(field_at(step, p), settings),
-                Rgb([90, 140, 90]),
-            );
-        }
-    }
-    let col = PALETTE[k % PALETTE.len()];
-    for s in &step.samples {
-        draw_polyline_mm(
-            &mut img,
-            &view,
-            &s.centerline_mm,
-            col,
-            0.6 / view.mm_per_px as f32,
-        );
-    }
-    // The worst cases' shapes (plan.json's `robust_centerline_mm`), thin: the envelope of
-    // where the robot may lie over the uncertainty set.
-    let worst: Vec<&Vec<[f64; 2]>> = step
-        .samples
-        .iter()
-        .filter_map(|s| s.robust_centerline_mm.as_ref())
-        .collect();
-    for c in &worst {
-        draw_polyline_mm(&mut img, &view, c, ROBUST_ORANGE, 1.5);
-    }
-    // Shapes that rest on a wall, over the others in the contact colour.
-    let touching: Vec<f64> = step
-        .samples
-        .iter()
-        .filter_map(|s| s.wall_force_mn)
-        .collect();
-    for s in step.samples.iter().filter(|s| s.wall_force_mn.is_some()) {
-        draw_polyline_mm(
-            &mut img,
-            &view,
-            &s.centerline_mm,
-            CONTACT,
-            0.3 / view.mm_per_px as f32,
-        );
-    }
-    for m in &step.magnets {
-        draw_magnet(&mut img, &view, m);
-    }
-    let b = step.em_field_mt;
-    let contact = if touching.is_empty() {
-        String::new()
-    } else {
-        format!(
-            "  {} shapes on a wall (red, {:.3} mN)",
-            touching.len(),
-            touching.iter().copied().fold(0.0, f64::max)
-        )
-    };
-    if let Some(r) = step.robust_min_wall_distance_mm {
-        let sub = format!(
-            "orange, thin: the worst case's shape over the uncertainty set at each depth; robust min wall distance {r:.2} mm"
-        );
-        draw_label(&mut img, 10, 36, 20.0, ROBUST_ORANGE, &sub);
-    }
-    let title = format!(
-        "step {}  insertion {:.1}-{:.1} mm  EM ({:.1}, {:.1}) mT  min wall distance {:.2} mm{contact}",
-        step.index,
-        step.insertion_mm[0],
-        step.insertion_mm[1],
-        b[0],
-        b[1],
-        step.min_wall_distance_mm
-    );
-    draw_label(&mut img, 10, 8, 24.0, BLACK, &title);
-    img
-}
-
-/// The clearance plot: a bar per step of its minimum wall distance (seed Fig. 11), the
-/// transitions' minimum as black ticks, the ideal per step as a grey line, the per-depth
-/// bound (the step's smallest `best_possible_min_wall_distance_mm`) as a blue line, and the
-/// mean; where plan.json has them, each step's robust minimum (`robust_min_wall_distance_mm`,
-/// SPEC §8) as an orange line and the robust mean as a dashed orange one. `ideal_mm[k]` is
-/// step k's minimum if the robot lay on the centerline.
-pub fn clearance_picture(plan: &PlanFile, ideal_mm: &[f64]) -> RgbImage {
-    let (w, h) = (900u32, 520u32);
-    let (left, right, top, bottom) = (80i32, 20i32, 70i32, 60i32);
-    let mut img = RgbImage::from_pixel(w, h, WHITE);
-    let n = plan.steps.len().max(1);
-    let bound: Vec<Option<f64>> = plan.steps.iter().map(step_bound_mm).collect();
-    let robust: Vec<Option<f64>> = plan
-        .steps
-        .iter()
-        .map(|s| s.robust_min_wall_distance_mm)
-        .collect();
-    let ymax = ideal_mm
-        .iter()
-        .copied()
-        .chain(plan.steps.iter().map(|s| s.min_wall_distance_mm))
-        .fold(3.0f64, f64::max)
-        .ceil();
-    // Negative distances (a predicted crossing of the wall) are drawn below zero, down to
-    // the worst step or transition, so a poor step is never hidden.
-    let ymin = plan
-        .steps
-        .iter()
-        .zip(&bound)
-        .flat_map(|(s, b)| {
-            std::iter::once(s.min_wall_distance_mm)
-                .chain(s.transition.as_ref().map(|t| t.min_wall_distance_mm))
-                .chain(*b)
-                .chain(s.robust_min_wall_distance_mm)
-        })
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::min)
-        .max(-20.0)
-        .floor();
-    let ph = (h as i32 - top - bottom) as f64;
-    let pw = (w as i32 - left - right) as f64;
-    let yp =
-        |v: f64| top + (ph * (1.0 - (v.clamp(ymin, ymax) - ymin) / (ymax - ymin))).round() as i32;
-    let xp = |k: f64| left + (pw * k / n as f64).round() as i32;
-    let grey = Rgb([200, 200, 200]);
-    // Grid and y labels every 0.5 mm (every 2 mm when the range is wide).
-    let tick = if ymax - ymin > 6.0 { 2.0 } else { 0.5 };
-    let mut v = (ymin / tick).ceil() * tick;
-    while v <= ymax + 1e-9 {
-        let y = yp(v);
-        draw_line_segment_mut(
-            &mut img,
-            (left as f32, y as f32),
-            ((w as i32 - right) as f32, y as f32),
-            grey,
-        );
-        draw_label(&mut img, 20, y - 9, 16.0, BLACK, &format!("{v:.1}"));
-        v += tick;
-    }
-    for (k, s) in plan.steps.iter().enumerate() {
-        let (x0, x1) = (xp(k as f64 + 0.15), xp(k as f64 + 0.85));
-        let (ya, yb) = (
-            yp(s.min_wall_distance_mm.max(0.0)),
-            yp(s.min_wall_distance_mm.min(0.0)),
-        );
-        let rect = Rect::at(x0, ya).of_size((x1 - x0).max(1) as u32, (yb - ya).max(1) as u32);
-        draw_filled_rect_mut(&mut img, rect, PALETTE[k % PALETTE.len()]);
-        if let Some(t) = &s.transition {
-            let yt = yp(t.min_wall_distance_mm);
-            let xr = xp(k as f64 + 1.0);
-            draw_thick_segment(
-                &mut img,
-                ((x1 - 4) as f32, yt as f32),
-                ((xr + 4) as f32, yt as f32),
-                BLACK,
-                3.0,
-            );
-        }
-        if let Some(&id) = ideal_mm.get(k) {
-            draw_thick_segment(
-                &mut img,
-                (x0 as f32, yp(id) as f32),
-                (x1 as f32, yp(id) as f32),
-                Rgb([110, 110, 110]),
-                3.0,
-            );
-        }
-        if let Some(b) = bound[k] {
-            draw_thick_segment(
-                &mut img,
-                (xp(k as f64) as f32, yp(b) as f32),
-                (xp(k as f64 + 1.0) as f32, yp(b) as f32),
-                BOUND_BLUE,
-                3.0,
-            );
-        }
-        if let Some(r) = robust[k] {
-            draw_thick_segment(
-                &mut img,
-                ((x0 - 3) as f32, yp(r) as f32),
-                ((x1 + 3) as f32, yp(r) as f32),
-                ROBUST_ORANGE,
-                4.0,
-            );
-        }
-        let label = s.index.to_string();
-        let (lw, _) = label_size(16.0, &label);
-        draw_label(
-            &mut img,
-            (x0 + x1) / 2 - lw as i32 / 2,
-            h as i32 - bottom + 6,
-            16.0,
-            BLACK,
-            &label,
-        );
-    }
-    let ym = yp(plan.summary.mean_min_wall_distance_mm);
-    draw_thick_segment(
-        &mut img,
-        (left as f32, ym as f32),
-        ((w as i32 - right) as f32, ym as f32),
-        Rgb([214, 39, 40]),
-        2.0,
-    );
-    if let Some(rm) = plan.summary.robust_mean_min_wall_distance_mm {
-        // Dashed: 12 px on, 8 off.
-        let y = yp(rm) as f32;
-        let mut x = left;
-        while x < w as i32 - right {
-            let xe = (x + 12).min(w as i32 - right);
-            draw_thick_segment(&mut img, (x as f32, y), (xe as f32, y), ROBUST_ORANGE, 2.0);
-            x += 20;
-        }
-    }
-    draw_line_segment_mut(
-        &mut img,
-        (left as f32, top as f32),
-        (left as f32, yp(ymin) as f32),
-        BLACK,
-    );
-    draw_line_segment_mut(
-        &mut img,
-        (left as f32, yp(0.0) as f32),
-        ((w as i32 - right) as f32, yp(0.0) as f32),
-        BLACK,
-    );
-    let title = format!(
-        "minimum wall distance per step [mm]: mean {:.2} (red), worst {:.2}; grey: on-centerline ideal; black: transitions",
-        plan.summary.mean_min_wall_distance_mm, plan.summary.worst_min_wall_distance_mm
-    );
-    draw_label(&mut img, 10, 6, 15.0, BLACK, &title);
-    if let Some(bm) = plan.summary.bound_mean_min_wall_distance_mm {
-        let sub = format!(
-            "blue: best any condition reaches at each depth alone (global search), mean {bm:.2}"
-        );
-        draw_label(&mut img, 10, 26, 15.0, BOUND_BLUE, &sub);
-    }
-    if let (Some(rm), Some(rw)) = (
-        plan.summary.robust_mean_min_wall_distance_mm,
-        plan.summary.robust_worst_min_wall_distance_mm,
-    ) {
-        let sub = format!(
-            "orange: robust, the worst over the uncertainty set re-solved with the walls; mean {rm:.2} (dashed), worst {rw:.2}"
-        );
-        draw_label(&mut img, 10, 46, 15.0, ROBUST_ORANGE, &sub);
-    }
-    draw_label(
-        &mut img,
-        w as i32 / 2 - 20,
-        h as i32 - 28,
-        16.0,
-        BLACK,
-        "step",
-    );
-    img
-}
-
-/// The per-depth bound's colour on the clearance plot.
-const BOUND_BLUE: Rgb<u8> = Rgb([31, 80, 200]);
-
-/// The robust figures' colour on the clearance plot and the worst cases' shapes on the
-/// step pictures.
-const ROBUST_ORANGE: Rgb<u8> = Rgb([230, 120, 10]);
-
-/// A step's smallest per-depth bound, mm (none if no sample has one).
-fn step_bound_mm(step: &PlanStep) -> Option<f64> {
-    step.samples
-        .iter()
-        .filter_map(|s| s.best_possible_min_wall_distance_mm)
-        .reduce(f64::min)
 }
 
 /// Encodes a picture as PNG bytes.
