@@ -152,7 +152,14 @@ fn the_command_writes_check_json_and_png_as_a_set_and_prints_a_table() {
     let file = PlanFile::read(plan).unwrap();
     assert_eq!(v["steps"].as_array().unwrap().len(), file.steps.len());
     assert_eq!(v["moves"].as_array().unwrap().len(), file.steps.len() - 1);
-    for s in v["steps"].as_array().unwrap() {
+    for (s, step) in v["steps"].as_array().unwrap().iter().zip(&file.steps) {
+        // The per-depth bound, as plan.json has it at the step's samples.
+        let bound = step
+            .samples
+            .iter()
+            .filter_map(|x| x.best_possible_min_wall_distance_mm)
+            .reduce(f64::min);
+        assert_eq!(s["bound_min_wall_distance_mm"].as_f64(), bound, "{s}");
         let d = &s["min_wall_distance_mm"];
         let (min, p5, median) = (
             d["min"].as_f64().unwrap(),
@@ -163,6 +170,14 @@ fn the_command_writes_check_json_and_png_as_a_set_and_prints_a_table() {
         let share = s["touching_share"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&share));
     }
+    assert!(
+        file.steps.iter().any(|st| st
+            .samples
+            .iter()
+            .any(|x| x.best_possible_min_wall_distance_mm.is_some())),
+        "the plan has a bound to compare with"
+    );
+    assert!(v["moves"][0].get("bound_min_wall_distance_mm").is_none());
     assert!(image::open(out.join("check.png")).is_ok());
     assert_eq!(
         std::fs::read_to_string(out.join("notes.txt")).unwrap(),

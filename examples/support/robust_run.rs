@@ -70,10 +70,10 @@ pub fn check_summary(
         ..CheckSettings::default()
     };
     let runs = check(&run, set, &settings, &|| {});
-    let indices: Vec<usize> = run.steps.iter().map(|s| s.index).collect();
+    let labels: Vec<_> = run.steps.iter().map(|s| s.label()).collect();
     let secs = t.elapsed().as_secs_f64();
     (
-        runs.to_file(path, &indices, set, &settings, secs).summary,
+        runs.to_file(path, &labels, set, &settings, secs).summary,
         secs,
     )
 }

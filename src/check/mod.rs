@@ -15,5 +15,6 @@ pub use draw::{Draw, Placement, Rng};
 pub use picture::check_picture;
 pub use run::{CheckError, PlanRun, RunOutcome, RunStep, plan_condition};
 pub use verdict::{
-    CHECK_FORMAT, CheckFile, CheckItem, CheckRuns, CheckSettings, CheckSummary, Spread, check,
+    CHECK_FORMAT, CheckFile, CheckItem, CheckRuns, CheckSettings, CheckSummary, Spread, StepLabel,
+    check,
 };

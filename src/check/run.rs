@@ -11,6 +11,7 @@ use std::path::Path;
 use nalgebra::{Point3, Vector2, Vector3};
 
 use super::draw::Draw;
+use super::verdict::StepLabel;
 use crate::field::FieldModel;
 use crate::phantom::{Phantom, PhantomOverrides, builtin};
 use crate::plan::evaluate::{Evaluator, SampleState};
@@ -77,6 +78,20 @@ pub struct RunStep {
     pub poses: Vec<SamplePose>,
     /// The move to the next step, as recorded (empty: all sources together, straight).
     pub legs: Vec<Leg>,
+    /// The per-depth bound's smallest value over the step's samples (plan.json's
+    /// `best_possible_min_wall_distance_mm`: the clearance the best condition found for
+    /// each depth alone reaches), mm; `None` where the plan has none.
+    pub bound_mm: Option<f64>,
+}
+
+impl RunStep {
+    /// How the verdict names this step (`check.json`'s `step` and bound).
+    pub fn label(&self) -> StepLabel {
+        StepLabel {
+            index: self.index,
+            bound_mm: self.bound_mm,
+        }
+    }
 }
 
 /// What one run shows (m).
@@ -222,11 +237,17 @@ impl PlanRun {
                 })
                 .collect::<Result<Vec<_>, String>>()?,
         };
+        let bound_mm = step
+            .samples
+            .iter()
+            .filter_map(|s| s.best_possible_min_wall_distance_mm)
+            .reduce(f64::min);
         Ok(RunStep {
             index: step.index,
             condition,
             poses,
             legs,
+            bound_mm,
         })
     }
 

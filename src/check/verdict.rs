@@ -9,6 +9,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::draw::{Draw, Rng};
+#[cfg(doc)]
+use super::run::RunStep;
 use super::run::{PlanRun, RunOutcome};
 use crate::robust::Uncertainty;
 
@@ -107,6 +109,15 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
+/// What the verdict names a step by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepLabel {
+    /// The step's `index` in plan.json.
+    pub index: usize,
+    /// Its per-depth bound's smallest value, mm ([`RunStep::bound_mm`]).
+    pub bound_mm: Option<f64>,
+}
+
 /// One step's or move's verdict.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -115,6 +126,13 @@ pub struct CheckItem {
     pub step: usize,
     /// Its smallest wall distance in the nominal run, mm.
     pub nominal_min_wall_distance_mm: f64,
+    /// For a step, the per-depth bound's smallest value over its samples (plan.json's
+    /// `best_possible_min_wall_distance_mm`), mm: where the bound itself lies near the
+    /// wall, no condition found holds the robot clear at those depths even in the nominal
+    /// model, and a step that touches under the set there meets the rig's limit, not the
+    /// planner's. Absent for moves and for plans without the bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound_min_wall_distance_mm: Option<f64>,
     /// Its smallest wall distance over the draws, mm.
     pub min_wall_distance_mm: Spread,
     /// Share of draws in which the robot touches a wall in it.
@@ -170,30 +188,32 @@ pub struct CheckFile {
 }
 
 impl CheckRuns {
-    /// The verdict as `check.json` holds it; `indices` are the steps' plan.json indices.
+    /// The verdict as `check.json` holds it; `steps` name the steps (their plan.json index
+    /// and per-depth bound, [`RunStep::label`]).
     pub fn to_file(
         &self,
         plan: &Path,
-        indices: &[usize],
+        steps: &[StepLabel],
         set: &Uncertainty,
         settings: &CheckSettings,
         time_s: f64,
     ) -> CheckFile {
         let r = self.robot_radius;
-        let item = |k: usize, of: &dyn Fn(&RunOutcome) -> f64| {
+        let item = |k: usize, bound: Option<f64>, of: &dyn Fn(&RunOutcome) -> f64| {
             let values: Vec<f64> = self.draws.iter().map(of).collect();
             CheckItem {
-                step: indices[k],
+                step: steps[k].index,
                 nominal_min_wall_distance_mm: of(&self.nominal) * 1e3,
+                bound_min_wall_distance_mm: bound,
                 min_wall_distance_mm: Spread::of(&values),
                 touching_share: share(values.iter().map(|&v| v < r)),
             }
         };
-        let steps: Vec<CheckItem> = (0..self.nominal.steps.len())
-            .map(|k| item(k, &|o: &RunOutcome| o.steps[k]))
-            .collect();
         let moves: Vec<CheckItem> = (0..self.nominal.moves.len())
-            .map(|k| item(k, &|o: &RunOutcome| o.moves[k]))
+            .map(|k| item(k, None, &|o: &RunOutcome| o.moves[k]))
+            .collect();
+        let steps: Vec<CheckItem> = (0..self.nominal.steps.len())
+            .map(|k| item(k, steps[k].bound_mm, &|o: &RunOutcome| o.steps[k]))
             .collect();
         let mean = |f: &dyn Fn(&CheckItem) -> f64| {
             steps.iter().map(f).sum::<f64>() / steps.len().max(1) as f64
@@ -285,7 +305,16 @@ mod tests {
         };
         let f = runs.to_file(
             Path::new("p.json"),
-            &[1, 2],
+            &[
+                StepLabel {
+                    index: 1,
+                    bound_mm: Some(2.5),
+                },
+                StepLabel {
+                    index: 2,
+                    bound_mm: None,
+                },
+            ],
             &Uncertainty::default(),
             &CheckSettings::default(),
             0.0,
@@ -297,6 +326,9 @@ mod tests {
         assert_eq!(f.summary.nominal_mean_min_wall_distance_mm, 1.5);
         assert!((f.summary.worst_min_wall_distance_mm - 0.2).abs() < 1e-12);
         assert_eq!(f.steps[1].step, 2);
+        assert_eq!(f.steps[0].bound_min_wall_distance_mm, Some(2.5));
+        assert_eq!(f.steps[1].bound_min_wall_distance_mm, None);
+        assert_eq!(f.moves[0].bound_min_wall_distance_mm, None);
         let back: CheckFile = serde_json::from_str(&f.to_json()).unwrap();
         assert_eq!(back, f);
     }

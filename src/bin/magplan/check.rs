@@ -77,10 +77,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
     );
     let runs = check(&plan, &set, &settings, &|| bar.inc(1));
     bar.finish_and_clear();
-    let indices: Vec<usize> = plan.steps.iter().map(|s| s.index).collect();
+    let labels: Vec<_> = plan.steps.iter().map(|s| s.label()).collect();
     let verdict = runs.to_file(
         &args.plan,
-        &indices,
+        &labels,
         &set,
         &settings,
         started.elapsed().as_secs_f64(),
@@ -108,17 +108,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
 /// One line per step and per move, then the summary.
 fn print_table(v: &CheckFile) {
     println!(
-        "{} draws from the set; wall distance [mm] nominal | median, 5th percentile, minimum | touching",
+        "{} draws from the set; wall distance [mm] nominal | median, 5th percentile, minimum | touching | per-depth bound (the best any condition found reaches at the step's depths alone, nominal)",
         v.draws
     );
     println!(
-        "{:>10} {:>8} {:>8} {:>8} {:>8} {:>9}",
-        "", "nominal", "median", "p5", "min", "touching"
+        "{:>10} {:>8} {:>8} {:>8} {:>8} {:>9} {:>8}",
+        "", "nominal", "median", "p5", "min", "touching", "bound"
     );
     let line = |name: String, i: &magplan::check::CheckItem| {
         let d = &i.min_wall_distance_mm;
+        let bound = i
+            .bound_min_wall_distance_mm
+            .map_or(String::new(), |b| format!("{b:.2}"));
         println!(
-            "{name:>10} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>8.0}%",
+            "{name:>10} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>8.0}% {bound:>8}",
             i.nominal_min_wall_distance_mm,
             d.median,
             d.p5,
