@@ -23,7 +23,7 @@
 use nalgebra::{Point2, Vector2, Vector3};
 use rayon::prelude::*;
 
-use crate::database::{FitError, FitSettings, least_squares, scaled_robot};
+use crate::database::{FitError, FitReport, FitSettings, least_squares, scaled_robot};
 use crate::field::FieldModel;
 use crate::phantom::Phantom;
 use crate::plan::Condition;
@@ -364,18 +364,7 @@ pub fn refit(
     start: Option<RefitStart>,
     settings: &RefitSettings,
 ) -> Result<Refit, RefitError> {
-    if frames.is_empty() {
-        return Err(RefitError::NoFrames);
-    }
-    for (k, f) in frames.iter().enumerate() {
-        let length = Measured::new(&f.measured).length();
-        if f.measured.len() < 2 || length < 2e-3 {
-            return Err(RefitError::TooShort {
-                frame: k,
-                length_mm: length * 1e3,
-            });
-        }
-    }
+    check_frames(frames)?;
     let (prior_values, sd) = prior_of(prior);
     let mut values = start.unwrap_or(prior_values);
     let mut active: Vec<usize> = (0..4).filter(|&i| sd[i] > 0.0).collect();
@@ -444,45 +433,8 @@ pub fn refit(
             rms_start = residuals(fixed).map(|r| rms_of(&r));
         }
         values = full_of(&report.params);
-        // Standard errors of the posterior: σ²(JᵀJ)⁻¹ with σ the measurement's (the
-        // residuals are in its units), inflated where the model misses the frames by more.
-        let dof = (report.residuals.len() as f64 - active.len() as f64).max(1.0);
-        let ssr: f64 = report.residuals.iter().map(|r| r * r).sum();
-        let sigma = (ssr / dof).sqrt();
-        let inflate = if sigma > 0.0 {
-            (1.0 / sigma).max(1.0)
-        } else {
-            f64::INFINITY
-        };
-        let se: Vec<f64> = report
-            .standard_errors
-            .iter()
-            .map(|e| {
-                if e.is_finite() && *e > 0.0 {
-                    e * inflate
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
-        // The background's error as the first pass (every parameter free within its
-        // prior) has it: holding a factor at its prior must not make the background look
-        // better known than the frames say.
-        let se: Vec<f64> = match &marginal {
-            None => {
-                let mut m = [f64::INFINITY; 4];
-                for (k, &i) in active.iter().enumerate() {
-                    m[i] = se[k];
-                }
-                marginal = Some(m);
-                se
-            }
-            Some(m) => active
-                .iter()
-                .zip(&se)
-                .map(|(&i, &e)| if i >= 2 { e.max(m[i]) } else { e })
-                .collect(),
-        };
+        let se = posterior_errors(&report, active.len());
+        let se = background_as_first_pass(se, &active, &mut marginal);
         let worst = undetermined(&active, &se, settings.determined);
         match worst {
             Some(k) => {
@@ -509,6 +461,73 @@ pub fn refit(
                 ));
             }
         }
+    }
+}
+
+/// Every frame usable: at least one, each at least 2 mm of measured robot.
+fn check_frames(frames: &[RefitFrame]) -> Result<(), RefitError> {
+    if frames.is_empty() {
+        return Err(RefitError::NoFrames);
+    }
+    for (k, f) in frames.iter().enumerate() {
+        let length = Measured::new(&f.measured).length();
+        if f.measured.len() < 2 || length < 2e-3 {
+            return Err(RefitError::TooShort {
+                frame: k,
+                length_mm: length * 1e3,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Standard errors of the posterior (scaled units), one per fitted parameter: σ²(JᵀJ)⁻¹
+/// with σ the measurement's (the residuals are in its units), inflated where the model
+/// misses the frames by more; +∞ where the fit could not give one.
+fn posterior_errors(report: &FitReport, fitted: usize) -> Vec<f64> {
+    let dof = (report.residuals.len() as f64 - fitted as f64).max(1.0);
+    let ssr: f64 = report.residuals.iter().map(|r| r * r).sum();
+    let sigma = (ssr / dof).sqrt();
+    let inflate = if sigma > 0.0 {
+        (1.0 / sigma).max(1.0)
+    } else {
+        f64::INFINITY
+    };
+    report
+        .standard_errors
+        .iter()
+        .map(|e| {
+            if e.is_finite() && *e > 0.0 {
+                e * inflate
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
+}
+
+/// The background's errors as the first pass (every parameter free within its prior) has
+/// them: holding a factor at its prior must not make the background look better known
+/// than the frames say. The first pass's errors are kept in `marginal`.
+fn background_as_first_pass(
+    se: Vec<f64>,
+    active: &[usize],
+    marginal: &mut Option<[f64; 4]>,
+) -> Vec<f64> {
+    match marginal {
+        None => {
+            let mut m = [f64::INFINITY; 4];
+            for (k, &i) in active.iter().enumerate() {
+                m[i] = se[k];
+            }
+            *marginal = Some(m);
+            se
+        }
+        Some(m) => active
+            .iter()
+            .zip(&se)
+            .map(|(&i, &e)| if i >= 2 { e.max(m[i]) } else { e })
+            .collect(),
     }
 }
 
