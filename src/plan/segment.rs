@@ -182,8 +182,6 @@ pub fn objective<S: StepScores + ?Sized>(
 /// assert_eq!(s.steps[0], Interval { start: 0, end: 10 }); // two equal halves: worst 2.0
 /// assert!((s.worst - 2.0).abs() < 1e-12);
 /// ```
-// Index loops read closer to the recurrences than iterator chains here.
-#[allow(clippy::needless_range_loop)]
 pub fn segment<S: StepScores + ?Sized>(
     scores: &S,
     breakpoints: &[usize],
@@ -196,66 +194,126 @@ pub fn segment<S: StepScores + ?Sized>(
     if settings.max_steps == 0 {
         return Err(SegmentError::NoSteps);
     }
-    let kmax = settings.max_steps.min(b - 1);
-    let iv = |i: usize, j: usize| Interval {
-        start: breakpoints[i],
-        end: breakpoints[j],
-    };
-    // Score table over breakpoint pairs i < j.
-    let mut table = vec![None; b * b];
-    for i in 0..b {
-        for j in i + 1..b {
-            table[i * b + j] = scores.score(iv(i, j)).filter(|v| v.is_finite());
-        }
-    }
-    let sc = |i: usize, j: usize| table[i * b + j];
-    // A step's weight in the sum: its share of the insertion, or 1 (the sum of k steps'
-    // scores is divided by k at the end; the travel penalty is scaled by k to match).
-    let span = (breakpoints[b - 1] - breakpoints[0]) as f64;
-    let share = |i: usize, j: usize| match settings.mean {
-        StepMean::ByLength => (breakpoints[j] - breakpoints[i]) as f64 / span,
-        StepMean::PerStep => 1.0,
-    };
-
-    // 1. Bottleneck: best[k][j] = best worst score of k steps covering breakpoints 0..=j.
-    let mut best = vec![vec![f64::NEG_INFINITY; b]; kmax + 1];
-    best[0][0] = f64::INFINITY;
-    for k in 1..=kmax {
-        for j in 1..b {
-            let mut v = f64::NEG_INFINITY;
-            for i in 0..j {
-                if let (Some(s), true) = (sc(i, j), best[k - 1][i] > f64::NEG_INFINITY) {
-                    v = v.max(best[k - 1][i].min(s));
-                }
-            }
-            best[k][j] = v;
-        }
-    }
-    let worst = (1..=kmax)
-        .map(|k| best[k][b - 1])
-        .fold(f64::NEG_INFINITY, f64::max);
+    let dp = Layout::new(scores, breakpoints, settings);
+    let worst = dp.bottleneck();
     if worst == f64::NEG_INFINITY {
         return Err(SegmentError::Uncovered {
             max_steps: settings.max_steps,
         });
     }
-    let allowed = |i: usize, j: usize| sc(i, j).filter(|&v| v >= worst);
-
-    // 2. For each step count k, maximise Σ share·score − travel_penalty·Σ travel over chains of
-    // allowed steps; the state is the last step (i, j), because travel couples neighbours.
     let mut chosen: Option<(f64, Vec<Interval>)> = None;
-    for k in 1..=kmax {
+    for k in 1..=dp.kmax {
+        if let Some((obj, steps)) = dp.best_chain(k, worst)
+            && chosen.as_ref().is_none_or(|(o, _)| obj > *o)
+        {
+            chosen = Some((obj, steps));
+        }
+    }
+    let (_, steps) = chosen.expect("the bottleneck pass found a covering chain");
+    let (worst, mean, objective) =
+        objective(scores, &steps, settings).expect("chosen steps are allowed");
+    Ok(Segmentation {
+        steps,
+        worst,
+        mean,
+        objective,
+    })
+}
+
+/// The dynamic programmes of [`segment`] over one set of breakpoints: every step's score
+/// looked up once.
+struct Layout<'a, S: StepScores + ?Sized> {
+    scores: &'a S,
+    breakpoints: &'a [usize],
+    settings: &'a SegmentSettings,
+    /// Most steps: `max_steps`, or fewer where there are fewer breakpoint gaps.
+    kmax: usize,
+    /// The score of the step between breakpoints i < j, at `i * b + j`.
+    table: Vec<Option<f64>>,
+}
+
+// Index loops read closer to the recurrences than iterator chains here.
+#[allow(clippy::needless_range_loop)]
+impl<'a, S: StepScores + ?Sized> Layout<'a, S> {
+    fn new(scores: &'a S, breakpoints: &'a [usize], settings: &'a SegmentSettings) -> Self {
+        let b = breakpoints.len();
+        let mut dp = Layout {
+            scores,
+            breakpoints,
+            settings,
+            kmax: settings.max_steps.min(b - 1),
+            table: vec![None; b * b],
+        };
+        for i in 0..b {
+            for j in i + 1..b {
+                dp.table[i * b + j] = scores.score(dp.iv(i, j)).filter(|v| v.is_finite());
+            }
+        }
+        dp
+    }
+
+    fn iv(&self, i: usize, j: usize) -> Interval {
+        Interval {
+            start: self.breakpoints[i],
+            end: self.breakpoints[j],
+        }
+    }
+
+    fn sc(&self, i: usize, j: usize) -> Option<f64> {
+        self.table[i * self.breakpoints.len() + j]
+    }
+
+    /// A step's weight in the sum: its share of the insertion, or 1 (the sum of k steps'
+    /// scores is divided by k at the end; the travel penalty is scaled by k to match).
+    fn share(&self, i: usize, j: usize) -> f64 {
+        let bp = self.breakpoints;
+        match self.settings.mean {
+            StepMean::ByLength => (bp[j] - bp[i]) as f64 / (bp[bp.len() - 1] - bp[0]) as f64,
+            StepMean::PerStep => 1.0,
+        }
+    }
+
+    /// The first programme, the bottleneck: the best worst step score of any layout of at
+    /// most `kmax` steps (−∞ if none covers the breakpoints). `best[k][j]` is the best
+    /// worst score of `k` steps covering breakpoints `0..=j`.
+    fn bottleneck(&self) -> f64 {
+        let b = self.breakpoints.len();
+        let mut best = vec![vec![f64::NEG_INFINITY; b]; self.kmax + 1];
+        best[0][0] = f64::INFINITY;
+        for k in 1..=self.kmax {
+            for j in 1..b {
+                let mut v = f64::NEG_INFINITY;
+                for i in 0..j {
+                    if let (Some(s), true) = (self.sc(i, j), best[k - 1][i] > f64::NEG_INFINITY) {
+                        v = v.max(best[k - 1][i].min(s));
+                    }
+                }
+                best[k][j] = v;
+            }
+        }
+        (1..=self.kmax)
+            .map(|k| best[k][b - 1])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The second programme: for `k` steps, the chain of steps scoring at least `worst`
+    /// that maximises Σ share·score − travel_penalty·Σ travel, with its objective (less
+    /// the step penalty); `None` if no such chain covers the breakpoints. The state is the
+    /// last step (i, j), because travel couples neighbours.
+    fn best_chain(&self, k: usize, worst: f64) -> Option<(f64, Vec<Interval>)> {
+        let b = self.breakpoints.len();
+        let allowed = |i: usize, j: usize| self.sc(i, j).filter(|&v| v >= worst);
         let kf = k as f64;
-        let per_step = match settings.mean {
+        let per_step = match self.settings.mean {
             StepMean::ByLength => 1.0,
             StepMean::PerStep => kf,
         };
-        // value[m][(i, j)]: best partial sum with m steps, the last being (i, j).
+        // value[(i, j)]: best partial sum with m steps, the last being (i, j).
         let mut value = vec![f64::NEG_INFINITY; b * b];
         let mut parent: Vec<Vec<usize>> = vec![vec![usize::MAX; b * b]; k + 1];
         for j in 1..b {
             if let Some(s) = allowed(0, j) {
-                value[j] = s * share(0, j);
+                value[j] = s * self.share(0, j);
             }
         }
         for m in 2..=k {
@@ -268,8 +326,9 @@ pub fn segment<S: StepScores + ?Sized>(
                         if prev == f64::NEG_INFINITY {
                             continue;
                         }
-                        let t = scores.travel(iv(h, i), iv(i, j));
-                        let v = prev + s * share(i, j) - settings.travel_penalty * per_step * t;
+                        let t = self.scores.travel(self.iv(h, i), self.iv(i, j));
+                        let v = prev + s * self.share(i, j)
+                            - self.settings.travel_penalty * per_step * t;
                         if v > next[i * b + j] {
                             next[i * b + j] = v;
                             parent[m][i * b + j] = h;
@@ -286,30 +345,18 @@ pub fn segment<S: StepScores + ?Sized>(
                 end = Some((v, i));
             }
         }
-        let Some((total, mut i)) = end else { continue };
-        let obj = total / per_step - settings.step_penalty * kf;
-        if chosen.as_ref().is_some_and(|(o, _)| obj <= *o) {
-            continue;
-        }
-        let mut steps = vec![iv(i, b - 1)];
+        let (total, mut i) = end?;
+        let obj = total / per_step - self.settings.step_penalty * kf;
+        let mut steps = vec![self.iv(i, b - 1)];
         let mut j = b - 1;
         for m in (2..=k).rev() {
             let h = parent[m][i * b + j];
-            steps.push(iv(h, i));
+            steps.push(self.iv(h, i));
             (i, j) = (h, i);
         }
         steps.reverse();
-        chosen = Some((obj, steps));
+        Some((obj, steps))
     }
-    let (_, steps) = chosen.expect("the bottleneck pass found a covering chain");
-    let (worst, mean, objective) =
-        objective(scores, &steps, settings).expect("chosen steps are allowed");
-    Ok(Segmentation {
-        steps,
-        worst,
-        mean,
-        objective,
-    })
 }
 
 #[cfg(test)]
