@@ -1,5 +1,6 @@
 //! `check.png`: per step the clearance's median, 5th percentile and minimum over the draws
-//! (with the nominal run's), and below it the share of draws in which the robot touches.
+//! (with the nominal run's and the plan's per-depth bound), and below it the share of draws
+//! in which the robot touches.
 
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_rect_mut, draw_line_segment_mut};
@@ -14,11 +15,13 @@ const GREY: Rgb<u8> = Rgb([200, 200, 200]);
 const BLUE: Rgb<u8> = Rgb([31, 119, 180]);
 const LIGHT: Rgb<u8> = Rgb([174, 199, 232]);
 const RED: Rgb<u8> = Rgb([214, 39, 40]);
+/// The per-depth bound's mark.
+const PURPLE: Rgb<u8> = Rgb([148, 103, 189]);
 
 /// The picture of a verdict.
 pub fn check_picture(check: &CheckFile) -> RgbImage {
     let (w, h) = (900u32, 640u32);
-    let (left, right, top) = (80i32, 20i32, 50i32);
+    let (left, right, top) = (80i32, 20i32, 70i32);
     let (plot_bottom, share_top, share_bottom) = (420i32, 460i32, 580i32);
     let mut img = RgbImage::from_pixel(w, h, WHITE);
     let n = check.steps.len().max(1);
@@ -27,6 +30,7 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
             s.min_wall_distance_mm.min,
             s.min_wall_distance_mm.median,
             s.nominal_min_wall_distance_mm,
+            s.bound_min_wall_distance_mm.unwrap_or(f64::NAN),
         ]
     });
     let finite: Vec<f64> = values.filter(|v| v.is_finite()).collect();
@@ -83,6 +87,13 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
             Rgb([110, 110, 110]),
             3.0,
         );
+        if let Some(b) = s.bound_min_wall_distance_mm {
+            // Across the whole cell, as on clearance.png: the best any condition found
+            // reaches at the step's depths alone.
+            let yb = yp(b) as f32;
+            let (xa, xb) = (xp(k as f64) as f32, xp(k as f64 + 1.0) as f32);
+            draw_thick_segment(&mut img, (xa, yb), (xb, yb), PURPLE, 2.0);
+        }
         // The share of draws that touch, as a bar from the bottom of the lower panel.
         let share_h = ((share_bottom - share_top) as f64 * s.touching_share).round() as i32;
         if share_h > 0 {
@@ -102,11 +113,12 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
     draw_label(&mut img, 30, share_bottom - 9, 14.0, BLACK, "0%");
     let sm = &check.summary;
     let title = format!(
-        "min wall distance per step, {} draws [mm]: blue median to 5th percentile, light to \
-         minimum; grey nominal; red robot radius",
+        "min wall distance per step, {} draws [mm]: blue median to 5th percentile, light to minimum",
         check.draws
     );
     draw_label(&mut img, 10, 6, 14.0, BLACK, &title);
+    let legend = "grey nominal; purple per-depth bound (the best any condition reaches there alone); red robot radius";
+    draw_label(&mut img, 10, 26, 14.0, BLACK, legend);
     let sub = format!(
         "robust mean {:.2}, robust worst {:.2}, nominal mean {:.2}; touching in {:.0}% of draws",
         sm.robust_mean_min_wall_distance_mm,
@@ -114,7 +126,7 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
         sm.nominal_mean_min_wall_distance_mm,
         100.0 * sm.touching_share
     );
-    draw_label(&mut img, 10, 26, 14.0, BLACK, &sub);
+    draw_label(&mut img, 10, 46, 14.0, BLACK, &sub);
     draw_label(
         &mut img,
         left,
@@ -132,4 +144,68 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
         "step",
     );
     img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::{CHECK_FORMAT, CheckItem, CheckSummary, Spread};
+    use crate::robust::Uncertainty;
+
+    fn verdict(bound: Option<f64>) -> CheckFile {
+        let item = |step| CheckItem {
+            step,
+            nominal_min_wall_distance_mm: 1.5,
+            bound_min_wall_distance_mm: bound,
+            min_wall_distance_mm: Spread {
+                min: 0.3,
+                p5: 0.8,
+                median: 1.2,
+            },
+            touching_share: 0.1,
+        };
+        CheckFile {
+            format: CHECK_FORMAT.into(),
+            plan: "p.json".into(),
+            draws: 10,
+            seed: 1,
+            robot_radius_mm: 0.3,
+            uncertainty: Uncertainty::default(),
+            steps: vec![item(1), item(2)],
+            moves: vec![CheckItem {
+                bound_min_wall_distance_mm: None,
+                ..item(1)
+            }],
+            summary: CheckSummary {
+                touching_share: 0.2,
+                steps_touching_share: 0.1,
+                nominal_mean_min_wall_distance_mm: 1.5,
+                median_mean_min_wall_distance_mm: 1.2,
+                robust_mean_min_wall_distance_mm: 0.8,
+                robust_worst_min_wall_distance_mm: 0.8,
+                worst_min_wall_distance_mm: 0.3,
+                unsound_share: 0.0,
+            },
+            time_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_bound_is_marked_at_its_height_where_the_plan_has_one() {
+        let purple_rows = |img: &RgbImage| {
+            let mut rows: Vec<u32> = img
+                .enumerate_pixels()
+                .filter(|(_, _, p)| **p == PURPLE)
+                .map(|(_, y, _)| y)
+                .collect();
+            rows.dedup();
+            rows
+        };
+        assert!(purple_rows(&check_picture(&verdict(None))).is_empty());
+        let high = purple_rows(&check_picture(&verdict(Some(2.5))));
+        let low = purple_rows(&check_picture(&verdict(Some(1.0))));
+        assert!(!high.is_empty() && !low.is_empty());
+        // Image rows grow downwards: the higher bound is drawn above the lower.
+        assert!(high.iter().max() < low.iter().min(), "{high:?} vs {low:?}");
+    }
 }
