@@ -70,10 +70,9 @@ pub fn check_summary(
         ..CheckSettings::default()
     };
     let runs = check(&run, set, &settings, &|| {});
-    let labels: Vec<_> = run.steps.iter().map(|s| s.label()).collect();
     let secs = t.elapsed().as_secs_f64();
     (
-        runs.to_file(path, &labels, set, &settings, secs).summary,
+        runs.to_file(path, &run.steps, set, &settings, secs).summary,
         secs,
     )
 }

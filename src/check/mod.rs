@@ -15,6 +15,5 @@ pub use draw::{Draw, Placement, Rng};
 pub use picture::check_picture;
 pub use run::{CheckError, PlanRun, RunOutcome, RunStep, plan_condition};
 pub use verdict::{
-    CHECK_FORMAT, CheckFile, CheckItem, CheckRuns, CheckSettings, CheckSummary, Spread, StepLabel,
-    check,
+    CHECK_FORMAT, CheckFile, CheckItem, CheckRuns, CheckSettings, CheckSummary, Spread, check,
 };

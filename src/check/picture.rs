@@ -149,45 +149,36 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::{CHECK_FORMAT, CheckItem, CheckSummary, Spread};
+    use crate::check::verdict::tests::step;
+    use crate::check::{CheckRuns, CheckSettings, RunOutcome};
     use crate::robust::Uncertainty;
 
-    fn verdict(bound: Option<f64>) -> CheckFile {
-        let item = |step| CheckItem {
-            step,
-            nominal_min_wall_distance_mm: 1.5,
-            bound_min_wall_distance_mm: bound,
-            min_wall_distance_mm: Spread {
-                min: 0.3,
-                p5: 0.8,
-                median: 1.2,
-            },
-            touching_share: 0.1,
+    /// The verdict of two steps and their move over four draws, as `magplan check` makes it.
+    fn verdict(bound_mm: Option<f64>) -> CheckFile {
+        let run = |steps: &[f64], moves: &[f64]| RunOutcome {
+            steps: steps.to_vec(),
+            moves: moves.to_vec(),
+            unsound: 0,
         };
-        CheckFile {
-            format: CHECK_FORMAT.into(),
-            plan: "p.json".into(),
-            draws: 10,
-            seed: 1,
-            robot_radius_mm: 0.3,
-            uncertainty: Uncertainty::default(),
-            steps: vec![item(1), item(2)],
-            moves: vec![CheckItem {
-                bound_min_wall_distance_mm: None,
-                ..item(1)
-            }],
-            summary: CheckSummary {
-                touching_share: 0.2,
-                steps_touching_share: 0.1,
-                nominal_mean_min_wall_distance_mm: 1.5,
-                median_mean_min_wall_distance_mm: 1.2,
-                robust_mean_min_wall_distance_mm: 0.8,
-                robust_worst_min_wall_distance_mm: 0.8,
-                worst_min_wall_distance_mm: 0.3,
-                unsound_share: 0.0,
-            },
-            time_s: 0.0,
-        }
+        let runs = CheckRuns {
+            nominal: run(&[1.5e-3, 1.5e-3], &[1.2e-3]),
+            draws: vec![
+                run(&[1.2e-3, 0.3e-3], &[1e-3]),
+                run(&[0.8e-3, 1.2e-3], &[0.5e-3]),
+                run(&[1.2e-3, 1.2e-3], &[1e-3]),
+                run(&[1.3e-3, 0.8e-3], &[1e-3]),
+            ],
+            robot_radius: 0.3e-3,
+        };
+        let steps = [step(1, bound_mm), step(2, bound_mm)];
+        let p = std::path::Path::new("p.json");
+        runs.to_file(
+            p,
+            &steps,
+            &Uncertainty::default(),
+            &CheckSettings::default(),
+            0.0,
+        )
     }
 
     #[test]

@@ -11,7 +11,6 @@ use std::path::Path;
 use nalgebra::{Point3, Vector2, Vector3};
 
 use super::draw::Draw;
-use super::verdict::StepLabel;
 use crate::field::FieldModel;
 use crate::phantom::{Phantom, PhantomOverrides, builtin};
 use crate::plan::evaluate::{Evaluator, SampleState};
@@ -82,16 +81,6 @@ pub struct RunStep {
     /// `best_possible_min_wall_distance_mm`: the clearance the best condition found for
     /// each depth alone reaches), mm; `None` where the plan has none.
     pub bound_mm: Option<f64>,
-}
-
-impl RunStep {
-    /// How the verdict names this step (`check.json`'s `step` and bound).
-    pub fn label(&self) -> StepLabel {
-        StepLabel {
-            index: self.index,
-            bound_mm: self.bound_mm,
-        }
-    }
 }
 
 /// What one run shows (m).

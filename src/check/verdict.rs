@@ -9,9 +9,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::draw::{Draw, Rng};
-#[cfg(doc)]
-use super::run::RunStep;
-use super::run::{PlanRun, RunOutcome};
+use super::run::{PlanRun, RunOutcome, RunStep};
 use crate::robust::Uncertainty;
 
 /// The format tag of `check.json`.
@@ -109,15 +107,6 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
-/// What the verdict names a step by.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepLabel {
-    /// The step's `index` in plan.json.
-    pub index: usize,
-    /// Its per-depth bound's smallest value, mm ([`RunStep::bound_mm`]).
-    pub bound_mm: Option<f64>,
-}
-
 /// One step's or move's verdict.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -188,12 +177,12 @@ pub struct CheckFile {
 }
 
 impl CheckRuns {
-    /// The verdict as `check.json` holds it; `steps` name the steps (their plan.json index
-    /// and per-depth bound, [`RunStep::label`]).
+    /// The verdict as `check.json` holds it; `steps` are the plan's, which the runs ran
+    /// (they name each step by its plan.json index and carry its per-depth bound).
     pub fn to_file(
         &self,
         plan: &Path,
-        steps: &[StepLabel],
+        steps: &[RunStep],
         set: &Uncertainty,
         settings: &CheckSettings,
         time_s: f64,
@@ -271,7 +260,7 @@ impl CheckFile {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -284,6 +273,17 @@ mod tests {
         let s = Spread::of(&[2e-3, 1e-3, 3e-3]);
         assert_eq!((s.min, s.median), (1.0, 2.0));
         assert!((s.p5 - 1.1).abs() < 1e-12);
+    }
+
+    /// A step named `index` with per-depth bound `bound_mm` (what the verdict reads of it).
+    pub(crate) fn step(index: usize, bound_mm: Option<f64>) -> RunStep {
+        RunStep {
+            index,
+            condition: crate::plan::Condition::none(),
+            poses: Vec::new(),
+            legs: Vec::new(),
+            bound_mm,
+        }
     }
 
     #[test]
@@ -305,16 +305,7 @@ mod tests {
         };
         let f = runs.to_file(
             Path::new("p.json"),
-            &[
-                StepLabel {
-                    index: 1,
-                    bound_mm: Some(2.5),
-                },
-                StepLabel {
-                    index: 2,
-                    bound_mm: None,
-                },
-            ],
+            &[step(1, Some(2.5)), step(2, None)],
             &Uncertainty::default(),
             &CheckSettings::default(),
             0.0,

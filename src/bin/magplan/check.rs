@@ -77,10 +77,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     );
     let runs = check(&plan, &set, &settings, &|| bar.inc(1));
     bar.finish_and_clear();
-    let labels: Vec<_> = plan.steps.iter().map(|s| s.label()).collect();
     let verdict = runs.to_file(
         &args.plan,
-        &labels,
+        &plan.steps,
         &set,
         &settings,
         started.elapsed().as_secs_f64(),

@@ -650,8 +650,7 @@ fn robust_check(
 ) -> Option<CheckSummary> {
     let run = PlanRun::new(file, image, Some(robot.clone()), Some(rig.clone())).ok()?;
     let runs = check(&run, &robust.uncertainty, &robust.check, &|| {});
-    let labels: Vec<_> = run.steps.iter().map(|s| s.label()).collect();
-    let verdict = runs.to_file(image, &labels, &robust.uncertainty, &robust.check, 0.0);
+    let verdict = runs.to_file(image, &run.steps, &robust.uncertainty, &robust.check, 0.0);
     Some(verdict.summary)
 }
 
