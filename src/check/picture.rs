@@ -149,17 +149,12 @@ pub fn check_picture(check: &CheckFile) -> RgbImage {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::verdict::tests::step;
-    use crate::check::{CheckRuns, CheckSettings, RunOutcome};
+    use crate::check::verdict::tests::{run, step};
+    use crate::check::{CheckRuns, CheckSettings};
     use crate::robust::Uncertainty;
 
     /// The verdict of two steps and their move over four draws, as `magplan check` makes it.
     fn verdict(bound_mm: Option<f64>) -> CheckFile {
-        let run = |steps: &[f64], moves: &[f64]| RunOutcome {
-            steps: steps.to_vec(),
-            moves: moves.to_vec(),
-            unsound: 0,
-        };
         let runs = CheckRuns {
             nominal: run(&[1.5e-3, 1.5e-3], &[1.2e-3]),
             draws: vec![

@@ -286,13 +286,17 @@ pub(crate) mod tests {
         }
     }
 
-    #[test]
-    fn the_verdict_counts_touching_draws_per_item_and_over_the_plan() {
-        let run = |steps: &[f64], moves: &[f64]| RunOutcome {
+    /// A run whose steps and moves keep these smallest wall distances, m.
+    pub(crate) fn run(steps: &[f64], moves: &[f64]) -> RunOutcome {
+        RunOutcome {
             steps: steps.to_vec(),
             moves: moves.to_vec(),
             unsound: 0,
-        };
+        }
+    }
+
+    #[test]
+    fn the_verdict_counts_touching_draws_per_item_and_over_the_plan() {
         let runs = CheckRuns {
             nominal: run(&[2e-3, 1e-3], &[1.5e-3]),
             draws: vec![
