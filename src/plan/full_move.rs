@@ -1,0 +1,107 @@
+//! A move between two conditions at one insertion depth, made in full: straight or lifted,
+//! through a waypoint, planned as a path ([`super::path_move`]) and, where no path of
+//! those is clean, relayed through a holder ([`super::relay`]). The step plans' moves
+//! between steps are made so, and so are a continuous plan's links that cannot be made
+//! while the robot advances ([`super::continuous`]).
+
+use super::condition::Condition;
+use super::evaluate::{Evaluator, SampleState};
+use super::insertion::SamplePose;
+use super::path_move::{PathMove, Sequence, best_path_move};
+use super::planner::PlanSettings;
+use super::relay::{Relay, relay_move};
+use super::transition::{TransitionResult, TransitionSettings, simulate, split_move};
+
+/// Where and with what a move is made.
+#[derive(Clone, Copy)]
+pub(super) struct MoveSite<'a> {
+    /// The moves' evaluator (walls pushing back).
+    pub(super) ev: &'a Evaluator<'a>,
+    /// The insertion depth the move is made at.
+    pub(super) pose: &'a SamplePose,
+    /// The robot's equilibrium under the old condition there.
+    pub(super) start: &'a SampleState,
+    /// Whether the electromagnet may be on at this depth.
+    pub(super) em_allowed: bool,
+    /// The moves' simulation, path and relay settings.
+    pub(super) settings: &'a PlanSettings,
+}
+
+impl MoveSite<'_> {
+    /// The move from `from` to `to` in full, first on the route `lifted` says (over the
+    /// robot, or straight): bisected and reordered where it jumps. Where it is still not
+    /// clean (it jumps, leaves the route, brings a magnet inside the minimum gap or presses
+    /// the robot on a wall), the best of it, the move split through a waypoint (one of
+    /// `waypoints()`, conditions that hold the robot best at this depth, best first) and
+    /// the move on the other route: safe first, then the furthest from the walls; then,
+    /// while still not clean, the move planned as a path ([`best_path_move`]) and relayed
+    /// through a holder ([`relay_move`]). `waypoints` is only called where the first move
+    /// is not clean.
+    pub(super) fn full_move(
+        &self,
+        from: &Condition,
+        to: &Condition,
+        lifted: bool,
+        waypoints: &dyn Fn() -> Vec<Condition>,
+    ) -> TransitionResult {
+        let settings = self.settings;
+        let ts = &settings.transition;
+        let run = |ts: &TransitionSettings| simulate(self.ev, from, to, self.pose, self.start, ts);
+        let (straight, over) = (*ts, ts.lifted());
+        let (first, other) = if lifted {
+            (over, straight)
+        } else {
+            (straight, over)
+        };
+        let ranked = run(&first);
+        if ranked.is_clean(ts) {
+            return ranked;
+        }
+        let via = waypoints();
+        let (split, other) = rayon::join(
+            || split_move(self.ev, from, to, &via, self.pose, self.start, ts),
+            || run(&other),
+        );
+        let best = [split, Some(other)]
+            .into_iter()
+            .flatten()
+            .fold(
+                ranked,
+                |best, m| {
+                    if m.is_better_than(&best, ts) { m } else { best }
+                },
+            );
+        let Some(path) = settings.path_move.as_ref() else {
+            return best;
+        };
+        if best.is_clean(ts) || self.start.clearance < ts.contact_clearance {
+            return best;
+        }
+        let m = PathMove {
+            ev: self.ev,
+            pose: self.pose,
+            start: self.start,
+            em_allowed: self.em_allowed,
+            lift: 0.0,
+            sequence: Sequence::Together,
+            transition: ts,
+            path,
+            give_up_below: ts.contact_clearance,
+        };
+        // Planned as a path only where the robot ends the move clear: no path to a robot
+        // on a wall can be clean.
+        let best = if best.end.clearance >= ts.contact_clearance {
+            best_path_move(&m, from, to, best)
+        } else {
+            best
+        };
+        if best.is_clean(ts) {
+            return best;
+        }
+        let relay = Relay {
+            path: m,
+            refine: &settings.refine,
+        };
+        relay_move(&relay, from, to, &via, best)
+    }
+}
