@@ -9,10 +9,10 @@ use std::sync::OnceLock;
 
 mod common;
 
-use magplan::check::{CheckSettings, Draw, PlanRun, check};
+use magplan::check::{CheckSettings, Draw, Made, PlanRun, check};
 use magplan::phantom::{Phantom, PhantomOverrides};
 use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::{NoProgress, Strategy, plan};
+use magplan::plan::{NoProgress, PlanSettings, Strategy, plan};
 use magplan::report::PlanFile;
 use magplan::rig::Rig;
 use magplan::robust::Uncertainty;
@@ -21,11 +21,15 @@ use magplan::rod::Robot;
 /// A short S-shaped 6 mm lumen, planned quickly once for every test here.
 fn planned() -> &'static (tempfile::TempDir, PathBuf) {
     static PLAN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    PLAN.get_or_init(|| {
+    PLAN.get_or_init(|| plan_s_bend(common::quick_plan_settings(Strategy::Pm2)))
+}
+
+/// The S-bend planned with `settings`, written to a plan.json in a new directory.
+fn plan_s_bend(settings: PlanSettings) -> (tempfile::TempDir, PathBuf) {
+    {
         let dir = tempfile::tempdir().unwrap();
         let image = common::s_bend_phantom(dir.path());
         let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
-        let settings = common::quick_plan_settings(Strategy::Pm2);
         let (robot, rig) = (Robot::default(), Rig::default());
         let made = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
         let info = PhantomInfo::of(&phantom, &image.display().to_string());
@@ -34,7 +38,7 @@ fn planned() -> &'static (tempfile::TempDir, PathBuf) {
             .write(&path)
             .unwrap();
         (dir, path)
-    })
+    }
 }
 
 fn run_of(path: &Path) -> (PlanFile, PlanRun) {
@@ -47,8 +51,35 @@ fn run_of(path: &Path) -> (PlanFile, PlanRun) {
 fn with_no_uncertainty_every_draw_is_the_plan_itself() {
     let (file, run) = run_of(&planned().1);
     assert!(file.steps.len() >= 2, "the test needs a move");
+    reproduces_the_plan(&file, &run);
+}
+
+/// A continuous plan's links are run as the file says they are made (while the robot
+/// advances, or with the insertion held at either end), so the nominal run gives its
+/// samples and links too.
+#[test]
+fn a_continuous_plan_run_with_no_uncertainty_is_the_plan_itself() {
+    let settings = common::quick_continuous_settings(Strategy::Pm2);
+    let (_dir, path) = plan_s_bend(settings);
+    let (file, run) = run_of(&path);
+    let held: Vec<Made> = run
+        .steps
+        .iter()
+        .map(|s| s.made)
+        .filter(|m| *m != Made::Advancing)
+        .collect();
+    assert!(
+        !held.is_empty(),
+        "the test needs a link made with the insertion held"
+    );
+    assert!(held.iter().all(|m| *m != Made::Move));
+    reproduces_the_plan(&file, &run);
+}
+
+/// The nominal run of `run` (plan `file`, read back) gives the plan's own figures.
+fn reproduces_the_plan(file: &PlanFile, run: &PlanRun) {
     let runs = check(
-        &run,
+        run,
         &Uncertainty::none(),
         &CheckSettings { draws: 2, seed: 3 },
         &|| {},

@@ -5,12 +5,12 @@
 //! 0.05 mm; and the rig's limits (reach, magnet height, the minimum gap, the
 //! electromagnet's sphere, the magnet keep-out) hold at every row and between rows. A
 //! continuous plan's rows (one per sample, the insertion advancing with every axis)
-//! reproduce its samples and links the same way.
+//! reproduce its samples and links the same way, links made with the insertion held
+//! included.
 
 use magplan::check::PlanRun;
 use magplan::field::FieldModel;
 use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::plan::continuous::ContinuousSettings;
 use magplan::plan::evaluate::{Evaluator, SampleState};
 use magplan::plan::export::{PhantomInfo, record_lumen_clearances, to_plan_file};
 use magplan::plan::{Condition, NoProgress, PlacedMagnet, PlanSettings, Strategy, plan};
@@ -317,14 +317,7 @@ fn a_continuous_plans_rows_alone_reproduce_its_samples_and_links() {
     let image = common::s_bend_phantom(dir.path());
     let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
     let (robot, rig) = (Robot::default(), Rig::default());
-    let settings = PlanSettings {
-        continuous: Some(ContinuousSettings {
-            track_reach: 4,
-            pursuit_reach: 8,
-            ..ContinuousSettings::default()
-        }),
-        ..common::quick_plan_settings(Strategy::Pm2)
-    };
+    let settings = common::quick_continuous_settings(Strategy::Pm2);
     let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
     // A step per sample, at most 1 mm apart, each holding its condition at one depth.
     assert_eq!(planned.steps.len(), planned.depths.len());
@@ -343,6 +336,17 @@ fn a_continuous_plans_rows_alone_reproduce_its_samples_and_links() {
     let text = program_csv(&file, &arms, &ProgramSettings::default());
     let json = file.to_json();
     let back = PlanFile::from_json(&json, "plan.json").unwrap();
+    let held = back
+        .steps
+        .iter()
+        .filter_map(|s| s.transition.as_ref())
+        .filter(|t| t.insertion_held_at_mm.is_some())
+        .count();
+    // Links the rig cannot make cleanly while advancing are held: their rows are tested too.
+    assert!(
+        held >= 1,
+        "the test needs a link made with the insertion held"
+    );
     simulate_continuous(&text, &back, &phantom, &settings);
     // The same file is a plan `magplan check` runs.
     let path = dir.path().join("plan.json");

@@ -13,7 +13,7 @@ mod verdict;
 
 pub use draw::{Draw, Placement, Rng};
 pub use picture::check_picture;
-pub use run::{CheckError, PlanRun, RunOutcome, RunStep, plan_condition};
+pub use run::{CheckError, Made, PlanRun, RunOutcome, RunStep, plan_condition};
 pub use verdict::{
     CHECK_FORMAT, CheckFile, CheckItem, CheckRuns, CheckSettings, CheckSummary, Spread, check,
 };

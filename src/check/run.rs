@@ -4,7 +4,9 @@
 //!
 //! The run is the planner's own final pass made from the file alone: the samples with the
 //! plan's solver in the exact field, the moves along their recorded legs with the moves'
-//! rod; the first sample starts from the centred shape.
+//! rod; the first sample starts from the centred shape. A continuous plan's links are made
+//! as the file says: every axis linear with the insertion, or with the insertion held at
+//! one of the link's two depths ([`Made`]).
 
 use std::path::Path;
 
@@ -13,9 +15,12 @@ use nalgebra::{Point3, Vector2, Vector3};
 use super::draw::Draw;
 use crate::field::FieldModel;
 use crate::phantom::{Phantom, PhantomOverrides, builtin};
+use crate::plan::continuous::advancing_link;
 use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::SamplePose;
-use crate::plan::transition::{Leg, Mover, TransitionResult, replay, simulate};
+use crate::plan::transition::{
+    Leg, Mover, TransitionResult, TransitionSettings, chain, replay, simulate,
+};
 use crate::plan::{Condition, PlacedMagnet, PlanSettings};
 use crate::report::{PlanFile, PlanMagnet, PlanStep};
 use crate::rig::Rig;
@@ -77,10 +82,31 @@ pub struct RunStep {
     pub poses: Vec<SamplePose>,
     /// The move to the next step, as recorded (empty: all sources together, straight).
     pub legs: Vec<Leg>,
+    /// Where and how the move to the next step is made.
+    pub made: Made,
     /// The per-depth bound's smallest value over the step's samples (plan.json's
     /// `best_possible_min_wall_distance_mm`: the clearance the best condition found for
     /// each depth alone reaches), mm; `None` where the plan has none.
     pub bound_mm: Option<f64>,
+}
+
+/// Where and how the rig makes the move from a step to the next. A step plan's moves are
+/// run with the moves' rod, a continuous plan's links with the plan's own solver (as the
+/// planner reports each).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Made {
+    /// A step plan's move: at the step's last depth, the next step's depths then reached
+    /// under the new condition.
+    Move,
+    /// A continuous plan's link held at its first depth: its legs there, then the
+    /// insertion advanced to the next sample under the new condition.
+    HeldAtFirstDepth,
+    /// A continuous plan's link held at the next sample's depth: the insertion advanced
+    /// there under the step's condition, then the legs.
+    HeldAtNextDepth,
+    /// A continuous plan's link made while the robot advances, every axis linear with
+    /// the insertion ([`advancing_link`]).
+    Advancing,
 }
 
 /// What one run shows (m).
@@ -160,21 +186,23 @@ impl PlanRun {
     /// The steps of `file` (read from `path`, which names it in errors) on this run's
     /// robot, rig and phantom: e.g. the plan `magplan follow` re-planned from this one.
     pub fn steps_of(&self, file: &PlanFile, path: &Path) -> Result<Vec<RunStep>, CheckError> {
+        let continuous = file.summary.settings.as_ref().is_some_and(|s| s.continuous);
         file.steps
             .iter()
             .enumerate()
             .map(|(k, step)| {
-                self.step(step).map_err(|message| CheckError::Step {
-                    plan: path.display().to_string(),
-                    step: k,
-                    message,
-                })
+                self.step(step, continuous)
+                    .map_err(|message| CheckError::Step {
+                        plan: path.display().to_string(),
+                        step: k,
+                        message,
+                    })
             })
             .collect()
     }
 
-    /// One step from plan.json, or what is wrong with it.
-    fn step(&self, step: &PlanStep) -> Result<RunStep, String> {
+    /// One step from plan.json (of a `continuous` plan or not), or what is wrong with it.
+    fn step(&self, step: &PlanStep, continuous: bool) -> Result<RunStep, String> {
         let condition = plan_condition(&self.rig, &step.magnets, step.em_field_mt)?;
         let path_mm = self.phantom.centerline().length() * 1e3;
         let mut depths: Vec<f64> = step.samples.iter().map(|s| s.insertion_mm).collect();
@@ -231,11 +259,19 @@ impl PlanRun {
             .iter()
             .filter_map(|s| s.best_possible_min_wall_distance_mm)
             .reduce(f64::min);
+        let last_mm = depths.last().copied().unwrap_or(0.0);
+        let made = match step.transition.as_ref().map(|t| t.insertion_held_at_mm) {
+            _ if !continuous => Made::Move,
+            Some(Some(d)) if d > last_mm + 1e-9 => Made::HeldAtNextDepth,
+            Some(Some(_)) => Made::HeldAtFirstDepth,
+            _ => Made::Advancing,
+        };
         Ok(RunStep {
             index: step.index,
             condition,
             poses,
             legs,
+            made,
             bound_mm,
         })
     }
@@ -274,7 +310,6 @@ impl PlanRun {
         let rig = draw.rig(&self.rig);
         let fin = self.evaluator(&robot, &rig, false);
         let mover = self.evaluator(&robot, &rig, true);
-        let ts = &self.settings.transition;
         let placements = &draw.placements;
         let mut out = RunOutcome {
             steps: Vec::with_capacity(self.steps.len()),
@@ -300,13 +335,53 @@ impl PlanRun {
                 leg.to = here.between(there, t).apply(&leg.to, draw.background);
             }
             let to = there.apply(&next.condition, draw.background);
-            let moved = self.make_move(&mover, &cond, &to, legs, last, ts);
+            let ev = if step.made == Made::Move {
+                &mover
+            } else {
+                &fin
+            };
+            let moved = self.make_link(ev, (&cond, &to), legs, (last, &next.poses[0]), step.made);
             out.unsound += usize::from(!moved.sound);
             out.moves.push(moved.min_clearance);
             states = fin.run_in_lumen(&to, &next.poses, Some(&moved.end.eq));
             cond = to;
         }
         out
+    }
+
+    /// The move from `from` to `to` with the robot in `start` to the next step, whose
+    /// first pose is `next`, made as `made` says: along `legs` at a depth (the last leg
+    /// re-aimed at `to`; straight when the plan records none), or with every axis linear
+    /// with the insertion (lifted as the first leg is).
+    fn make_link(
+        &self,
+        ev: &Evaluator,
+        (from, to): (&Condition, &Condition),
+        legs: Vec<Leg>,
+        (start, next): (&SampleState, &SamplePose),
+        made: Made,
+    ) -> TransitionResult {
+        let ts = &self.settings.transition;
+        let increment = self.settings.continuous.unwrap_or_default().link_increment;
+        let advance = |(a, b): (&Condition, &Condition), lift: f64| {
+            let ts = TransitionSettings { lift, ..*ts };
+            advancing_link(ev, (a, b), (&start.pose, next), start, &ts, increment)
+        };
+        match made {
+            Made::Move => self.make_move(ev, from, to, legs, start, ts),
+            Made::HeldAtFirstDepth => {
+                let moved = self.make_move(ev, from, to, legs, start, ts);
+                let on =
+                    advancing_link(ev, (to, to), (&start.pose, next), &moved.end, ts, increment);
+                chain(moved, on)
+            }
+            Made::HeldAtNextDepth => {
+                let there = advance((from, from), 0.0);
+                let moved = self.make_move(ev, from, to, legs, &there.end, ts);
+                chain(there, moved)
+            }
+            Made::Advancing => advance((from, to), legs.first().map_or(0.0, |l| l.lift)),
+        }
     }
 
     /// The move from `from` to `to` with the robot in `start`: along `legs` (the last one

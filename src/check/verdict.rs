@@ -282,6 +282,7 @@ pub(crate) mod tests {
             condition: crate::plan::Condition::none(),
             poses: Vec::new(),
             legs: Vec::new(),
+            made: super::super::run::Made::Move,
             bound_mm,
         }
     }

@@ -48,6 +48,7 @@ fn plan_transition(t: &TransitionResult, rig: &Rig) -> PlanTransition {
                 lift_mm: (l.lift > 0.0).then(|| m_to_mm(l.lift)),
             })
             .collect(),
+        insertion_held_at_mm: t.insertion_held_at.map(m_to_mm),
     }
 }
 

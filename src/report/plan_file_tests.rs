@@ -38,6 +38,7 @@ pub(crate) fn example() -> PlanFile {
                 max_wall_force_mn: Some(0.01),
                 min_magnet_lumen_clearance_mm: None,
                 legs: vec![],
+                insertion_held_at_mm: None,
             }),
         }),
         robust_min_wall_distance_mm: Some(1.25),
@@ -92,6 +93,7 @@ pub(crate) fn example() -> PlanFile {
                         order: Some(vec!["arm2".into(), "electromagnet".into()]),
                         lift_mm: Some(15.0),
                     }],
+                    insertion_held_at_mm: None,
                 }),
             },
             PlanStep {

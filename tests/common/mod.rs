@@ -60,6 +60,19 @@ pub fn quick_plan_settings(strategy: magplan::plan::Strategy) -> magplan::plan::
     }
 }
 
+/// [`quick_plan_settings`] for a continuous plan of [`s_bend_phantom`]: shorter tracks.
+pub fn quick_continuous_settings(strategy: magplan::plan::Strategy) -> magplan::plan::PlanSettings {
+    use magplan::plan::continuous::ContinuousSettings;
+    magplan::plan::PlanSettings {
+        continuous: Some(ContinuousSettings {
+            track_reach: 4,
+            pursuit_reach: 8,
+            ..ContinuousSettings::default()
+        }),
+        ..quick_plan_settings(strategy)
+    }
+}
+
 /// Runs `magplan shape ARGS`.
 pub fn shape(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_magplan"))

@@ -23,7 +23,8 @@ fn advance_jump(a: &SampleState, b: &SampleState, advance: f64) -> f64 {
 /// The link from `start` (the equilibrium under `from` at `a`) to `to` at `b`: the robot
 /// advances from `a` to `b` while every axis moves linearly from `from` to `to`, in
 /// increments of at most [`ContinuousSettings::link_increment`] of insertion and one move
-/// increment of `ts`, each equilibrium continued from the one before.
+/// increment of `ts`, each equilibrium continued from the one before. A link over
+/// [`ContinuousSettings::link_limit`] is lifted over the robot ([`advancing_link`]).
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_link(
     ev: &Evaluator,
@@ -45,9 +46,25 @@ pub fn simulate_link(
         lift: if over { ts.lift_height } else { 0.0 },
         ..*ts
     };
+    advancing_link(ev, (from, to), (a, b), start, ts, settings.link_increment)
+}
+
+/// The link from `start` (the equilibrium under `from` at `a`) to `to` at `b`, every axis
+/// moving linearly with the insertion and the magnets lifted by `ts.lift`, in increments
+/// of at most `increment` of insertion (m) and half one move increment of `ts`: what
+/// plan.json's link records, made again.
+pub fn advancing_link(
+    ev: &Evaluator,
+    (from, to): (&Condition, &Condition),
+    (a, b): (&SamplePose, &SamplePose),
+    start: &SampleState,
+    ts: &TransitionSettings,
+    increment: f64,
+) -> TransitionResult {
+    let advance = b.insertion - a.insertion;
     let tr = Transition::new(from, to, ts.park_height).lifted(ts.lift);
     let m = tr.movers();
-    let by_insertion = (advance.abs() / settings.link_increment).ceil();
+    let by_insertion = (advance.abs() / increment).ceil();
     // Half the moves' increments: the magnets and the insertion move together.
     let subs = (by_insertion.max(2.0 * link_move_increments(from, to, ts)) as usize).max(1);
     let mut prev = start.clone();
@@ -83,6 +100,7 @@ pub fn simulate_link(
         off_route: watch.off_route,
         gap_margin: watch.gap_margin,
         lumen_margin: lumen,
+        insertion_held_at: None,
     }
 }
 

@@ -41,11 +41,12 @@
 //! depth) and a step's `transition` is the link to the next sample, made while the robot
 //! advances (one leg to the next step's condition).
 
+mod held;
 mod link;
 mod path;
 mod pools;
 
-pub use link::{follow_path, simulate_link};
+pub use link::{advancing_link, follow_path, simulate_link};
 
 use super::bound::{depth_bounds, witnesses};
 use super::condition::Condition;
@@ -60,6 +61,7 @@ use super::transition::{Transition, TransitionResult, TransitionSettings};
 use crate::field::FieldModel;
 use crate::rig::Rig;
 use crate::rod::Robot;
+use held::Holding;
 use path::{LinkPenalties, best_path, refine_path};
 use pools::{Node, pools as depth_pools};
 
@@ -338,6 +340,21 @@ pub fn plan_continuous(
         ..
     } = choose_and_follow(&evs, &work, &pools, settings, continuous, progress);
     clock.mark("path rounds");
+    // The links the rig cannot make cleanly while advancing, made with the insertion held.
+    let mover = settings.mover(robot, rig, lumen);
+    let holding = Holding {
+        fin: &fin,
+        mover: &mover,
+        settings,
+        continuous,
+        poses: &work.poses,
+        em_ok: &work.em_ok,
+        pools: &pools,
+    };
+    let conds: Vec<Condition> = path.iter().map(|(c, _)| c.clone()).collect();
+    progress.stage("held links", n.saturating_sub(1) as u64);
+    let (samples, links) = holding.hold_links(&conds, samples, links, progress);
+    clock.mark("held links");
     progress.stage("depth bound", n as u64);
     let found = witnesses(&fin, &work.tracked, &work.poses, &work.em_ok, &|| {
         progress.tick()

@@ -123,6 +123,12 @@ pub struct TransitionResult {
     /// [`Transition::swept_lumen_margin`]); negative: a magnet came into the lumen or its
     /// wall; +∞ with no magnet below the phantom's top.
     pub lumen_margin: f64,
+    /// A continuous plan's link made with the insertion held: the insertion depth its
+    /// legs are made at, m, either the link's first (the insertion then advances to the
+    /// next sample under the new condition) or its last (the insertion advances there
+    /// under the old condition first). `None` for a link made while the robot advances,
+    /// and for every move between steps (always made at one depth).
+    pub insertion_held_at: Option<f64>,
 }
 
 /// A source that moves during a transition.
@@ -272,6 +278,7 @@ fn follow(
         off_route: seen.off_route,
         gap_margin: seen.gap_margin,
         lumen_margin: lumen.min(start.lumen_margin),
+        insertion_held_at: None,
     }
 }
 
@@ -360,7 +367,7 @@ fn restart(
 }
 
 /// Two moves one after the other, as one.
-pub(super) fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
+pub(crate) fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResult {
     TransitionResult {
         min_clearance: a.min_clearance.min(b.min_clearance),
         max_jump: a.max_jump.max(b.max_jump),
@@ -372,6 +379,7 @@ pub(super) fn chain(a: TransitionResult, b: TransitionResult) -> TransitionResul
         off_route: a.off_route || b.off_route,
         gap_margin: a.gap_margin.min(b.gap_margin),
         lumen_margin: a.lumen_margin.min(b.lumen_margin),
+        insertion_held_at: a.insertion_held_at.or(b.insertion_held_at),
     }
 }
 

@@ -96,6 +96,7 @@ fn moves_rank_route_then_gap_then_soundness_then_jumps_then_clearance() {
         off_route: false,
         gap_margin: 1e-3,
         lumen_margin: 1e-3,
+        insertion_held_at: None,
     };
     let good = base(0.5e-3);
     let off = TransitionResult {

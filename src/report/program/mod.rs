@@ -15,7 +15,11 @@
 //!
 //! A continuous plan (`summary.settings.continuous`) is a row per sample, each a step's
 //! start: the rig moves every axis linearly with the insertion from one to the next, as
-//! the planner simulated its links.
+//! the planner simulated its links. A link the plan makes with the insertion held
+//! (`insertion_held_at_mm`) is written as a move between steps is, at that depth: at the
+//! sample's own depth, its rows end in a `move` row under the next condition, from which
+//! the insertion alone advances to the next sample; at the next sample's, an `insert` row
+//! there under the sample's condition comes first.
 //!
 //! Angles (`<arm>_r_deg`) are continuous from row to row, not wrapped into (−180, 180]
 //! (each arm's first is), so that interpolating them linearly turns the magnet the way the

@@ -176,6 +176,19 @@ impl Writer<'_> {
     }
 }
 
+impl Writer<'_> {
+    /// Writes the rows of a move's `legs` at depth `at` (mm), a row at each leg's end but
+    /// the last (the caller's, as [`Writer::leg`]).
+    fn legs(&mut self, legs: &[PlanLeg], at: f64, step: usize) {
+        for (k, leg) in legs.iter().enumerate() {
+            self.leg(leg, &|_| at, step);
+            if k + 1 < legs.len() {
+                self.push(at, step, RowKind::Move);
+            }
+        }
+    }
+}
+
 /// The program's rows (see the module's documentation).
 pub fn program_rows(
     plan: &PlanFile,
@@ -191,7 +204,10 @@ pub fn program_rows(
     };
     if plan.summary.settings.as_ref().is_some_and(|s| s.continuous) {
         // A condition per sample, every axis linear with the insertion between them; a
-        // link lifted over the robot has its corners as rows along the insertion.
+        // link lifted over the robot has its corners as rows along the insertion. A link
+        // made with the insertion held is its legs' rows at that depth: at this sample's,
+        // then a row there under the next condition (the insertion alone advances to the
+        // next sample); at the next sample's, after an `insert` row there under this one.
         for (i, step) in plan.steps.iter().enumerate() {
             w.set(&step.magnets, step.em_field_mt);
             let here = step.insertion_mm[0];
@@ -199,9 +215,24 @@ pub fn program_rows(
             let (Some(next), Some(tr)) = (plan.steps.get(i + 1), step.transition.as_ref()) else {
                 continue;
             };
-            if let Some(leg) = tr.legs.first().filter(|l| l.lift_mm.is_some()) {
-                let there = next.insertion_mm[0];
-                w.leg(leg, &|s| here + (there - here) * s, step.index);
+            let there = next.insertion_mm[0];
+            match tr.insertion_held_at_mm {
+                None => {
+                    if let Some(leg) = tr.legs.first().filter(|l| l.lift_mm.is_some()) {
+                        w.leg(leg, &|s| here + (there - here) * s, step.index);
+                    }
+                }
+                Some(depth) => {
+                    let at_start = (depth - here).abs() <= (depth - there).abs();
+                    if !at_start {
+                        w.push(there, step.index, RowKind::Insert);
+                    }
+                    let at = if at_start { here } else { there };
+                    w.legs(&tr.legs, at, step.index);
+                    if at_start {
+                        w.push(here, step.index, RowKind::Move);
+                    }
+                }
             }
         }
         return w.rows;
@@ -233,12 +264,7 @@ pub fn program_rows(
         } else {
             &tr.legs[..]
         };
-        for (k, leg) in legs.iter().enumerate() {
-            w.leg(leg, &|_| end, step.index);
-            if k + 1 < legs.len() {
-                w.push(end, step.index, RowKind::Move);
-            }
-        }
+        w.legs(legs, end, step.index);
     }
     w.rows
 }

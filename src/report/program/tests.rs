@@ -219,6 +219,7 @@ fn plan() -> PlanFile {
             max_wall_force_mn: None,
             min_magnet_lumen_clearance_mm: None,
             legs,
+            insertion_held_at_mm: None,
         });
     }
     p.steps = steps;
