@@ -3,9 +3,13 @@
 //! fast move) is made as the step plans make their moves: the insertion held at the
 //! link's first depth, the move made in full there ([`MoveSite::full_move`]: straight or
 //! lifted, through a waypoint, as a path, relayed), then the insertion advanced under the
-//! new condition. The held link replaces the advancing one where it ranks above it
-//! ([`TransitionResult::is_better_than`]); the samples after it are then followed again
-//! from where it leaves the robot.
+//! new condition; or the insertion advanced under the old condition first and the move
+//! made at the link's last depth. Where the held link ranks above the advancing one
+//! ([`TransitionResult::is_better_than`]), the run is followed on from where it leaves the
+//! robot until it is back where the run had it, and that stretch replaces the run's own
+//! where it ranks better: fewer unsafe links, then fewer that touch, then the larger
+//! summed clearance (a held link that puts the robot on another branch can cost the
+//! samples after it more than it saves).
 
 use super::link::simulate_link;
 use super::pools::Node;
@@ -15,11 +19,12 @@ use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::full_move::MoveSite;
 use crate::plan::insertion::SamplePose;
 use crate::plan::planner::{PlanSettings, Progress};
-use crate::plan::transition::{TransitionResult, chain, replay};
+use crate::plan::transition::{TransitionResult, TransitionSettings, chain, replay};
 
-/// Two equilibria this close (m, largest node distance) are the same state: the samples
-/// followed on from them need not be followed again.
-const SAME_STATE: f64 = 1e-9;
+/// Two equilibria this close (m, largest node distance) are the same state: the run
+/// followed on from one is the run followed on from the other (continuation converges to
+/// the same equilibrium from either).
+const SAME_STATE: f64 = 1e-6;
 
 /// What [`hold_links`] works with.
 pub(super) struct Holding<'a> {
@@ -39,43 +44,75 @@ pub(super) struct Holding<'a> {
 
 impl Holding<'_> {
     /// The run of `conds` (its `samples` and `links`, as [`super::follow_path`] made them)
-    /// with every link that is not clean tried again with the insertion held, the better
-    /// of the two kept; the samples and links after a changed state followed again.
+    /// with every link that is not clean tried again with the insertion held
+    /// ([`Holding::held`]). Where the held link ranks above the one it would replace, the
+    /// run is followed on from it until the robot is where the run had it (or to the end),
+    /// and that stretch replaces the run's own where it ranks better ([`stretch_rank`]).
     pub(super) fn hold_links(
         &self,
         conds: &[Condition],
-        samples: Vec<SampleState>,
-        links: Vec<TransitionResult>,
+        mut samples: Vec<SampleState>,
+        mut links: Vec<TransitionResult>,
         progress: &dyn Progress,
     ) -> (Vec<SampleState>, Vec<TransitionResult>) {
         let ts = &self.settings.transition;
-        let mut out_samples = Vec::with_capacity(samples.len());
-        let mut out_links = Vec::with_capacity(links.len());
-        let mut samples = samples.into_iter();
-        out_samples.push(samples.next().expect("a run has samples"));
-        // Whether the robot is still where the run had it.
-        let mut same = true;
-        for (k, (old_sample, old_link)) in samples.zip(links).enumerate() {
-            let start = out_samples.last().expect("a sample");
-            let (a, b) = (&self.poses[k], &self.poses[k + 1]);
-            let (from, to) = (&conds[k], &conds[k + 1]);
-            let mut link = if same {
-                old_link
-            } else {
-                simulate_link(self.fin, from, to, a, b, start, ts, self.continuous)
-            };
-            if !link.is_clean(ts)
-                && let Some(held) = self.held(k, start, (from, to))
-                && held.is_better_than(&link, ts)
-            {
-                link = held;
-            }
-            same = same && link.end.eq.largest_node_distance(&old_sample.eq) <= SAME_STATE;
-            out_samples.push(link.end.clone());
-            out_links.push(link);
+        for k in 0..links.len() {
             progress.tick();
+            if links[k].is_clean(ts) {
+                continue;
+            }
+            let Some(held) = self.held(k, &samples[k], (&conds[k], &conds[k + 1])) else {
+                continue;
+            };
+            if !held.is_better_than(&links[k], ts) {
+                continue;
+            }
+            let (new_links, new_samples) = self.follow_on(conds, k, held, &samples);
+            let end = k + new_links.len();
+            let new = stretch_rank(&new_links, &new_samples, self.continuous, ts);
+            let old = stretch_rank(&links[k..end], &samples[k + 1..=end], self.continuous, ts);
+            if new.is_better_than(&old) {
+                links.splice(k..end, new_links);
+                samples.splice(k + 1..=end, new_samples);
+            }
         }
-        (out_samples, out_links)
+        (samples, links)
+    }
+
+    /// The run from link `k` made as `held`, followed on link by link ([`simulate_link`])
+    /// until the robot is where `samples` had it ([`SAME_STATE`]) or the last sample: the
+    /// stretch's links (from `k`) and the samples they reach (from `k + 1`).
+    fn follow_on(
+        &self,
+        conds: &[Condition],
+        k: usize,
+        held: TransitionResult,
+        samples: &[SampleState],
+    ) -> (Vec<TransitionResult>, Vec<SampleState>) {
+        let (ts, cs) = (&self.settings.transition, self.continuous);
+        let mut links = vec![held];
+        let mut reached: Vec<SampleState> = Vec::new();
+        loop {
+            let j = k + links.len();
+            let end = links.last().expect("a link").end.clone();
+            let rejoined = end.eq.largest_node_distance(&samples[j].eq) <= SAME_STATE;
+            reached.push(end);
+            if rejoined || j + 1 >= samples.len() {
+                return (links, reached);
+            }
+            let (a, b) = (&self.poses[j], &self.poses[j + 1]);
+            let start = reached.last().expect("a sample");
+            links.push(simulate_link(
+                self.fin,
+                &conds[j],
+                &conds[j + 1],
+                a,
+                b,
+                start,
+                ts,
+                cs,
+            ));
+        }
     }
 
     /// The link `k` (from sample `k`, the robot in `start`, to `k + 1`) made with the
@@ -158,5 +195,62 @@ impl Holding<'_> {
             .take(self.settings.transition_waypoints)
             .map(|(_, c)| c.clone())
             .collect()
+    }
+}
+
+/// How a stretch of a run ranks: links that are not safe (snap through, leave the route,
+/// come inside the minimum gap or are unsound), then links that touch a wall, fewest
+/// first; then the samples' summed utility ([`ContinuousSettings::utility`]), largest
+/// first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StretchRank {
+    unsafe_links: usize,
+    touching_links: usize,
+    utility: f64,
+}
+
+impl StretchRank {
+    fn is_better_than(&self, other: &StretchRank) -> bool {
+        let (a, b) = (
+            (self.unsafe_links, self.touching_links),
+            (other.unsafe_links, other.touching_links),
+        );
+        a < b || (a == b && self.utility > other.utility)
+    }
+}
+
+/// The rank of the stretch `links` and the samples they reach.
+fn stretch_rank(
+    links: &[TransitionResult],
+    samples: &[SampleState],
+    cs: &ContinuousSettings,
+    ts: &TransitionSettings,
+) -> StretchRank {
+    StretchRank {
+        unsafe_links: links.iter().filter(|l| !l.is_safe(ts)).count(),
+        touching_links: links
+            .iter()
+            .filter(|l| l.min_clearance < ts.contact_clearance)
+            .count(),
+        utility: samples.iter().map(|s| cs.utility(s.clearance)).sum(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StretchRank;
+
+    #[test]
+    fn a_stretch_ranks_by_unsafe_links_then_touching_links_then_clearance() {
+        let r = |unsafe_links, touching_links, utility| StretchRank {
+            unsafe_links,
+            touching_links,
+            utility,
+        };
+        // A snap-through costs more than any touching, touching more than any clearance.
+        assert!(r(0, 5, 0.0).is_better_than(&r(1, 0, 9.0)));
+        assert!(r(0, 0, 0.0).is_better_than(&r(0, 1, 9.0)));
+        assert!(r(0, 1, 2.0).is_better_than(&r(0, 1, 1.0)));
+        assert!(!r(0, 1, 1.0).is_better_than(&r(0, 1, 1.0)));
     }
 }
