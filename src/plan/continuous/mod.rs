@@ -48,7 +48,7 @@ mod pools;
 
 pub use link::{advancing_link, follow_path, simulate_link};
 
-use super::bound::{depth_bounds, witnesses};
+use super::bound::{DepthBound, depth_bounds, witnesses};
 use super::condition::Condition;
 use super::evaluate::{Evaluator, SampleState};
 use super::insertion::Lumen;
@@ -283,6 +283,64 @@ fn choose_and_follow(
     best.expect("at least one round")
 }
 
+impl Run {
+    /// The run with the links it cannot make cleanly while advancing made with the
+    /// insertion held where that ranks better ([`Holding::hold_links`]).
+    fn held(self, holding: &Holding, progress: &dyn Progress) -> Run {
+        let conds: Vec<Condition> = self.path.iter().map(|(c, _)| c.clone()).collect();
+        let (samples, links) = holding.hold_links(&conds, self.samples, self.links, progress);
+        Run {
+            samples,
+            links,
+            ..self
+        }
+    }
+
+    /// The run as the plan's steps: a step per sample, its `bound`, and the link to the
+    /// next sample as its transition.
+    fn into_steps(self, bound: Vec<Option<DepthBound>>, work: &Groundwork) -> Vec<PlannedStep> {
+        let mut links = self.links.into_iter();
+        self.samples
+            .into_iter()
+            .zip(self.path)
+            .zip(bound)
+            .enumerate()
+            .map(|(k, ((sample, (condition, scored)), bound))| PlannedStep {
+                range: (k, k),
+                min_clearance: sample.clearance,
+                samples: vec![sample],
+                ideal_min_clearance: work.ideal[k],
+                coarse_score: scored.unwrap_or(f64::NEG_INFINITY),
+                refined_score: scored,
+                em_allowed: work.em_ok[k],
+                transition: links.next(),
+                bound: vec![bound],
+                condition,
+            })
+            .collect()
+    }
+}
+
+/// Each depth's pool ([`depth_pools`]), or the first depth where no candidate is usable.
+fn usable_pools(
+    ev: &Evaluator,
+    work: &Groundwork,
+    settings: &PlanSettings,
+    continuous: &ContinuousSettings,
+) -> Result<Vec<Vec<Node>>, PlanError> {
+    let pools = depth_pools(ev, work, continuous, settings.transition.park_height);
+    match pools
+        .iter()
+        .position(|pool| pool.iter().all(|p| p.clearance.is_none()))
+    {
+        Some(k) => Err(PlanError::NoUsableCondition {
+            strategy: settings.strategy.to_string(),
+            insertion_mm: work.depths[k] * 1e3,
+        }),
+        None => Ok(pools),
+    }
+}
+
 /// Plans the insertion with a condition per sample (see the module's documentation), on
 /// the planner's groundwork seeded by `seeder`.
 pub fn plan_continuous(
@@ -308,14 +366,7 @@ pub fn plan_continuous(
     );
     let n = work.poses.len();
     progress.stage("depth pools", n as u64);
-    let park = settings.transition.park_height;
-    let pools = depth_pools(&fine_ev, &work, continuous, park);
-    if let Some(k) = (0..n).find(|&k| pools[k].iter().all(|p| p.clearance.is_none())) {
-        return Err(PlanError::NoUsableCondition {
-            strategy: settings.strategy.to_string(),
-            insertion_mm: work.depths[k] * 1e3,
-        });
-    }
+    let pools = usable_pools(&fine_ev, &work, settings, continuous)?;
     clock.mark("depth pools");
     // What the plan reports: the rig's run, nominal, exact field, walls pushing back.
     let fin = Evaluator {
@@ -333,12 +384,7 @@ pub fn plan_continuous(
         fine: &fine_ev,
         fin: &fin,
     };
-    let Run {
-        path,
-        samples,
-        links,
-        ..
-    } = choose_and_follow(&evs, &work, &pools, settings, continuous, progress);
+    let run = choose_and_follow(&evs, &work, &pools, settings, continuous, progress);
     clock.mark("path rounds");
     // The links the rig cannot make cleanly while advancing, made with the insertion held.
     let mover = settings.mover(robot, rig, lumen);
@@ -351,36 +397,17 @@ pub fn plan_continuous(
         em_ok: &work.em_ok,
         pools: &pools,
     };
-    let conds: Vec<Condition> = path.iter().map(|(c, _)| c.clone()).collect();
     progress.stage("held links", n.saturating_sub(1) as u64);
-    let (samples, links) = holding.hold_links(&conds, samples, links, progress);
+    let run = run.held(&holding, progress);
     clock.mark("held links");
     progress.stage("depth bound", n as u64);
     let found = witnesses(&fin, &work.tracked, &work.poses, &work.em_ok, &|| {
         progress.tick()
     });
-    let reached: Vec<Option<f64>> = samples.iter().map(|s| Some(s.clearance)).collect();
+    let reached: Vec<Option<f64>> = run.samples.iter().map(|s| Some(s.clearance)).collect();
     let bound = depth_bounds(found, &reached);
     clock.mark("depth bound");
-    let mut links = links.into_iter();
-    let steps = samples
-        .into_iter()
-        .zip(path)
-        .zip(bound)
-        .enumerate()
-        .map(|(k, ((sample, (condition, scored)), bound))| PlannedStep {
-            range: (k, k),
-            min_clearance: sample.clearance,
-            samples: vec![sample],
-            ideal_min_clearance: work.ideal[k],
-            coarse_score: scored.unwrap_or(f64::NEG_INFINITY),
-            refined_score: scored,
-            em_allowed: work.em_ok[k],
-            transition: links.next(),
-            bound: vec![bound],
-            condition,
-        })
-        .collect();
+    let steps = run.into_steps(bound, &work);
     Ok(Plan {
         strategy: settings.strategy,
         steps,

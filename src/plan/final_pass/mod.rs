@@ -13,6 +13,7 @@
 //! fewer of them.
 
 mod beam;
+mod candidates;
 mod choice;
 mod making;
 mod moves;
@@ -28,8 +29,8 @@ use super::search::feasible;
 use super::segment::Interval;
 use super::transition::{TransitionResult, simulate};
 use crate::field::FieldModel;
-use beam::{Child, Partial, avoidable_in, hands_off, remeasure, step_clear_at};
-use choice::{Made, Tried, choose, fallback_order, make_first_passing};
+use beam::{Child, Partial, hands_off, remeasure, step_clear_at};
+use choice::{choose, make_first_passing};
 use making::Making;
 
 /// What the final pass works with: the plan's settings and samples, the pool the
@@ -324,52 +325,7 @@ impl FinalPass<'_> {
             prev,
             cands,
         };
-        let mut options: Vec<(Condition, Option<f64>)> = cands
-            .list
-            .iter()
-            .take(settings.final_candidates.max(1))
-            .map(|(c, score)| (c.clone(), Some(*score)))
-            .collect();
-        if let Some((p, _)) = prev
-            && !options.iter().any(|(c, _)| *c == p.condition)
-        {
-            options.push((p.condition.clone(), None));
-        }
-        // The previous condition, and the refinement's best `continued_candidates`, each
-        // refined over this step from the robot's state at its start (the refinement's
-        // candidates start centred): the branch the robot is really on. The previous
-        // condition's move is short; where a candidate's move leaves the robot pinned on
-        // a wall, these can still hold it clear.
-        let continued_from: Vec<&Condition> = prev
-            .map(|(p, _)| {
-                let best = cands
-                    .list
-                    .iter()
-                    .map(|(c, _)| c)
-                    .filter(|c| **c != p.condition);
-                std::iter::once(&p.condition)
-                    .chain(best.take(settings.continued_candidates))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let routes = m.routes();
-        let (mut tried, (continued, evolved)): (Vec<Tried>, _) = rayon::join(
-            || {
-                options
-                    .into_par_iter()
-                    .flat_map_iter(|o| routes.iter().map(move |&l| m.preview(o.clone(), l)))
-                    .collect()
-            },
-            || {
-                let continued: Vec<Tried> = continued_from
-                    .par_iter()
-                    .filter_map(|c| m.continued(c).map(|o| m.preview(o, false)))
-                    .collect();
-                (continued, m.evolved())
-            },
-        );
-        tried.extend(continued);
-        tried.extend(evolved.into_iter().flatten());
+        let tried = m.candidates();
         let best = choose(&tried, settings.transition_tolerance);
         // The kept candidate, made for real ([`Making::make`]); where it does not pass,
         // the others in turn ([`make_first_passing`]); then a lift-off where it rests on
@@ -378,58 +334,10 @@ impl FinalPass<'_> {
         let clear_at = step_clear_at(self.witness, iv, prev.map(|(_, last)| last));
         let made = make_first_passing(&tried, best, prev.is_none(), settings, attempt);
         let made = m.lift_off(&tried, &clear_at, made);
-        // With a beam, runners-up too: the next candidates by step clearance, each made,
-        // kept where it passes as the chosen one must.
-        let runners: Vec<usize> = fallback_order(&tried, made.pick)
-            .into_iter()
-            .skip(1)
-            .filter(|&i| !tried[..i].iter().any(|t| t.condition == tried[i].condition))
-            .filter(|&i| tried[i].condition != tried[made.pick].condition)
-            .take(settings.final_beam.saturating_sub(1))
-            .collect();
-        let runners: Vec<Made> = runners
-            .into_par_iter()
-            .map(|i| m.lift_off(&tried, &clear_at, attempt(i)))
-            .filter(|a| {
-                a.limits
-                    && a.sound
-                    && !a.snaps
-                    && a.min_clearance >= tried[a.pick].nominal - settings.final_tolerance
-            })
-            .collect();
+        let runners = m.runners(&tried, &clear_at, &made);
         std::iter::once(made)
             .chain(runners)
-            .map(|made| {
-                let (condition, refined_score) = match made.lift_off.clone() {
-                    Some((c, score)) => (c, Some(score)),
-                    None => (
-                        tried[made.pick].condition.clone(),
-                        tried[made.pick].refined_score,
-                    ),
-                };
-                let releases = m.releases(&clear_at, &made);
-                Child {
-                    ok: made.limits && !made.snaps,
-                    avoidable: avoidable_in(&made.samples, &clear_at) + usize::from(releases),
-                    releases,
-                    into: made.transition,
-                    step: PlannedStep {
-                        range: (iv.start, iv.end),
-                        condition,
-                        samples: made.samples,
-                        min_clearance: made.min_clearance,
-                        ideal_min_clearance: self.ideal[iv.start..=iv.end]
-                            .iter()
-                            .copied()
-                            .fold(f64::INFINITY, f64::min),
-                        coarse_score: cands.coarse_score,
-                        refined_score,
-                        em_allowed: cands.allowed,
-                        transition: None,
-                        bound: Vec::new(),
-                    },
-                }
-            })
+            .map(|made| m.child(&tried, &clear_at, made))
             .collect()
     }
 }
