@@ -71,6 +71,19 @@ fn main() {
             .map(|l| l.min_clearance)
             .chain(p.steps.iter().map(|s| s.min_clearance))
             .fold(f64::INFINITY, f64::min);
+        for (s, l) in p.steps.iter().zip(&links) {
+            if l.snaps_through(&ts) {
+                eprintln!(
+                    "cost {cost} mm: the link from {:.1} mm snaps through ({:.2} mm), {}",
+                    p.depths[s.range.0] * 1e3,
+                    l.max_jump * 1e3,
+                    l.insertion_held_at
+                        .map_or("made while advancing".to_string(), |d| {
+                            format!("held at {:.1} mm", d * 1e3)
+                        })
+                );
+            }
+        }
         println!(
             "| {cost} | {:.2} / {:.2} | {snaps} | {touching} of {} | {held} | {:.2} | {:.1} |",
             p.mean_min_clearance() * 1e3,

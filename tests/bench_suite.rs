@@ -223,9 +223,9 @@ fn continuous_rows_sit_beside_step_rows_with_samples_as_steps_and_links_as_moves
         jump > 1.0,
         "{snaps} snap-throughs, largest jump {jump} mm"
     );
-    // Only the step plan is checked: `magplan check` makes moves at a held insertion.
+    // Both are checked, the continuous plan's links as it makes them.
     assert!(step.check.is_some());
-    assert!(cont.check.is_none());
+    assert!(cont.check.is_some());
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
     assert_eq!(md.lines().count(), 2 + 2, "{md}");
 }

@@ -32,8 +32,8 @@ pub struct Args {
     /// (a condition per sample, as `magplan plan --continuous`, for rigs whose arms move
     /// while the robot advances). Default step: continuous plans add about half again to
     /// the bench's time (the narrowing phantom's take a minute each), and only some rigs
-    /// can run them. Continuous rows count samples as steps and links as moves, ignore
-    /// --max-steps, --beam and --step-mean, and are not checked (--check-draws).
+    /// can run them. Continuous rows count samples as steps and links as moves, and ignore
+    /// --max-steps, --beam and --step-mean.
     #[arg(long, value_name = "LIST", default_value = "step", value_parser = parse_modes)]
     modes: Modes,
     /// Output directory for bench.json, bench.md and bench.png (default: out/bench/).

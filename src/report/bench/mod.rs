@@ -7,9 +7,9 @@
 //!
 //! In a continuous row each sample is a step and each link between samples a move, as in
 //! its plan.json: `steps` counts samples, the mean is the per-sample mean, and the moves'
-//! columns (touching, snap-throughs, largest jump) are the links'. Continuous rows are
-//! not checked under the uncertainty set: `magplan check` makes each move at a held
-//! insertion, and a link is made while the robot advances.
+//! columns (touching, snap-throughs, largest jump) are the links'. Both kinds are checked
+//! under the uncertainty set as `magplan check` runs them (a continuous plan's links as
+//! the plan makes them: while the robot advances, or with the insertion held).
 //!
 //! A phantom that cannot be loaded or planned is a row with an `error`; it never stops
 //! the others. Everything but the timing fields (`planning_time_s`, `wall_time_s`) is
@@ -614,12 +614,10 @@ fn bench_job(
             );
             record_lumen_clearances(&mut file, &p, rig, phantom);
             let mut row = BenchRow::of_plan(name, shown, &p, &file, &plan_settings.transition);
-            if job.mode == PlanMode::Step {
-                row.check = settings.robust.as_ref().and_then(|r| {
-                    progress.stage(job, "check");
-                    robust_check(&file, image, robot, rig, r)
-                });
-            }
+            row.check = settings.robust.as_ref().and_then(|r| {
+                progress.stage(job, "check");
+                robust_check(&file, image, robot, rig, r)
+            });
             row
         }
         Ok(Err(e)) => BenchRow::failed(name, shown, job, e.to_string()),

@@ -91,13 +91,14 @@ impl BenchReport {
             return String::new();
         }
         let mut s = String::from(
-            "\n| phantom | strategy | draws touching (steps alone) | robust mean (mm) | robust worst (mm) | median mean (mm) |\n|---|---|--:|--:|--:|--:|\n",
+            "\n| phantom | strategy | mode | draws touching (steps alone) | robust mean (mm) | robust worst (mm) | median mean (mm) |\n|---|---|---|--:|--:|--:|--:|\n",
         );
         for (r, c) in checked {
             s.push_str(&format!(
-                "| {} | {} | {:.1}% ({:.1}%) | {:.3} | {:.3} | {:.3} |\n",
+                "| {} | {} | {} | {:.1}% ({:.1}%) | {:.3} | {:.3} | {:.3} |\n",
                 r.phantom,
                 r.strategy,
+                r.mode,
                 100.0 * c.touching_share,
                 100.0 * c.steps_touching_share,
                 c.robust_mean_min_wall_distance_mm,
