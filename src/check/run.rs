@@ -93,17 +93,15 @@ pub struct RunStep {
 /// Where and how the rig makes the move from a step to the next. A step plan's moves are
 /// run with the moves' rod, a continuous plan's links with the plan's own solver (as the
 /// planner reports each).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Made {
     /// A step plan's move: at the step's last depth, the next step's depths then reached
     /// under the new condition.
     Move,
-    /// A continuous plan's link held at its first depth: its legs there, then the
-    /// insertion advanced to the next sample under the new condition.
-    HeldAtFirstDepth,
-    /// A continuous plan's link held at the next sample's depth: the insertion advanced
-    /// there under the step's condition, then the legs.
-    HeldAtNextDepth,
+    /// A continuous plan's link held at this insertion depth (m), from the sample's to
+    /// the next's: the insertion advanced there under the step's condition, the legs
+    /// made there, then the insertion advanced to the next sample under the new one.
+    Held(f64),
     /// A continuous plan's link made while the robot advances, every axis linear with
     /// the insertion ([`advancing_link`]).
     Advancing,
@@ -262,8 +260,13 @@ impl PlanRun {
         let last_mm = depths.last().copied().unwrap_or(0.0);
         let made = match step.transition.as_ref().map(|t| t.insertion_held_at_mm) {
             _ if !continuous => Made::Move,
-            Some(Some(d)) if d > last_mm + 1e-9 => Made::HeldAtNextDepth,
-            Some(Some(_)) => Made::HeldAtFirstDepth,
+            Some(Some(d)) if d.is_finite() && d >= last_mm - 1e-9 => Made::Held(mm_to_m(d)),
+            Some(Some(d)) => {
+                return Err(format!(
+                    "transition.insertion_held_at_mm {d} lies before the sample's depth \
+                     {last_mm} mm; give a depth from this sample's to the next's"
+                ));
+            }
             _ => Made::Advancing,
         };
         Ok(RunStep {
@@ -363,24 +366,34 @@ impl PlanRun {
     ) -> TransitionResult {
         let ts = &self.settings.transition;
         let increment = self.settings.continuous.unwrap_or_default().link_increment;
-        let advance = |(a, b): (&Condition, &Condition), lift: f64| {
+        // Every axis linear with the insertion from `s` at `a` to `b`, from `c` to `d`.
+        let advance = |s: &SampleState, (a, b): (&SamplePose, &SamplePose), (c, d), lift| {
             let ts = TransitionSettings { lift, ..*ts };
-            advancing_link(ev, (a, b), (&start.pose, next), start, &ts, increment)
+            advancing_link(ev, (c, d), (a, b), s, &ts, increment)
         };
         match made {
             Made::Move => self.make_move(ev, from, to, legs, start, ts),
-            Made::HeldAtFirstDepth => {
-                let moved = self.make_move(ev, from, to, legs, start, ts);
-                let on =
-                    advancing_link(ev, (to, to), (&start.pose, next), &moved.end, ts, increment);
-                chain(moved, on)
+            Made::Held(depth) => {
+                let at = ev.pose(depth.clamp(start.pose.insertion, next.insertion));
+                let there = (at.insertion > start.pose.insertion)
+                    .then(|| advance(start, (&start.pose, &at), (from, from), 0.0));
+                let begin = there.as_ref().map_or(start, |t| &t.end);
+                let moved = self.make_move(ev, from, to, legs, begin, ts);
+                let link = match there {
+                    Some(t) => chain(t, moved),
+                    None => moved,
+                };
+                if next.insertion > at.insertion {
+                    let on = advance(&link.end, (&at, next), (to, to), 0.0);
+                    chain(link, on)
+                } else {
+                    link
+                }
             }
-            Made::HeldAtNextDepth => {
-                let there = advance((from, from), 0.0);
-                let moved = self.make_move(ev, from, to, legs, &there.end, ts);
-                chain(there, moved)
+            Made::Advancing => {
+                let lift = legs.first().map_or(0.0, |l| l.lift);
+                advance(start, (&start.pose, next), (from, to), lift)
             }
-            Made::Advancing => advance((from, to), legs.first().map_or(0.0, |l| l.lift)),
         }
     }
 

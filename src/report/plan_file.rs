@@ -225,11 +225,12 @@ pub struct PlanTransition {
     /// at the next step's condition. Absent in files that do not say.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub legs: Vec<PlanLeg>,
-    /// Continuous plans: the legs are made with the insertion held at this depth, mm:
-    /// this sample's (the insertion then advances to the next sample under the next
-    /// condition) or the next sample's (the insertion advances there under this condition
-    /// first). Absent: every axis moves linearly with the insertion to the next sample.
-    /// Step plans' moves are always made at the step's last depth, and do not say.
+    /// Continuous plans: the legs are made with the insertion held at this depth, mm,
+    /// from this sample's to the next's: the insertion advances there under this step's
+    /// condition, the legs are made, and the insertion advances on to the next sample
+    /// under the next condition. Absent: every axis moves linearly with the insertion to
+    /// the next sample. Step plans' moves are always made at the step's last depth, and do
+    /// not say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub insertion_held_at_mm: Option<f64>,
 }

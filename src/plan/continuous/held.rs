@@ -117,7 +117,9 @@ impl Holding<'_> {
 
     /// The link `k` (from sample `k`, the robot in `start`, to `k + 1`) made with the
     /// insertion held at either end ([`Holding::held_at`]), whichever ranks higher; its
-    /// move lifted over the robot first where the link is over the link limit.
+    /// move lifted over the robot first where the link is over the link limit. (Held
+    /// halfway between as well, where neither end is clean, changed no link of the
+    /// default serpentine and cost 2 s.)
     fn held(
         &self,
         k: usize,
@@ -126,8 +128,8 @@ impl Holding<'_> {
     ) -> Option<TransitionResult> {
         let ts = &self.settings.transition;
         let (first, last) = rayon::join(
-            || self.held_at(k, start, conds, false),
-            || self.held_at(k, start, conds, true),
+            || self.held_at(k, start, conds, 0.0),
+            || self.held_at(k, start, conds, 1.0),
         );
         match (first, last) {
             (Some(f), Some(l)) => Some(if l.is_better_than(&f, ts) { l } else { f }),
@@ -135,50 +137,58 @@ impl Holding<'_> {
         }
     }
 
-    /// The link `k` made with the insertion held at its first depth (`at_end` false: the
-    /// move there, then the insertion advanced under `to`) or at its last (the insertion
-    /// advanced under `from`, then the move). The move is made in full
-    /// ([`MoveSite::full_move`]) with the moves' evaluator, and its legs made again with
-    /// the plan's own; the advance is a link within any limit ([`simulate_link`]). `None`
-    /// where the move has no legs.
+    /// The link `k` made with the insertion held at the fraction `f` of the way from its
+    /// first depth to its last: the insertion advanced there under `from` (for `f` > 0),
+    /// the move made there, then the insertion advanced to the next sample under `to` (for
+    /// `f` < 1). The move is made in full ([`MoveSite::full_move`]) with the moves'
+    /// evaluator, its waypoints from the nearer sample's pool, and its legs made again
+    /// with the plan's own evaluator; the advances are links within any limit
+    /// ([`simulate_link`]). `None` where the move has no legs.
     fn held_at(
         &self,
         k: usize,
         start: &SampleState,
         (from, to): (&Condition, &Condition),
-        at_end: bool,
+        f: f64,
     ) -> Option<TransitionResult> {
         let (fin, ts, cs) = (self.fin, &self.settings.transition, self.continuous);
         let (a, b) = (&self.poses[k], &self.poses[k + 1]);
         let lifted = cs
             .link_load(from, to, b.insertion - a.insertion)
             .is_none_or(|l| l > 1.0 + LOAD_TOLERANCE);
-        let before = at_end.then(|| simulate_link(fin, from, from, a, b, start, ts, cs));
-        let (at, site_start) = match &before {
-            Some(advance) => (k + 1, &advance.end),
-            None => (k, start),
+        let pose = match f {
+            f if f <= 0.0 => *a,
+            f if f >= 1.0 => *b,
+            f => fin.pose(a.insertion + f * (b.insertion - a.insertion)),
+        };
+        let before = (f > 0.0).then(|| simulate_link(fin, from, from, a, &pose, start, ts, cs));
+        let site_start = before.as_ref().map_or(start, |l| &l.end);
+        let near = if f < 0.5 { k } else { k + 1 };
+        let em_allowed = match f {
+            f if f <= 0.0 || f >= 1.0 => self.em_ok[near],
+            _ => self.em_ok[k] && self.em_ok[k + 1],
         };
         let site = MoveSite {
             ev: self.mover,
-            pose: &self.poses[at],
+            pose: &pose,
             start: site_start,
-            em_allowed: self.em_ok[at],
+            em_allowed,
             settings: self.settings,
         };
-        let planned = site.full_move(from, to, lifted, &|| self.waypoints(at));
-        let made = replay(fin, from, &planned.legs, site.pose, site_start, ts)?;
-        let depth = site.pose.insertion;
+        let planned = site.full_move(from, to, lifted, &|| self.waypoints(near));
+        let made = replay(fin, from, &planned.legs, &pose, site_start, ts)?;
         let legs = made.legs.clone();
-        let link = match before {
+        let mut link = match before {
             Some(advance) => chain(advance, made),
-            None => {
-                let advance = simulate_link(fin, to, to, a, b, &made.end, ts, cs);
-                chain(made, advance)
-            }
+            None => made,
         };
+        if f < 1.0 {
+            let advance = simulate_link(fin, to, to, &pose, b, &link.end, ts, cs);
+            link = chain(link, advance);
+        }
         Some(TransitionResult {
             legs,
-            insertion_held_at: Some(depth),
+            insertion_held_at: Some(pose.insertion),
             ..link
         })
     }

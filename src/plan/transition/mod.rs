@@ -124,10 +124,10 @@ pub struct TransitionResult {
     /// wall; +∞ with no magnet below the phantom's top.
     pub lumen_margin: f64,
     /// A continuous plan's link made with the insertion held: the insertion depth its
-    /// legs are made at, m, either the link's first (the insertion then advances to the
-    /// next sample under the new condition) or its last (the insertion advances there
-    /// under the old condition first). `None` for a link made while the robot advances,
-    /// and for every move between steps (always made at one depth).
+    /// legs are made at, m, from the link's first to its last (the insertion advances
+    /// there under the old condition and on from there under the new). `None` for a link
+    /// made while the robot advances, and for every move between steps (always made at
+    /// one depth).
     pub insertion_held_at: Option<f64>,
 }
 

@@ -16,10 +16,10 @@
 //! A continuous plan (`summary.settings.continuous`) is a row per sample, each a step's
 //! start: the rig moves every axis linearly with the insertion from one to the next, as
 //! the planner simulated its links. A link the plan makes with the insertion held
-//! (`insertion_held_at_mm`) is written as a move between steps is, at that depth: at the
-//! sample's own depth, its rows end in a `move` row under the next condition, from which
-//! the insertion alone advances to the next sample; at the next sample's, an `insert` row
-//! there under the sample's condition comes first.
+//! (`insertion_held_at_mm`) is written as a move between steps is, at that depth: an
+//! `insert` row there under the sample's condition first (unless it is the sample's own
+//! depth), and a `move` row there under the next condition last (unless it is the next
+//! sample's), the insertion alone advancing between.
 //!
 //! Angles (`<arm>_r_deg`) are continuous from row to row, not wrapped into (−180, 180]
 //! (each arm's first is), so that interpolating them linearly turns the magnet the way the

@@ -205,9 +205,10 @@ pub fn program_rows(
     if plan.summary.settings.as_ref().is_some_and(|s| s.continuous) {
         // A condition per sample, every axis linear with the insertion between them; a
         // link lifted over the robot has its corners as rows along the insertion. A link
-        // made with the insertion held is its legs' rows at that depth: at this sample's,
-        // then a row there under the next condition (the insertion alone advances to the
-        // next sample); at the next sample's, after an `insert` row there under this one.
+        // made with the insertion held is its legs' rows at that depth, after an `insert`
+        // row there under this condition (unless it is this sample's) and before a `move`
+        // row there under the next (unless it is the next sample's): the insertion alone
+        // advances between.
         for (i, step) in plan.steps.iter().enumerate() {
             w.set(&step.magnets, step.em_field_mt);
             let here = step.insertion_mm[0];
@@ -223,14 +224,15 @@ pub fn program_rows(
                     }
                 }
                 Some(depth) => {
-                    let at_start = (depth - here).abs() <= (depth - there).abs();
-                    if !at_start {
-                        w.push(there, step.index, RowKind::Insert);
+                    // The insertion advances to the held depth under this condition, the
+                    // legs are made there, and the insertion goes on under the next.
+                    let at = depth.clamp(here, there);
+                    if at > here {
+                        w.push(at, step.index, RowKind::Insert);
                     }
-                    let at = if at_start { here } else { there };
                     w.legs(&tr.legs, at, step.index);
-                    if at_start {
-                        w.push(here, step.index, RowKind::Move);
+                    if at < there {
+                        w.push(at, step.index, RowKind::Move);
                     }
                 }
             }

@@ -390,3 +390,41 @@ fn steps_are_a_start_and_an_insert_and_the_csv_is_in_arm_frames() {
         }
     }
 }
+
+#[test]
+fn a_continuous_link_held_between_two_samples_is_an_insert_its_legs_and_a_move_at_that_depth() {
+    let mut p = example();
+    p.summary.settings.as_mut().unwrap().continuous = true;
+    let mut a = step(1, 10.0, 10.0, vec![magnet("arm1", 30.0, -20.0, 90.0)], 0.0);
+    let mut b = step(2, 11.0, 11.0, vec![magnet("arm1", 36.0, -26.0, 120.0)], 0.0);
+    b.magnets.push(magnet("arm2", -30.0, 25.0, 0.0));
+    a.transition = Some(PlanTransition {
+        min_wall_distance_mm: 1.0,
+        max_jump_mm: 0.1,
+        min_gap_margin_mm: None,
+        max_wall_force_mn: None,
+        min_magnet_lumen_clearance_mm: None,
+        legs: vec![leg(&b, Some(&["arm1", "arm2"]), None)],
+        insertion_held_at_mm: Some(10.4),
+    });
+    p.steps = vec![a, b];
+    let rows = program_rows(&p, &arms(), &ProgramSettings::default());
+    let kinds: Vec<RowKind> = rows.iter().map(|r| r.kind).collect();
+    assert_eq!(kinds.first(), Some(&RowKind::Step));
+    assert_eq!(kinds[1], RowKind::Insert);
+    assert_eq!(kinds.last(), Some(&RowKind::Step));
+    let n = rows.len();
+    assert!(n >= 5, "{kinds:?}");
+    // The insertion alone advances to the held depth, under the first sample's condition.
+    assert_eq!(rows[1].insertion_mm, 10.4);
+    assert_eq!(rows[1].magnets, rows[0].magnets);
+    // The legs' rows all at that depth, the last under the next sample's condition...
+    assert!(rows[1..n - 1].iter().all(|r| r.insertion_mm == 10.4));
+    assert!(rows[2..n - 1].iter().all(|r| r.kind == RowKind::Move));
+    assert_eq!(rows[n - 2].magnets, rows[n - 1].magnets);
+    assert_eq!(rows[n - 2].em_field_mt, rows[n - 1].em_field_mt);
+    // ... from which the insertion alone advances to the next sample.
+    assert_eq!(rows[n - 1].insertion_mm, 11.0);
+    // One source at a time: arm1 moves first, then arm2 comes down from its park.
+    assert!(rows[2].magnets[1].is_none(), "{:?}", rows[2]);
+}
