@@ -12,8 +12,8 @@
 //!
 //! The world: the tip 12 % stiffer and 12 % weaker in magnetisation than nominal, a
 //! (0.03, −0.02) mT background in the phantom's plane, the walls pushing back. Each step's
-//! samples are solved by continuation with the walls, each move straight from the condition
-//! before. After each step the robot is drawn by the tests' independent renderer
+//! samples are solved by continuation with the walls, each move along the plan's legs from
+//! the condition before (or straight, where that ranks higher in the world's model). After each step the robot is drawn by the tests' independent renderer
 //! (tests/measure_support: 0.6 mm capsule, uneven light, blur, noise), measured, and
 //! `follow` refits the robot and room to every frame so far and re-plans the rest; the rig
 //! executes the re-plan's first step. Prints per step: open and closed loop step minima
@@ -91,7 +91,7 @@ fn run_phantom(image: &Path, dir: &Path, refine_steps: usize) {
     // Open loop: the plan as made, in the true world.
     let first = world.first_step(&run, &run.steps[0]);
     let end = first.last().expect("samples").clone();
-    let rest = world.execute(&run, &run.steps[1..], &run.steps[0].condition, &end);
+    let rest = world.execute(&run, &run.steps[1..], &run.steps[0], &end);
     let mut open: Vec<f64> = vec![min_of(&first)];
     open.extend(rest.iter().map(|s| min_of(&s.samples)));
     let open_moves: Vec<f64> = rest
@@ -112,7 +112,7 @@ fn run_phantom(image: &Path, dir: &Path, refine_steps: usize) {
     let mut file_now = file.clone();
     let mut steps_now = run.steps.clone();
     let mut state = end;
-    let mut held = run.steps[0].condition.clone();
+    let mut held = run.steps[0].clone();
     let (frame1, background) = follow_support::photograph_state(&run.phantom, &mask, &state, 100);
     frame1
         .save(dir.join(format!("{name}_frame1.png")))
@@ -162,7 +162,7 @@ fn run_phantom(image: &Path, dir: &Path, refine_steps: usize) {
         }
         rows.push((next[0].index, ratio_err, b_err, secs, r.kept_prior));
         state = samples.last().expect("samples").clone();
-        held = next[0].condition.clone();
+        held = next[0].clone();
         steps_now = next;
         file_now = done.file;
     }

@@ -15,10 +15,7 @@ use std::process::{Command, Output};
 
 use follow_support::{World, photograph_state};
 use magplan::check::PlanRun;
-use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::{NoProgress, Strategy, plan};
-use magplan::rig::Rig;
+use magplan::plan::Strategy;
 use magplan::rod::Robot;
 
 fn follow(args: &[&str]) -> Output {
@@ -48,15 +45,10 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn follow_writes_the_replanned_steps_and_refuses_bad_input_leaving_dir_unchanged() {
     let dir = common::Dir::new();
-    let image = common::s_bend_phantom(&dir.path(""));
-    let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
-    let (robot, rig) = (Robot::default(), Rig::default());
+    let robot = Robot::default();
     let settings = common::quick_plan_settings(Strategy::Pm2);
-    let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
-    let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    let (image, file) = common::plan_s_bend(&dir.path(""), &settings);
     let plan_path = dir.path("plan.json");
-    file.write(&plan_path).unwrap();
     assert!(
         file.steps.len() >= 3,
         "the quick plan has {} steps",
@@ -68,7 +60,7 @@ fn follow_writes_the_replanned_steps_and_refuses_bad_input_leaving_dir_unchanged
     let world = World::new(&robot, 1.12, 0.90, [0.03, -0.02]);
     let states = world.first_step(&run, &run.steps[0]);
     let mask = image::open(&image).unwrap().into_luma8();
-    let (frame, background) = photograph_state(&phantom, &mask, states.last().unwrap(), 5);
+    let (frame, background) = photograph_state(&run.phantom, &mask, states.last().unwrap(), 5);
     let (frame_path, bg_path) = (dir.path("f1.png"), dir.path("bg.png"));
     frame.save(&frame_path).unwrap();
     background.save(&bg_path).unwrap();

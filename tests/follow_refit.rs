@@ -13,11 +13,8 @@ use follow_support::{World, measured_free};
 use magplan::check::PlanRun;
 use magplan::follow::refit::refit;
 use magplan::follow::{History, HistoryFrame, RefitSettings, plan_id, refit_frames};
-use magplan::phantom::{Phantom, PhantomOverrides};
-use magplan::plan::export::{PhantomInfo, to_plan_file};
-use magplan::plan::{NoProgress, Strategy, plan};
+use magplan::plan::Strategy;
 use magplan::report::PlanFile;
-use magplan::rig::Rig;
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
 
@@ -28,36 +25,39 @@ struct Case {
     /// Per step of the run in the true world: its samples.
     states: Vec<Vec<magplan::plan::evaluate::SampleState>>,
     world: World,
-    _dir: common::Dir,
+}
+
+/// The S-bend planned quickly, once for the tests here: its directory, image and plan.
+fn planned() -> &'static (common::Dir, std::path::PathBuf, PlanFile) {
+    static PLAN: std::sync::OnceLock<(common::Dir, std::path::PathBuf, PlanFile)> =
+        std::sync::OnceLock::new();
+    PLAN.get_or_init(|| {
+        let dir = common::Dir::new();
+        let settings = common::quick_plan_settings(Strategy::Pm2);
+        let (image, file) = common::plan_s_bend(&dir.path(""), &settings);
+        (dir, image, file)
+    })
 }
 
 /// The S-bend planned quickly, run by a robot 12 % stiffer and 10 % weaker in a
 /// (0.03, −0.02) mT room.
 fn case() -> Case {
-    let dir = common::Dir::new();
-    let image = common::s_bend_phantom(&dir.path(""));
-    let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
-    let (robot, rig) = (Robot::default(), Rig::default());
-    let settings = common::quick_plan_settings(Strategy::Pm2);
-    let planned = plan(&phantom, &robot, &rig, &settings, &NoProgress).unwrap();
-    let info = PhantomInfo::of(&phantom, &image.display().to_string());
-    let file = to_plan_file(&planned, &info, &robot, &rig, &settings);
+    let (dir, image, file) = planned();
     let path = dir.path("plan.json");
-    file.write(&path).unwrap();
-    let run = PlanRun::new(&file, &path, None, None).unwrap();
+    let run = PlanRun::new(file, &path, None, None).unwrap();
+    let robot = Robot::default();
     let world = World::new(&robot, 1.12, 0.90, [0.03, -0.02]);
     let mut states = vec![world.first_step(&run, &run.steps[0])];
     let end = states[0].last().unwrap().clone();
-    let rest = world.execute(&run, &run.steps[1..], &run.steps[0].condition, &end);
+    let rest = world.execute(&run, &run.steps[1..], &run.steps[0], &end);
     states.extend(rest.into_iter().map(|s| s.samples));
-    let mask = image::open(&image).unwrap().into_luma8();
+    let mask = image::open(image).unwrap().into_luma8();
     Case {
         run,
-        file,
+        file: file.clone(),
         mask,
         states,
         world,
-        _dir: dir,
     }
 }
 
@@ -173,4 +173,35 @@ fn refit_recovers_the_ratio_and_background_from_five_frames_and_keeps_the_prior_
     eprintln!("one short frame: {r2:?}");
     assert_eq!(r2.kept_prior, [true; 4], "{r2:?}");
     assert_eq!(r2.uncertainty(&prior), prior);
+}
+
+/// In the model's own world the rest of the plan, re-planned without refinement, makes
+/// every move along the plan's recorded legs (or straight where that ranks higher): each
+/// move keeps the clearance the plan reports for it, to 0.05 mm or better. The plan's first
+/// move is made through a waypoint; straight, the robot touches the wall there.
+#[test]
+fn a_replan_makes_the_moves_along_the_plans_legs() {
+    let (dir, _, file) = planned();
+    let run = PlanRun::new(file, &dir.path("plan.json"), None, None).unwrap();
+    assert!(
+        run.steps[0].legs.len() > 1,
+        "the test needs a move with legs"
+    );
+    let world = World::new(&Robot::default(), 1.0, 1.0, [0.0, 0.0]);
+    let first = world.first_step(&run, &run.steps[0]);
+    let done = world.execute_from(&run, &run.steps[1..], &run.steps[0], first.last().unwrap());
+    let made = std::iter::once(done.entry_move.as_ref())
+        .chain(done.plan.steps.iter().map(|s| s.transition.as_ref()))
+        .flatten();
+    let recorded = file.steps.iter().filter_map(|s| s.transition.as_ref());
+    let mut n = 0;
+    for (got, want) in made.zip(recorded) {
+        let (got, want) = (got.min_clearance * 1e3, want.min_wall_distance_mm);
+        assert!(
+            got >= want - 0.05,
+            "move {n}: {got} mm, the plan's {want} mm"
+        );
+        n += 1;
+    }
+    assert_eq!(n, file.steps.len() - 1);
 }

@@ -253,13 +253,7 @@ pub fn follow(
         set: &set,
     };
     let state = model.state(&followed[k].condition, &last.pose, eq, ps);
-    let replanned = replan(
-        &model,
-        rest,
-        &followed[k].condition,
-        &state,
-        &settings.replan,
-    );
+    let replanned = replan(&model, rest, &followed[k], &state, &settings.replan);
     let info = PhantomInfo::of(&run.phantom, &followed_file.phantom.image);
     let mut file = to_plan_file(&replanned.plan, &info, &robot, &run.rig, ps);
     file.phantom = followed_file.phantom.clone();

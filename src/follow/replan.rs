@@ -5,8 +5,9 @@
 //! by the planner's own SCP ([`crate::plan::refine::refine_from`]) under the robust
 //! objective over the narrowed set, continued from the robot's state; a refinement is
 //! taken only where it raises the step's minimum. Every step is then re-solved as the rig
-//! runs it: the move into it from the condition before (with the walls), then its samples
-//! by continuation with the walls pushing back, in the exact field.
+//! runs it: the move into it from the condition before (with the walls; along the followed
+//! plan's legs, or straight where that ranks higher), then its samples by continuation
+//! with the walls pushing back, in the exact field.
 
 use std::time::Instant;
 
@@ -19,7 +20,7 @@ use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::centred_free_part;
 use crate::plan::objective::RobustScoring;
 use crate::plan::refine::{RefineSettings, refine_from};
-use crate::plan::transition::{TransitionResult, simulate};
+use crate::plan::transition::{Leg, TransitionResult, replay, simulate};
 use crate::plan::{Condition, Plan, PlanSettings, PlannedStep};
 use crate::rig::Rig;
 use crate::robust::Uncertainty;
@@ -122,11 +123,12 @@ impl<'a> ReplanModel<'a> {
 }
 
 /// Re-plans `steps` (the steps after K, in order) in `model` from `state`, the robot at
-/// K's end under `held`, K's condition.
+/// K's end under `held`, step K (its condition, and the legs of its move into the first
+/// of `steps`).
 pub fn replan(
     model: &ReplanModel,
     steps: &[RunStep],
-    held: &Condition,
+    held: &RunStep,
     state: &SampleState,
     settings: &ReplanSettings,
 ) -> Replanned {
@@ -168,7 +170,8 @@ pub fn replan(
         before: Vec::with_capacity(steps.len()),
         entry_move: None,
     };
-    let mut cond_before = held.clone();
+    let mut cond_before = held.condition.clone();
+    let mut legs_before: &[Leg] = &held.legs;
     let mut now = state.clone();
     for (k, step) in steps.iter().enumerate() {
         let em_allowed = step.condition.em != nalgebra::Vector2::zeros()
@@ -194,14 +197,7 @@ pub fn replan(
                 refined_score = Some(r.min_clearance);
             }
         }
-        let moved = simulate(
-            &mover,
-            &cond_before,
-            &condition,
-            &now.pose,
-            &now,
-            &ps.transition,
-        );
+        let moved = make_move(&mover, (&cond_before, legs_before), &condition, &now, ps);
         match out.plan.steps.last_mut() {
             Some(prev) => prev.transition = Some(moved.clone()),
             None => out.entry_move = Some(moved.clone()),
@@ -243,9 +239,34 @@ pub fn replan(
             bound: Vec::new(),
         });
         cond_before = condition;
+        legs_before = &step.legs;
     }
     out.plan.planning_time_s = started.elapsed().as_secs_f64();
     out
+}
+
+/// The move from `from` (the robot in `start`) to `to`: along the plan's recorded `legs`
+/// (the last re-aimed at `to`, which the refinement may have changed) or straight,
+/// whichever ranks higher ([`TransitionResult::is_better_than`]): the followed plan's
+/// moves were planned as paths or relays where a straight move touches.
+fn make_move(
+    mover: &Evaluator,
+    (from, legs): (&Condition, &[Leg]),
+    to: &Condition,
+    start: &SampleState,
+    ps: &PlanSettings,
+) -> TransitionResult {
+    let ts = &ps.transition;
+    let straight = simulate(mover, from, to, &start.pose, start, ts);
+    let mut legs = legs.to_vec();
+    let Some(last) = legs.last_mut() else {
+        return straight;
+    };
+    last.to = to.clone();
+    match replay(mover, from, &legs, &start.pose, start, ts) {
+        Some(planned) if planned.is_better_than(&straight, ts) => planned,
+        _ => straight,
+    }
 }
 
 fn centred_clearance(phantom: &Phantom, points: &[Point2<f64>]) -> f64 {

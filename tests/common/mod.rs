@@ -36,6 +36,25 @@ pub fn s_bend_phantom(dir: &std::path::Path) -> PathBuf {
     path
 }
 
+/// [`s_bend_phantom`] in `dir`, planned with `settings` for the default robot and rig and
+/// written to `dir/plan.json`: the image and the plan.
+pub fn plan_s_bend(
+    dir: &std::path::Path,
+    settings: &magplan::plan::PlanSettings,
+) -> (PathBuf, magplan::report::PlanFile) {
+    use magplan::phantom::{Phantom, PhantomOverrides};
+    use magplan::plan::export::{PhantomInfo, to_plan_file};
+    let image = s_bend_phantom(dir);
+    let phantom = Phantom::load(&image, &PhantomOverrides::default()).unwrap();
+    let (robot, rig) = (magplan::rod::Robot::default(), magplan::rig::Rig::default());
+    let planned =
+        magplan::plan::plan(&phantom, &robot, &rig, settings, &magplan::plan::NoProgress).unwrap();
+    let info = PhantomInfo::of(&phantom, &image.display().to_string());
+    let file = to_plan_file(&planned, &info, &robot, &rig, settings);
+    file.write(&dir.join("plan.json")).unwrap();
+    (image, file)
+}
+
 /// Small, fast planner settings for planning [`s_bend_phantom`] in a test.
 pub fn quick_plan_settings(strategy: magplan::plan::Strategy) -> magplan::plan::PlanSettings {
     use magplan::plan::PlanSettings;

@@ -1,6 +1,7 @@
 //! A simulated rig for the closed loop: a "true" robot (scaled stiffness and
-//! magnetisation) in a room with a background field runs a plan's steps (each move, then
-//! its samples by continuation, with the walls pushing back); the camera's frame of the
+//! magnetisation) in a room with a background field runs a plan's steps (each move along
+//! the plan's legs, then its samples by continuation, with the walls pushing back); the
+//! camera's frame of the
 //! robot after a step is drawn by the tests' independent renderer (`measure_support`) and
 //! measured by `magplan::measure`. Needs `mod measure_support;` at the including crate's
 //! root.
@@ -12,8 +13,8 @@ use magplan::database::scaled_robot;
 use magplan::follow::{ReplanModel, ReplanSettings, replan};
 use magplan::measure::{Base, MeasureInput, MeasureSettings, PixelFrame, measure};
 use magplan::phantom::Phantom;
+use magplan::plan::PlannedStep;
 use magplan::plan::evaluate::{Evaluator, SampleState};
-use magplan::plan::{Condition, PlannedStep};
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
 use nalgebra::{Point2, Vector2, Vector3};
@@ -66,14 +67,14 @@ impl World {
         ev.run_in_lumen(&step.condition, &step.poses, None)
     }
 
-    /// `steps` executed from `state` under `held`: each step's move into it (straight)
-    /// and samples, as the re-plan's steps (the move after step k in step k's
-    /// `transition`).
+    /// `steps` executed from `state` in step `held`: each step's move into it (along the
+    /// plan's legs, or straight where that ranks higher) and samples, as the re-plan's
+    /// steps (the move after step k in step k's `transition`).
     pub fn execute(
         &self,
         run: &PlanRun,
         steps: &[RunStep],
-        held: &Condition,
+        held: &RunStep,
         state: &SampleState,
     ) -> Vec<PlannedStep> {
         self.execute_from(run, steps, held, state).plan.steps
@@ -84,7 +85,7 @@ impl World {
         &self,
         run: &PlanRun,
         steps: &[RunStep],
-        held: &Condition,
+        held: &RunStep,
         state: &SampleState,
     ) -> magplan::follow::Replanned {
         let room = self.room();
