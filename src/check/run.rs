@@ -374,7 +374,9 @@ impl PlanRun {
         match made {
             Made::Move => self.make_move(ev, from, to, legs, start, ts),
             Made::Held(depth) => {
-                let at = ev.pose(depth.clamp(start.pose.insertion, next.insertion));
+                // Between the two depths (`max`/`min`, not `clamp`: a hand-edited plan may
+                // give the next step a shallower depth, and that must not panic).
+                let at = ev.pose(depth.min(next.insertion).max(start.pose.insertion));
                 let there = (at.insertion > start.pose.insertion)
                     .then(|| advance(start, (&start.pose, &at), (from, from), 0.0));
                 let begin = there.as_ref().map_or(start, |t| &t.end);

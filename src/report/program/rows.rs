@@ -226,7 +226,9 @@ pub fn program_rows(
                 Some(depth) => {
                     // The insertion advances to the held depth under this condition, the
                     // legs are made there, and the insertion goes on under the next.
-                    let at = depth.clamp(here, there);
+                    // `max`/`min`, not `clamp`, which panics where a hand-edited plan's
+                    // next sample is shallower.
+                    let at = depth.min(there).max(here);
                     if at > here {
                         w.push(at, step.index, RowKind::Insert);
                     }
