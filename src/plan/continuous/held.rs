@@ -117,9 +117,7 @@ impl Holding<'_> {
 
     /// The link `k` (from sample `k`, the robot in `start`, to `k + 1`) made with the
     /// insertion held at either end ([`Holding::held_at`]), whichever ranks higher; its
-    /// move lifted over the robot first where the link is over the link limit. (Held
-    /// halfway between as well, where neither end is clean, changed no link of the
-    /// default serpentine and cost 2 s.)
+    /// move lifted over the robot first where the link is over the link limit.
     fn held(
         &self,
         k: usize,
