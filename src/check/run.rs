@@ -6,7 +6,7 @@
 //! plan's solver in the exact field, the moves along their recorded legs with the moves'
 //! rod; the first sample starts from the centred shape. A continuous plan's links are made
 //! as the file says: every axis linear with the insertion, or with the insertion held at
-//! one of the link's two depths ([`Made`]).
+//! a depth between its two samples ([`Made`]).
 
 use std::path::Path;
 
@@ -19,7 +19,7 @@ use crate::plan::continuous::advancing_link;
 use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::SamplePose;
 use crate::plan::transition::{
-    Leg, Mover, TransitionResult, TransitionSettings, chain, replay, simulate,
+    Leg, Mover, TransitionResult, TransitionSettings, chain, replay_to, simulate,
 };
 use crate::plan::{Condition, PlacedMagnet, PlanSettings};
 use crate::report::{PlanFile, PlanMagnet, PlanStep};
@@ -406,18 +406,12 @@ impl PlanRun {
         mover: &Evaluator,
         from: &Condition,
         to: &Condition,
-        mut legs: Vec<Leg>,
+        legs: Vec<Leg>,
         start: &SampleState,
         ts: &crate::plan::transition::TransitionSettings,
     ) -> TransitionResult {
-        let pose = start.pose;
-        match legs.last_mut() {
-            Some(last) => {
-                last.to = to.clone();
-                replay(mover, from, &legs, &pose, start, ts).expect("at least one leg")
-            }
-            None => simulate(mover, from, to, &pose, start, ts),
-        }
+        replay_to(mover, from, &legs, to, start, ts)
+            .unwrap_or_else(|| simulate(mover, from, to, &start.pose, start, ts))
     }
 }
 

@@ -20,7 +20,7 @@ use crate::plan::evaluate::{Evaluator, SampleState};
 use crate::plan::insertion::centred_free_part;
 use crate::plan::objective::RobustScoring;
 use crate::plan::refine::{RefineSettings, refine_from};
-use crate::plan::transition::{Leg, TransitionResult, replay, simulate};
+use crate::plan::transition::{Leg, TransitionResult, replay_to, simulate};
 use crate::plan::{Condition, Plan, PlanSettings, PlannedStep};
 use crate::rig::Rig;
 use crate::robust::Uncertainty;
@@ -258,12 +258,7 @@ fn make_move(
 ) -> TransitionResult {
     let ts = &ps.transition;
     let straight = simulate(mover, from, to, &start.pose, start, ts);
-    let mut legs = legs.to_vec();
-    let Some(last) = legs.last_mut() else {
-        return straight;
-    };
-    last.to = to.clone();
-    match replay(mover, from, &legs, &start.pose, start, ts) {
+    match replay_to(mover, from, legs, to, start, ts) {
         Some(planned) if planned.is_better_than(&straight, ts) => planned,
         _ => straight,
     }

@@ -419,6 +419,22 @@ pub fn replay(
     done
 }
 
+/// The move `legs` describe from `from`, its last leg re-aimed at `to` (the recorded end
+/// moved: by a placement error, a refinement), made with the robot in `start` at its
+/// depth exactly as [`replay`] makes it; `None` where there are no legs.
+pub fn replay_to(
+    ev: &Evaluator,
+    from: &Condition,
+    legs: &[Leg],
+    to: &Condition,
+    start: &SampleState,
+    s: &TransitionSettings,
+) -> Option<TransitionResult> {
+    let mut legs = legs.to_vec();
+    legs.last_mut()?.to = to.clone();
+    replay(ev, from, &legs, &start.pose, start, s)
+}
+
 /// The best two-leg move from `from` to `to` at `pose` through one of `via` (conditions
 /// that hold the robot well at this depth), for a direct move ([`simulate`]) that jumps or
 /// leaves the route; `None` when `via` offers no waypoint. Waypoints are ranked on a
