@@ -1,6 +1,6 @@
 //! Links made with the insertion held. A link that the rig cannot make cleanly while the
-//! robot advances (it touches a wall, snaps through, or is over the link limit and so a
-//! fast move) is made as the step plans make their moves: the insertion held at the
+//! robot advances (it touches a wall or snaps through, [`TransitionResult::is_clean`]) is
+//! made as the step plans make their moves: the insertion held at the
 //! link's first depth, the move made in full there ([`MoveSite::full_move`]: straight or
 //! lifted, through a waypoint, as a path, relayed), then the insertion advanced under the
 //! new condition; or the insertion advanced under the old condition first and the move
@@ -10,6 +10,11 @@
 //! where it ranks better: fewer unsafe links, then fewer that touch, then the larger
 //! summed clearance (a held link that puts the robot on another branch can cost the
 //! samples after it more than it saves).
+//!
+//! A link that is still not clean is then moved a sample, where the robot is clear at
+//! both of its samples: the old condition kept to the next sample and the switch made
+//! from there, or the new one taken a sample earlier; each switch advancing or held,
+//! ranked the same way. The moved sample's condition is then the one it keeps.
 
 use super::link::simulate_link;
 use super::pools::Node;
@@ -50,7 +55,7 @@ impl Holding<'_> {
     /// and that stretch replaces the run's own where it ranks better ([`stretch_rank`]).
     pub(super) fn hold_links(
         &self,
-        conds: &[Condition],
+        conds: &mut [Condition],
         mut samples: Vec<SampleState>,
         mut links: Vec<TransitionResult>,
         progress: &dyn Progress,
@@ -61,57 +66,139 @@ impl Holding<'_> {
             if links[k].is_clean(ts) {
                 continue;
             }
-            let Some(held) = self.held(k, &samples[k], (&conds[k], &conds[k + 1])) else {
-                continue;
-            };
-            if !held.is_better_than(&links[k], ts) {
-                continue;
+            if let Some(held) = self.held(k, &samples[k], (&conds[k], &conds[k + 1]))
+                && held.is_better_than(&links[k], ts)
+            {
+                self.try_stretch(conds, k, vec![held], &mut samples, &mut links);
             }
-            let (new_links, new_samples) = self.follow_on(conds, k, held, &samples);
-            let end = k + new_links.len();
-            let new = stretch_rank(&new_links, &new_samples, self.continuous, ts);
-            let old = stretch_rank(&links[k..end], &samples[k + 1..=end], self.continuous, ts);
-            if new.is_better_than(&old) {
-                links.splice(k..end, new_links);
-                samples.splice(k + 1..=end, new_samples);
+            if !links[k].is_clean(ts) {
+                self.shift_switch(conds, k, &mut samples, &mut links);
             }
         }
         (samples, links)
     }
 
-    /// The run from link `k` made as `held`, followed on link by link ([`simulate_link`])
-    /// until the robot is where `samples` had it ([`SAME_STATE`]) or the last sample: the
-    /// stretch's links (from `k`) and the samples they reach (from `k + 1`).
+    /// The run from link `k` made as `first` (the links from `k` on under `conds`),
+    /// followed on until it rejoins ([`Holding::follow_on`]); the stretch replaces the
+    /// run's own where it ranks better ([`stretch_rank`]). Whether it did.
+    fn try_stretch(
+        &self,
+        conds: &[Condition],
+        k: usize,
+        first: Vec<TransitionResult>,
+        samples: &mut Vec<SampleState>,
+        links: &mut Vec<TransitionResult>,
+    ) -> bool {
+        let ts = &self.settings.transition;
+        let (new_links, new_samples) = self.follow_on(conds, k, first, samples);
+        let end = k + new_links.len();
+        let new = stretch_rank(&new_links, &new_samples, self.continuous, ts);
+        let old = stretch_rank(&links[k..end], &samples[k + 1..=end], self.continuous, ts);
+        let better = new.is_better_than(&old);
+        if better {
+            links.splice(k..end, new_links);
+            samples.splice(k + 1..=end, new_samples);
+        }
+        better
+    }
+
+    /// Link `k`, still not clean when held, moved a sample: the old condition kept one
+    /// sample longer (the switch made from sample `k + 1`), or the new one taken a sample
+    /// earlier (made from sample `k - 1`), each switch made advancing or held, whichever
+    /// ranks higher; kept where the stretch ranks better ([`Holding::try_stretch`]), and
+    /// `conds` then holds the sample's new condition. Only where the robot is clear of
+    /// the walls at both samples: a switch from or to a robot on a wall cannot be clean.
+    fn shift_switch(
+        &self,
+        conds: &mut [Condition],
+        k: usize,
+        samples: &mut Vec<SampleState>,
+        links: &mut Vec<TransitionResult>,
+    ) {
+        let ts = &self.settings.transition;
+        let clear = |s: &SampleState| s.clearance >= ts.contact_clearance;
+        if !(clear(&samples[k]) && clear(&samples[k + 1])) {
+            return;
+        }
+        // The old condition kept to sample k + 1, the switch made from there.
+        if k + 2 < conds.len() && self.holds_at(&conds[k], k + 1) {
+            let mut shifted = conds.to_vec();
+            shifted[k + 1] = conds[k].clone();
+            let keep = self.link(&shifted, k, &samples[k]);
+            let switch = self.best_link(&shifted, k + 1, &keep.end);
+            if self.try_stretch(&shifted, k, vec![keep, switch], samples, links) {
+                conds[k + 1] = shifted[k + 1].clone();
+                return;
+            }
+        }
+        // The new condition taken from sample k, the switch made from sample k - 1.
+        if k >= 1 && self.holds_at(&conds[k + 1], k) {
+            let mut shifted = conds.to_vec();
+            shifted[k] = conds[k + 1].clone();
+            let switch = self.best_link(&shifted, k - 1, &samples[k - 1]);
+            let keep = self.link(&shifted, k, &switch.end);
+            if self.try_stretch(&shifted, k - 1, vec![switch, keep], samples, links) {
+                conds[k] = shifted[k].clone();
+            }
+        }
+    }
+
+    /// Whether `cond` may stand at sample `k`: the electromagnet off where it must be.
+    fn holds_at(&self, cond: &Condition, k: usize) -> bool {
+        self.em_ok[k] || cond.em.norm() == 0.0
+    }
+
+    /// Link `k` of `conds` made while the robot advances, from `start`.
+    fn link(&self, conds: &[Condition], k: usize, start: &SampleState) -> TransitionResult {
+        simulate_link(
+            self.fin,
+            &conds[k],
+            &conds[k + 1],
+            &self.poses[k],
+            &self.poses[k + 1],
+            start,
+            &self.settings.transition,
+            self.continuous,
+        )
+    }
+
+    /// Link `k` of `conds` from `start`, made advancing or, where that is not clean,
+    /// held ([`Holding::held`]), whichever ranks higher.
+    fn best_link(&self, conds: &[Condition], k: usize, start: &SampleState) -> TransitionResult {
+        let ts = &self.settings.transition;
+        let advancing = self.link(conds, k, start);
+        if advancing.is_clean(ts) {
+            return advancing;
+        }
+        match self.held(k, start, (&conds[k], &conds[k + 1])) {
+            Some(h) if h.is_better_than(&advancing, ts) => h,
+            _ => advancing,
+        }
+    }
+
+    /// The run from link `k` made as `first` (links `k`, `k + 1`, ...), followed on
+    /// link by link ([`simulate_link`]) until the robot is where `samples` had it
+    /// ([`SAME_STATE`]) or the last sample: the stretch's links (from `k`) and the
+    /// samples they reach (from `k + 1`).
     fn follow_on(
         &self,
         conds: &[Condition],
         k: usize,
-        held: TransitionResult,
+        first: Vec<TransitionResult>,
         samples: &[SampleState],
     ) -> (Vec<TransitionResult>, Vec<SampleState>) {
-        let (ts, cs) = (&self.settings.transition, self.continuous);
-        let mut links = vec![held];
-        let mut reached: Vec<SampleState> = Vec::new();
+        let mut reached: Vec<SampleState> = first.iter().map(|l| l.end.clone()).collect();
+        let mut links = first;
         loop {
             let j = k + links.len();
-            let end = links.last().expect("a link").end.clone();
+            let end = reached.last().expect("a link");
             let rejoined = end.eq.largest_node_distance(&samples[j].eq) <= SAME_STATE;
-            reached.push(end);
             if rejoined || j + 1 >= samples.len() {
                 return (links, reached);
             }
-            let (a, b) = (&self.poses[j], &self.poses[j + 1]);
-            let start = reached.last().expect("a sample");
-            links.push(simulate_link(
-                self.fin,
-                &conds[j],
-                &conds[j + 1],
-                a,
-                b,
-                start,
-                ts,
-                cs,
-            ));
+            let link = self.link(conds, j, end);
+            reached.push(link.end.clone());
+            links.push(link);
         }
     }
 

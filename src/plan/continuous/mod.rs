@@ -287,9 +287,17 @@ impl Run {
     /// The run with the links it cannot make cleanly while advancing made with the
     /// insertion held where that ranks better ([`Holding::hold_links`]).
     fn held(self, holding: &Holding, progress: &dyn Progress) -> Run {
-        let conds: Vec<Condition> = self.path.iter().map(|(c, _)| c.clone()).collect();
-        let (samples, links) = holding.hold_links(&conds, self.samples, self.links, progress);
+        let mut conds: Vec<Condition> = self.path.iter().map(|(c, _)| c.clone()).collect();
+        let (samples, links) = holding.hold_links(&mut conds, self.samples, self.links, progress);
+        // A sample whose condition a moved switch replaced has no pool score.
+        let path = self
+            .path
+            .into_iter()
+            .zip(conds)
+            .map(|((c, score), d)| if c == d { (c, score) } else { (d, None) })
+            .collect();
         Run {
+            path,
             samples,
             links,
             ..self
