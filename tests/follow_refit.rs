@@ -12,8 +12,11 @@ mod common;
 use follow_support::{World, measured_free};
 use magplan::check::PlanRun;
 use magplan::follow::refit::refit;
-use magplan::follow::{History, HistoryFrame, RefitSettings, plan_id, refit_frames};
+use magplan::follow::{
+    History, HistoryFrame, RefitSettings, ReplanSettings, plan_id, refit_frames,
+};
 use magplan::plan::Strategy;
+use magplan::plan::transition::Leg;
 use magplan::report::PlanFile;
 use magplan::robust::Uncertainty;
 use magplan::rod::Robot;
@@ -204,4 +207,52 @@ fn a_replan_makes_the_moves_along_the_plans_legs() {
         n += 1;
     }
     assert_eq!(n, file.steps.len() - 1);
+}
+
+/// A move whose recorded legs are lost (a hand-edited plan: one straight leg) is planned
+/// again in full by the re-plan ([`ReplanSettings::plan_moves`]): the robot keeps off the
+/// walls, where made along that leg (straight) it touches.
+#[test]
+fn a_replan_plans_the_next_move_again_where_its_legs_are_not_clean() {
+    let (dir, _, file) = planned();
+    let run = PlanRun::new(file, &dir.path("plan.json"), None, None).unwrap();
+    let world = World::new(&Robot::default(), 1.0, 1.0, [0.0, 0.0]);
+    let first = world.first_step(&run, &run.steps[0]);
+    let mut held = run.steps[0].clone();
+    held.legs = vec![Leg {
+        to: run.steps[1].condition.clone(),
+        order: None,
+        lift: 0.0,
+    }];
+    let entry = |plan_moves: usize| {
+        let settings = ReplanSettings {
+            refine_steps: 0,
+            plan_moves,
+            ..ReplanSettings::default()
+        };
+        world
+            .execute_with(
+                &run,
+                &run.steps[1..],
+                &held,
+                first.last().unwrap(),
+                &settings,
+            )
+            .entry_move
+            .expect("a move into the first step")
+    };
+    let ts = &run.settings.transition;
+    let along = entry(0);
+    assert!(
+        !along.is_clean(ts),
+        "the test needs a leg that touches: {} mm",
+        along.min_clearance * 1e3
+    );
+    let planned = entry(1);
+    assert!(
+        planned.is_clean(ts),
+        "planned again: {} mm, jump {} mm",
+        planned.min_clearance * 1e3,
+        planned.max_jump * 1e3
+    );
 }

@@ -6,8 +6,9 @@
 //! objective over the narrowed set, continued from the robot's state; a refinement is
 //! taken only where it raises the step's minimum. Every step is then re-solved as the rig
 //! runs it: the move into it from the condition before (with the walls; along the followed
-//! plan's legs, or straight where that ranks higher), then its samples by continuation
-//! with the walls pushing back, in the exact field.
+//! plan's legs, or straight where that ranks higher; the next
+//! [`ReplanSettings::plan_moves`] moves planned again in full where those are not clean),
+//! then its samples by continuation with the walls pushing back, in the exact field.
 
 use std::time::Instant;
 
@@ -17,6 +18,7 @@ use crate::check::RunStep;
 use crate::field::FieldModel;
 use crate::phantom::Phantom;
 use crate::plan::evaluate::{Evaluator, SampleState};
+use crate::plan::full_move::MoveSite;
 use crate::plan::insertion::centred_free_part;
 use crate::plan::objective::RobustScoring;
 use crate::plan::refine::{RefineSettings, refine_from};
@@ -36,6 +38,10 @@ pub struct ReplanSettings {
     pub refine: RefineSettings,
     /// Refine for the robust clearance over the narrowed set (else the nominal one).
     pub robust: bool,
+    /// How many of the next moves are planned again in full in the refitted model where
+    /// the followed plan's legs are not clean there ([`crate::plan::full_move`]: straight
+    /// or lifted, as a path, relayed); the rest are made along those legs.
+    pub plan_moves: usize,
     /// The planner's solvers, field models and move increments.
     pub plan: PlanSettings,
 }
@@ -49,6 +55,7 @@ impl Default for ReplanSettings {
                 ..RefineSettings::default()
             },
             robust: true,
+            plan_moves: 1,
             plan: PlanSettings::default(),
         }
     }
@@ -197,7 +204,19 @@ pub fn replan(
                 refined_score = Some(r.min_clearance);
             }
         }
-        let moved = make_move(&mover, (&cond_before, legs_before), &condition, &now, ps);
+        let site = MoveSite {
+            ev: &mover,
+            pose: &now.pose,
+            start: &now,
+            em_allowed,
+            settings: ps,
+        };
+        let moved = make_move(
+            &site,
+            (&cond_before, legs_before),
+            &condition,
+            k < settings.plan_moves,
+        );
         match out.plan.steps.last_mut() {
             Some(prev) => prev.transition = Some(moved.clone()),
             None => out.entry_move = Some(moved.clone()),
@@ -245,22 +264,32 @@ pub fn replan(
     out
 }
 
-/// The move from `from` (the robot in `start`) to `to`: along the plan's recorded `legs`
-/// (the last re-aimed at `to`, which the refinement may have changed) or straight,
-/// whichever ranks higher ([`TransitionResult::is_better_than`]): the followed plan's
-/// moves were planned as paths or relays where a straight move touches.
+/// The move at `site` from `from` to `to`: along the plan's recorded `legs` (the last
+/// re-aimed at `to`, which the refinement may have changed) or straight, whichever ranks
+/// higher ([`TransitionResult::is_better_than`]): the followed plan's moves were planned
+/// as paths or relays where a straight move touches. Where `plan_again` and that move is
+/// not clean in this model, the move is also planned again in full
+/// ([`MoveSite::full_move`]) and the better kept.
 fn make_move(
-    mover: &Evaluator,
+    site: &MoveSite,
     (from, legs): (&Condition, &[Leg]),
     to: &Condition,
-    start: &SampleState,
-    ps: &PlanSettings,
+    plan_again: bool,
 ) -> TransitionResult {
-    let ts = &ps.transition;
+    let (mover, start, ts) = (site.ev, site.start, &site.settings.transition);
     let straight = simulate(mover, from, to, &start.pose, start, ts);
-    match replay_to(mover, from, legs, to, start, ts) {
+    let made = match replay_to(mover, from, legs, to, start, ts) {
         Some(planned) if planned.is_better_than(&straight, ts) => planned,
         _ => straight,
+    };
+    if !plan_again || made.is_clean(ts) {
+        return made;
+    }
+    let planned = site.full_move(from, to, false, &Vec::new);
+    if planned.is_better_than(&made, ts) {
+        planned
+    } else {
+        made
     }
 }
 

@@ -14,17 +14,17 @@ use super::transition::{TransitionResult, TransitionSettings, simulate, split_mo
 
 /// Where and with what a move is made.
 #[derive(Clone, Copy)]
-pub(super) struct MoveSite<'a> {
+pub(crate) struct MoveSite<'a> {
     /// The moves' evaluator (walls pushing back).
-    pub(super) ev: &'a Evaluator<'a>,
+    pub(crate) ev: &'a Evaluator<'a>,
     /// The insertion depth the move is made at.
-    pub(super) pose: &'a SamplePose,
+    pub(crate) pose: &'a SamplePose,
     /// The robot's equilibrium under the old condition there.
-    pub(super) start: &'a SampleState,
+    pub(crate) start: &'a SampleState,
     /// Whether the electromagnet may be on at this depth.
-    pub(super) em_allowed: bool,
+    pub(crate) em_allowed: bool,
     /// The moves' simulation, path and relay settings.
-    pub(super) settings: &'a PlanSettings,
+    pub(crate) settings: &'a PlanSettings,
 }
 
 impl MoveSite<'_> {
@@ -37,7 +37,7 @@ impl MoveSite<'_> {
     /// while still not clean, the move planned as a path ([`best_path_move`]) and relayed
     /// through a holder ([`relay_move`]). `waypoints` is only called where the first move
     /// is not clean.
-    pub(super) fn full_move(
+    pub(crate) fn full_move(
         &self,
         from: &Condition,
         to: &Condition,

@@ -9,7 +9,7 @@ pub mod evaluate;
 pub mod evolve;
 pub mod export;
 mod final_pass;
-mod full_move;
+pub(crate) mod full_move;
 pub mod insertion;
 pub mod keep_out;
 pub mod objective;

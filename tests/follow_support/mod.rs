@@ -88,6 +88,22 @@ impl World {
         held: &RunStep,
         state: &SampleState,
     ) -> magplan::follow::Replanned {
+        let settings = ReplanSettings {
+            refine_steps: 0,
+            ..ReplanSettings::default()
+        };
+        self.execute_with(run, steps, held, state, &settings)
+    }
+
+    /// [`World::execute_from`] re-planned with `settings`.
+    pub fn execute_with(
+        &self,
+        run: &PlanRun,
+        steps: &[RunStep],
+        held: &RunStep,
+        state: &SampleState,
+        settings: &ReplanSettings,
+    ) -> magplan::follow::Replanned {
         let room = self.room();
         let model = ReplanModel {
             robot: &self.robot,
@@ -95,16 +111,7 @@ impl World {
             phantom: &run.phantom,
             set: &room,
         };
-        replan(
-            &model,
-            steps,
-            held,
-            state,
-            &ReplanSettings {
-                refine_steps: 0,
-                ..ReplanSettings::default()
-            },
-        )
+        replan(&model, steps, held, state, settings)
     }
 }
 
