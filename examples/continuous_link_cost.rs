@@ -2,7 +2,7 @@
 //! default serpentine planned `--continuous` under several costs of a link over the rig's
 //! increments (`ContinuousSettings::broken_link_cost`), each printed with its per-sample
 //! mean and minimum, snap-throughs, the links that touch a wall, how many are made with the
-//! insertion held, and the planning time.
+//! insertion held, and the planning time with the part of it the held links take.
 //!
 //! `cargo run --release --example continuous_link_cost [IMAGE] [OBJECTIVE] [COST_MM...]`
 //!
@@ -41,9 +41,9 @@ fn main() {
     let (robot, rig) = (Robot::default(), Rig::default());
     println!("{image}, objective {objective:?}");
     println!(
-        "| broken-link cost (mm) | mean / min (mm) | snaps | links touching | links held | run min (mm) | plan s |"
+        "| broken-link cost (mm) | mean / min (mm) | snaps | links touching | links held | run min (mm) | plan s | of which held links s |"
     );
-    println!("|--:|---|--:|--:|--:|--:|--:|");
+    println!("|--:|---|--:|--:|--:|--:|--:|--:|");
     for cost in costs_mm {
         let settings = PlanSettings {
             objective,
@@ -84,8 +84,14 @@ fn main() {
                 );
             }
         }
+        let held_s: f64 = p
+            .stage_times_s
+            .iter()
+            .filter(|(stage, _)| *stage == "held links")
+            .map(|(_, s)| s)
+            .sum();
         println!(
-            "| {cost} | {:.2} / {:.2} | {snaps} | {touching} of {} | {held} | {:.2} | {:.1} |",
+            "| {cost} | {:.3} / {:.2} | {snaps} | {touching} of {} | {held} | {:.2} | {:.1} | {held_s:.1} |",
             p.mean_min_clearance() * 1e3,
             p.worst_min_clearance() * 1e3,
             links.len(),
