@@ -139,73 +139,28 @@ pub fn replan(
     state: &SampleState,
     settings: &ReplanSettings,
 ) -> Replanned {
-    let ReplanModel {
-        robot,
-        rig,
-        phantom,
-        set,
-    } = *model;
     let started = Instant::now();
     let ps = &settings.plan;
-    let background = set.background_field();
-    let fin = model.final_evaluator(ps);
-    let mover = Evaluator {
-        solver: ps.coarse_solver,
-        ..fin
-    };
     let scoring = settings.robust.then(|| RobustScoring {
-        uncertainty: set.clone(),
+        uncertainty: model.set.clone(),
         estimate: Default::default(),
         resolve: Default::default(),
     });
-    let refiner = Evaluator {
-        walls: true,
-        background,
-        robust: scoring.as_ref(),
-        ..Evaluator::new(robot, rig, phantom, ps.refine_solver, ps.refine_model)
-    };
-    let mut out = Replanned {
-        plan: Plan {
-            strategy: ps.strategy,
-            steps: Vec::with_capacity(steps.len()),
-            depths: Vec::new(),
-            planning_time_s: 0.0,
-            stage_times_s: Vec::new(),
-        },
-        indices: Vec::with_capacity(steps.len()),
-        changed: Vec::with_capacity(steps.len()),
-        before: Vec::with_capacity(steps.len()),
-        entry_move: None,
-    };
+    let evs = ReplanEvaluators::new(model, ps, scoring.as_ref());
+    let mut out = Replanned::empty(ps.strategy, steps.len());
     let mut cond_before = held.condition.clone();
     let mut legs_before: &[Leg] = &held.legs;
     let mut now = state.clone();
     for (k, step) in steps.iter().enumerate() {
-        let em_allowed = step.condition.em != nalgebra::Vector2::zeros()
-            || step.poses.iter().all(|p| {
-                rig.electromagnet
-                    .contains_all(&centred_free_part(phantom.centerline(), p, 1e-3))
-            });
-        let mut condition = step.condition.clone();
-        let mut refined_score = None;
-        let mut before = None;
-        if k < settings.refine_steps {
-            let r = refine_from(
-                &refiner,
-                &step.condition,
-                &step.poses,
-                Some(&now.eq),
-                em_allowed,
-                &settings.refine,
-            );
-            before = Some(r.seed_min_clearance);
-            if r.min_clearance > r.seed_min_clearance + 1e-6 {
-                condition = r.condition;
-                refined_score = Some(r.min_clearance);
-            }
-        }
+        let em_allowed = em_allowed(model, step);
+        let refinement = (k < settings.refine_steps)
+            .then(|| refine_step(&evs.refiner, step, &now, em_allowed, &settings.refine));
+        let condition = match refinement.as_ref().and_then(|r| r.taken.as_ref()) {
+            Some((c, _)) => c.clone(),
+            None => step.condition.clone(),
+        };
         let site = MoveSite {
-            ev: &mover,
+            ev: &evs.mover,
             pose: &now.pose,
             start: &now,
             em_allowed,
@@ -217,22 +172,164 @@ pub fn replan(
             &condition,
             k < settings.plan_moves,
         );
-        match out.plan.steps.last_mut() {
-            Some(prev) => prev.transition = Some(moved.clone()),
-            None => out.entry_move = Some(moved.clone()),
+        let samples = evs
+            .fin
+            .run_in_lumen(&condition, &step.poses, Some(&moved.end.eq));
+        now = samples.last().unwrap_or(&moved.end).clone();
+        cond_before = condition.clone();
+        legs_before = &step.legs;
+        out.push(
+            model.phantom,
+            step,
+            MadeStep {
+                condition,
+                samples,
+                moved,
+                refinement,
+                em_allowed,
+            },
+        );
+    }
+    out.plan.planning_time_s = started.elapsed().as_secs_f64();
+    out
+}
+
+/// The re-plan's evaluators, in the refitted model.
+struct ReplanEvaluators<'a> {
+    /// What the reported samples are solved with ([`ReplanModel::final_evaluator`]).
+    fin: Evaluator<'a>,
+    /// The moves': as `fin`, with the coarse solver.
+    mover: Evaluator<'a>,
+    /// The next steps' refinement: the refinement's rod and field, with the walls, under
+    /// the robust objective where it is given.
+    refiner: Evaluator<'a>,
+}
+
+impl<'a> ReplanEvaluators<'a> {
+    fn new(model: &ReplanModel<'a>, ps: &PlanSettings, scoring: Option<&'a RobustScoring>) -> Self {
+        let fin = model.final_evaluator(ps);
+        let mover = Evaluator {
+            solver: ps.coarse_solver,
+            ..fin
+        };
+        let refiner = Evaluator {
+            walls: true,
+            background: model.set.background_field(),
+            robust: scoring,
+            ..Evaluator::new(
+                model.robot,
+                model.rig,
+                model.phantom,
+                ps.refine_solver,
+                ps.refine_model,
+            )
+        };
+        Self {
+            fin,
+            mover,
+            refiner,
         }
-        let samples = fin.run_in_lumen(&condition, &step.poses, Some(&moved.end.eq));
-        now = samples.last().cloned().unwrap_or(moved.end);
-        let first = match out.plan.depths.last() {
-            Some(&d) if (d - step.poses[0].insertion).abs() < 1e-9 => out.plan.depths.len() - 1,
+    }
+}
+
+/// Whether the electromagnet may be on in `step`: it is already, or the robot's free part
+/// lies inside its uniform sphere at every sample.
+fn em_allowed(model: &ReplanModel, step: &RunStep) -> bool {
+    let centerline = model.phantom.centerline();
+    step.condition.em != nalgebra::Vector2::zeros()
+        || step.poses.iter().all(|p| {
+            model
+                .rig
+                .electromagnet
+                .contains_all(&centred_free_part(centerline, p, 1e-3))
+        })
+}
+
+/// A step's refinement from the robot's state.
+struct StepRefinement {
+    /// The step's minimum wall distance under its old condition, m.
+    before: f64,
+    /// The refined condition and its minimum wall distance (m), where it raises it.
+    taken: Option<(Condition, f64)>,
+}
+
+/// `step`'s condition refined by the planner's SCP from `now` (the robot's state before
+/// the move into it), taken only where it raises the step's minimum.
+fn refine_step(
+    refiner: &Evaluator,
+    step: &RunStep,
+    now: &SampleState,
+    em_allowed: bool,
+    settings: &RefineSettings,
+) -> StepRefinement {
+    let r = refine_from(
+        refiner,
+        &step.condition,
+        &step.poses,
+        Some(&now.eq),
+        em_allowed,
+        settings,
+    );
+    StepRefinement {
+        before: r.seed_min_clearance,
+        taken: (r.min_clearance > r.seed_min_clearance + 1e-6)
+            .then_some((r.condition, r.min_clearance)),
+    }
+}
+
+/// One step as the re-plan made it.
+struct MadeStep {
+    condition: Condition,
+    /// Its samples, continued from the move's end.
+    samples: Vec<SampleState>,
+    /// The move into it.
+    moved: TransitionResult,
+    /// Its refinement, where it was refined.
+    refinement: Option<StepRefinement>,
+    em_allowed: bool,
+}
+
+impl Replanned {
+    /// No steps yet, room for `n`.
+    fn empty(strategy: crate::plan::Strategy, n: usize) -> Self {
+        Self {
+            plan: Plan {
+                strategy,
+                steps: Vec::with_capacity(n),
+                depths: Vec::new(),
+                planning_time_s: 0.0,
+                stage_times_s: Vec::new(),
+            },
+            indices: Vec::with_capacity(n),
+            changed: Vec::with_capacity(n),
+            before: Vec::with_capacity(n),
+            entry_move: None,
+        }
+    }
+
+    /// `made`, the followed plan's `step` re-planned, as the next step: its move the
+    /// step before's transition (or the entry move), its depths appended to the plan's.
+    fn push(&mut self, phantom: &Phantom, step: &RunStep, made: MadeStep) {
+        let MadeStep {
+            condition,
+            samples,
+            moved,
+            refinement,
+            em_allowed,
+        } = made;
+        match self.plan.steps.last_mut() {
+            Some(prev) => prev.transition = Some(moved),
+            None => self.entry_move = Some(moved),
+        }
+        let depths = &mut self.plan.depths;
+        let first = match depths.last() {
+            Some(&d) if (d - step.poses[0].insertion).abs() < 1e-9 => depths.len() - 1,
             _ => {
-                out.plan.depths.push(step.poses[0].insertion);
-                out.plan.depths.len() - 1
+                depths.push(step.poses[0].insertion);
+                depths.len() - 1
             }
         };
-        out.plan
-            .depths
-            .extend(step.poses.iter().skip(1).map(|p| p.insertion));
+        depths.extend(step.poses.iter().skip(1).map(|p| p.insertion));
         let min_clearance = samples
             .iter()
             .map(|s| s.clearance)
@@ -242,26 +339,22 @@ pub fn replan(
             .iter()
             .map(|p| centred_clearance(phantom, &centred_free_part(phantom.centerline(), p, 1e-3)))
             .fold(f64::INFINITY, f64::min);
-        out.changed.push(condition != step.condition);
-        out.before.push(before);
-        out.indices.push(step.index);
-        out.plan.steps.push(PlannedStep {
+        self.changed.push(condition != step.condition);
+        self.before.push(refinement.as_ref().map(|r| r.before));
+        self.indices.push(step.index);
+        self.plan.steps.push(PlannedStep {
             range: (first, first + step.poses.len() - 1),
-            condition: condition.clone(),
+            condition,
             samples,
             min_clearance,
             ideal_min_clearance: ideal,
             coarse_score: min_clearance,
-            refined_score,
+            refined_score: refinement.and_then(|r| r.taken).map(|(_, c)| c),
             em_allowed,
             transition: None,
             bound: Vec::new(),
         });
-        cond_before = condition;
-        legs_before = &step.legs;
     }
-    out.plan.planning_time_s = started.elapsed().as_secs_f64();
-    out
 }
 
 /// The move at `site` from `from` to `to`: along the plan's recorded `legs` (the last
