@@ -58,6 +58,11 @@ pub struct Args {
     /// for the refitted robot as they are).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub refine_steps: usize,
+    /// How many of the next moves are planned again in full where the followed plan's
+    /// legs are not clean for the refitted robot (0: every move along those legs; a move
+    /// planned again as a path or relayed takes a few seconds).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub plan_moves: usize,
 }
 
 fn read_plan_file(path: &Path) -> Result<PlanFile, Failure> {
@@ -131,6 +136,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let settings = FollowSettings {
         replan: magplan::follow::ReplanSettings {
             refine_steps: args.refine_steps,
+            plan_moves: args.plan_moves,
             robust: args.objective == Objective::Robust,
             ..Default::default()
         },
