@@ -294,7 +294,7 @@ impl PlanRun {
     }
 
     /// How many placements a run makes: one per step (a move's waypoints lie between two,
-    /// [`Placement::between`]).
+    /// [`super::Placement::between`]).
     pub fn placements(&self) -> usize {
         self.steps.len()
     }

@@ -2,12 +2,12 @@
 //! measured, added to the run's [`History`], the robot and room are refitted to every frame
 //! so far ([`refit`]), the uncertainty set narrowed with the refit's standard errors, and
 //! the steps after K re-planned for the refitted robot from its state at K's end
-//! ([`replan`]).
+//! ([`replan()`]).
 //!
 //! - [`history`]: `history.json` (`magplan.history/1`).
 //! - [`refit`]: stiffness and magnetisation scales and in-plane background by
 //!   Levenberg-Marquardt on measured against re-solved shapes.
-//! - [`replan`]: the remaining steps refined and re-solved.
+//! - [`mod@replan`]: the remaining steps refined and re-solved.
 //! - [`follow`]: the three in order, and the plan file they give.
 
 pub mod history;

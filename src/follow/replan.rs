@@ -39,8 +39,8 @@ pub struct ReplanSettings {
     /// Refine for the robust clearance over the narrowed set (else the nominal one).
     pub robust: bool,
     /// How many of the next moves are planned again in full in the refitted model where
-    /// the followed plan's legs are not clean there ([`crate::plan::full_move`]: straight
-    /// or lifted, as a path, relayed); the rest are made along those legs.
+    /// the followed plan's legs are not clean there (as `magplan plan` makes its moves:
+    /// straight or lifted, as a path, relayed); the rest are made along those legs.
     pub plan_moves: usize,
     /// The planner's solvers, field models and move increments.
     pub plan: PlanSettings,

@@ -44,7 +44,7 @@ pub struct EstimateSettings {
     /// Near a fold (beyond the linearisation) when the first-order worst case turns any
     /// element by more than this, rad (default 0.5).
     pub trust_rotation_rad: f64,
-    /// The planner's robust score ([`crate::plan::RobustScoring`], not [`estimate`]
+    /// The planner's robust score ([`crate::plan::objective::RobustScoring`], not [`estimate`]
     /// itself): the weight of each node's nominal wall distance beside its robust one
     /// (0: the robust distance alone; default 0.15). Where every condition's worst case
     /// reaches a wall, the robust distances tie at the wall and the nominal one decides.

@@ -53,6 +53,8 @@ impl Holding<'_> {
     /// ([`Holding::held`]). Where the held link ranks above the one it would replace, the
     /// run is followed on from it until the robot is where the run had it (or to the end),
     /// and that stretch replaces the run's own where it ranks better ([`stretch_rank`]).
+    /// A link still not clean is then moved a sample where that ranks better
+    /// ([`Holding::shift_switch`]), and `conds` holds the moved sample's condition.
     pub(super) fn hold_links(
         &self,
         conds: &mut [Condition],
