@@ -25,17 +25,7 @@ fn main() {
         "robust" => Objective::Robust,
         _ => Objective::Nominal,
     };
-    let mut costs_mm = Vec::new();
-    loop {
-        let c = args.number(f64::NAN);
-        if c.is_nan() {
-            break;
-        }
-        costs_mm.push(c);
-    }
-    if costs_mm.is_empty() {
-        costs_mm = vec![8.0, 5.0, 4.0, 3.0];
-    }
+    let costs_mm = args.numbers(&[8.0, 5.0, 4.0, 3.0]);
     let phantom =
         Phantom::load(std::path::Path::new(&image), &PhantomOverrides::default()).expect("phantom");
     let (robot, rig) = (Robot::default(), Rig::default());

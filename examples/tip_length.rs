@@ -25,17 +25,7 @@ use args::Args;
 fn main() {
     let mut args = Args::new();
     let path = args.image();
-    let mut lengths = Vec::new();
-    loop {
-        let l = args.number(f64::NAN);
-        if l.is_nan() {
-            break;
-        }
-        lengths.push(l);
-    }
-    if lengths.is_empty() {
-        lengths = vec![10.0, 15.0, 20.0, 25.0];
-    }
+    let lengths = args.numbers(&[10.0, 15.0, 20.0, 25.0]);
     let phantom =
         Phantom::load(std::path::Path::new(&path), &PhantomOverrides::default()).expect("phantom");
     let rig = Rig::default();
