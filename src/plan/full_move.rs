@@ -27,6 +27,25 @@ pub(crate) struct MoveSite<'a> {
     pub(crate) settings: &'a PlanSettings,
 }
 
+/// A move made so far ([`MoveSite::direct_move`], [`MoveSite::further`]): the best of it
+/// and what its later stages need.
+pub(crate) struct MoveSoFar {
+    /// The best move made so far.
+    pub(crate) best: TransitionResult,
+    /// The waypoints it was split through: the relay's helpers.
+    via: Vec<Condition>,
+    /// The next stage to try.
+    next: Stage,
+}
+
+/// The stages of a full move after the direct one, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    Path,
+    Relay,
+    Done,
+}
+
 impl MoveSite<'_> {
     /// The move from `from` to `to` in full, first on the route `lifted` says (over the
     /// robot, or straight): bisected and reordered where it jumps. Where it is still not
@@ -44,8 +63,24 @@ impl MoveSite<'_> {
         lifted: bool,
         waypoints: &dyn Fn() -> Vec<Condition>,
     ) -> TransitionResult {
-        let settings = self.settings;
-        let ts = &settings.transition;
+        let mut made = self.direct_move(from, to, lifted, waypoints);
+        while !made.is_made() {
+            made = self.further(made, from, to);
+        }
+        made.best
+    }
+
+    /// The first stage of [`MoveSite::full_move`]: the move on the route `lifted` says,
+    /// and where that is not clean the best of it, the move through a waypoint and the
+    /// move on the other route.
+    pub(crate) fn direct_move(
+        &self,
+        from: &Condition,
+        to: &Condition,
+        lifted: bool,
+        waypoints: &dyn Fn() -> Vec<Condition>,
+    ) -> MoveSoFar {
+        let ts = &self.settings.transition;
         let run = |ts: &TransitionSettings| simulate(self.ev, from, to, self.pose, self.start, ts);
         let (straight, over) = (*ts, ts.lifted());
         let (first, other) = if lifted {
@@ -55,7 +90,11 @@ impl MoveSite<'_> {
         };
         let ranked = run(&first);
         if ranked.is_clean(ts) {
-            return ranked;
+            return MoveSoFar {
+                best: ranked,
+                via: Vec::new(),
+                next: Stage::Done,
+            };
         }
         let via = waypoints();
         let (split, other) = rayon::join(
@@ -71,12 +110,27 @@ impl MoveSite<'_> {
                     if m.is_better_than(&best, ts) { m } else { best }
                 },
             );
-        let Some(path) = settings.path_move.as_ref() else {
-            return best;
+        // No path from a robot on a wall can be clean, nor a relay (its first leg).
+        let next = if best.is_clean(ts)
+            || self.settings.path_move.is_none()
+            || self.start.clearance < ts.contact_clearance
+        {
+            Stage::Done
+        } else {
+            Stage::Path
         };
-        if best.is_clean(ts) || self.start.clearance < ts.contact_clearance {
-            return best;
-        }
+        MoveSoFar { best, via, next }
+    }
+
+    /// The next stage of the move `made` from `from` to `to`, where it is not clean yet:
+    /// planned as a path, then relayed ([`MoveSoFar::is_made`] once none is left).
+    pub(crate) fn further(&self, made: MoveSoFar, from: &Condition, to: &Condition) -> MoveSoFar {
+        let ts = &self.settings.transition;
+        let (stage, path) = match (made.next, self.settings.path_move.as_ref()) {
+            (Stage::Done, _) | (_, None) => return made.done(),
+            _ if made.best.is_clean(ts) => return made.done(),
+            (stage, Some(path)) => (stage, path),
+        };
         let m = PathMove {
             ev: self.ev,
             pose: self.pose,
@@ -88,20 +142,44 @@ impl MoveSite<'_> {
             path,
             give_up_below: ts.contact_clearance,
         };
-        // Planned as a path only where the robot ends the move clear: no path to a robot
-        // on a wall can be clean.
-        let best = if best.end.clearance >= ts.contact_clearance {
-            best_path_move(&m, from, to, best)
-        } else {
-            best
-        };
-        if best.is_clean(ts) {
-            return best;
+        let MoveSoFar { best, via, .. } = made;
+        match stage {
+            // Planned as a path only where the robot ends the move clear: no path to a
+            // robot on a wall can be clean.
+            Stage::Path => MoveSoFar {
+                best: if best.end.clearance >= ts.contact_clearance {
+                    best_path_move(&m, from, to, best)
+                } else {
+                    best
+                },
+                via,
+                next: Stage::Relay,
+            },
+            _ => {
+                let relay = Relay {
+                    path: m,
+                    refine: &self.settings.refine,
+                };
+                MoveSoFar {
+                    best: relay_move(&relay, from, to, &via, best),
+                    via,
+                    next: Stage::Done,
+                }
+            }
         }
-        let relay = Relay {
-            path: m,
-            refine: &settings.refine,
-        };
-        relay_move(&relay, from, to, &via, best)
+    }
+}
+
+impl MoveSoFar {
+    /// Whether every stage the move needs is made.
+    pub(crate) fn is_made(&self) -> bool {
+        self.next == Stage::Done
+    }
+
+    fn done(self) -> MoveSoFar {
+        MoveSoFar {
+            next: Stage::Done,
+            ..self
+        }
     }
 }

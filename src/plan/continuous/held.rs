@@ -4,7 +4,9 @@
 //! link's first depth, the move made in full there ([`MoveSite::full_move`]: straight or
 //! lifted, through a waypoint, as a path, relayed), then the insertion advanced under the
 //! new condition; or the insertion advanced under the old condition first and the move
-//! made at the link's last depth. Where the held link ranks above the advancing one
+//! made at the link's last depth. The two ends' moves are made a stage at a time, side
+//! by side, and the later stages (a path, a relay: seconds each) only while neither end is
+//! clean. Where the held link ranks above the advancing one
 //! ([`TransitionResult::is_better_than`]), the run is followed on from where it leaves the
 //! robot until it is back where the run had it, and that stretch replaces the run's own
 //! where it ranks better: fewer unsafe links, then fewer that touch, then the larger
@@ -16,20 +18,15 @@
 //! from there, or the new one taken a sample earlier; each switch advancing or held,
 //! ranked the same way. The moved sample's condition is then the one it keeps.
 
-use super::link::simulate_link;
+use super::link::{SAME_STATE, simulate_link};
 use super::pools::Node;
 use super::{ContinuousSettings, LOAD_TOLERANCE};
 use crate::plan::condition::Condition;
 use crate::plan::evaluate::{Evaluator, SampleState};
-use crate::plan::full_move::MoveSite;
+use crate::plan::full_move::{MoveSite, MoveSoFar};
 use crate::plan::insertion::SamplePose;
 use crate::plan::planner::{PlanSettings, Progress};
 use crate::plan::transition::{TransitionResult, TransitionSettings, chain, replay};
-
-/// Two equilibria this close (m, largest node distance) are the same state: the run
-/// followed on from one is the run followed on from the other (continuation converges to
-/// the same equilibrium from either).
-const SAME_STATE: f64 = 1e-6;
 
 /// What [`hold_links`] works with.
 pub(super) struct Holding<'a> {
@@ -205,8 +202,12 @@ impl Holding<'_> {
     }
 
     /// The link `k` (from sample `k`, the robot in `start`, to `k + 1`) made with the
-    /// insertion held at either end ([`Holding::held_at`]), whichever ranks higher; its
-    /// move lifted over the robot first where the link is over the link limit.
+    /// insertion held at either end ([`Holding::held_end`]), whichever ranks higher; its
+    /// move lifted over the robot first where the link is over the link limit. The two
+    /// ends' moves are made a stage at a time ([`MoveSite::direct_move`], then
+    /// [`MoveSite::further`]: as a path, then relayed), both ends in parallel, until
+    /// either is clean: the later stages cost seconds, and an end that needs them ranks
+    /// below a clean one made without.
     fn held(
         &self,
         k: usize,
@@ -215,8 +216,22 @@ impl Holding<'_> {
     ) -> Option<TransitionResult> {
         let ts = &self.settings.transition;
         let (first, last) = rayon::join(
-            || self.held_at(k, start, conds, 0.0),
-            || self.held_at(k, start, conds, 1.0),
+            || self.held_end(k, start, conds, 0.0),
+            || self.held_end(k, start, conds, 1.0),
+        );
+        let (sf, sl) = (first.site(self), last.site(self));
+        let (from, to) = conds;
+        let (mut mf, mut ml) = rayon::join(
+            || sf.direct_move(from, to, first.lifted, &|| self.waypoints(first.near)),
+            || sl.direct_move(from, to, last.lifted, &|| self.waypoints(last.near)),
+        );
+        let clean = |m: &MoveSoFar| m.best.is_clean(ts);
+        while !(clean(&mf) || clean(&ml) || mf.is_made() && ml.is_made()) {
+            (mf, ml) = rayon::join(|| sf.further(mf, from, to), || sl.further(ml, from, to));
+        }
+        let (first, last) = rayon::join(
+            || self.held_link(k, conds, first, mf.best),
+            || self.held_link(k, conds, last, ml.best),
         );
         match (first, last) {
             (Some(f), Some(l)) => Some(if l.is_better_than(&f, ts) { l } else { f }),
@@ -224,20 +239,15 @@ impl Holding<'_> {
         }
     }
 
-    /// The link `k` made with the insertion held at the fraction `f` of the way from its
-    /// first depth to its last: the insertion advanced there under `from` (for `f` > 0),
-    /// the move made there, then the insertion advanced to the next sample under `to` (for
-    /// `f` < 1). The move is made in full ([`MoveSite::full_move`]) with the moves'
-    /// evaluator, its waypoints from the nearer sample's pool, and its legs made again
-    /// with the plan's own evaluator; the advances are links within any limit
-    /// ([`simulate_link`]). `None` where the move has no legs.
-    fn held_at(
+    /// Where link `k` is held at the fraction `f` of the way from its first depth to its
+    /// last: the insertion advanced there under `from` (for `f` > 0), from `start`.
+    fn held_end(
         &self,
         k: usize,
         start: &SampleState,
         (from, to): (&Condition, &Condition),
         f: f64,
-    ) -> Option<TransitionResult> {
+    ) -> HeldEnd {
         let (fin, ts, cs) = (self.fin, &self.settings.transition, self.continuous);
         let (a, b) = (&self.poses[k], &self.poses[k + 1]);
         let lifted = cs
@@ -249,33 +259,49 @@ impl Holding<'_> {
             f => fin.pose(a.insertion + f * (b.insertion - a.insertion)),
         };
         let before = (f > 0.0).then(|| simulate_link(fin, from, from, a, &pose, start, ts, cs));
-        let site_start = before.as_ref().map_or(start, |l| &l.end);
         let near = if f < 0.5 { k } else { k + 1 };
         let em_allowed = match f {
             f if f <= 0.0 || f >= 1.0 => self.em_ok[near],
             _ => self.em_ok[k] && self.em_ok[k + 1],
         };
-        let site = MoveSite {
-            ev: self.mover,
-            pose: &pose,
-            start: site_start,
+        HeldEnd {
+            f,
+            pose,
+            start: before.as_ref().map_or(start, |l| &l.end).clone(),
+            before,
+            near,
             em_allowed,
-            settings: self.settings,
-        };
-        let planned = site.full_move(from, to, lifted, &|| self.waypoints(near));
-        let made = replay(fin, from, &planned.legs, &pose, site_start, ts)?;
+            lifted,
+        }
+    }
+
+    /// The link `k` held at `end`, its move `planned` with the moves' evaluator: the
+    /// move's legs made again with the plan's own evaluator, after the advance to the
+    /// held depth and before the advance on to the next sample under the new condition
+    /// (for `f` < 1; the advances are links within any limit, [`simulate_link`]). `None`
+    /// where the move has no legs.
+    fn held_link(
+        &self,
+        k: usize,
+        (from, to): (&Condition, &Condition),
+        end: HeldEnd,
+        planned: TransitionResult,
+    ) -> Option<TransitionResult> {
+        let (fin, ts, cs) = (self.fin, &self.settings.transition, self.continuous);
+        let made = replay(fin, from, &planned.legs, &end.pose, &end.start, ts)?;
         let legs = made.legs.clone();
-        let mut link = match before {
+        let mut link = match end.before {
             Some(advance) => chain(advance, made),
             None => made,
         };
-        if f < 1.0 {
-            let advance = simulate_link(fin, to, to, &pose, b, &link.end, ts, cs);
+        if end.f < 1.0 {
+            let b = &self.poses[k + 1];
+            let advance = simulate_link(fin, to, to, &end.pose, b, &link.end, ts, cs);
             link = chain(link, advance);
         }
         Some(TransitionResult {
             legs,
-            insertion_held_at: Some(pose.insertion),
+            insertion_held_at: Some(end.pose.insertion),
             ..link
         })
     }
@@ -292,6 +318,38 @@ impl Holding<'_> {
             .take(self.settings.transition_waypoints)
             .map(|(_, c)| c.clone())
             .collect()
+    }
+}
+
+/// Where a link is held ([`Holding::held_end`]): the depth, the robot's state there and
+/// how the move is made there.
+struct HeldEnd {
+    /// The fraction of the way from the link's first depth to its last.
+    f: f64,
+    /// The held depth.
+    pose: SamplePose,
+    /// The advance to it under the old condition (for `f` > 0).
+    before: Option<TransitionResult>,
+    /// The robot's state there under the old condition.
+    start: SampleState,
+    /// The nearer sample: its pool gives the move's waypoints.
+    near: usize,
+    /// Whether the electromagnet may be on there.
+    em_allowed: bool,
+    /// Whether the move is lifted over the robot first.
+    lifted: bool,
+}
+
+impl HeldEnd {
+    /// Where the move is made, with the moves' evaluator.
+    fn site<'a>(&'a self, h: &'a Holding) -> MoveSite<'a> {
+        MoveSite {
+            ev: h.mover,
+            pose: &self.pose,
+            start: &self.start,
+            em_allowed: self.em_allowed,
+            settings: h.settings,
+        }
     }
 }
 

@@ -2,9 +2,11 @@
 
 use super::{ContinuousSettings, LOAD_TOLERANCE, change_in_increments};
 use crate::plan::condition::Condition;
-use crate::plan::evaluate::{Evaluator, SampleState};
+use crate::plan::evaluate::{Evaluator, Placed, SampleState};
 use crate::plan::insertion::SamplePose;
-use crate::plan::transition::{Leg, Transition, TransitionResult, TransitionSettings, Watch};
+use crate::plan::transition::{
+    Leg, SweepPoint, Transition, TransitionResult, TransitionSettings, Watch,
+};
 
 /// The largest movement of a point of the robot from `a` to `b` beyond the insertion's
 /// `advance` (m): nodes compared from the tip back (the tip is the same material point at
@@ -70,20 +72,28 @@ pub fn advancing_link(
     let mut prev = start.clone();
     let mut watch = Watch::new(start);
     let (mut jump, mut lumen) = (0.0f64, start.lumen_margin);
-    let mut t_prev = 0.0;
+    // Each increment's end is placed once: its magnets' keep-out margins serve the sweep
+    // to it, its sample and the sweep from it.
+    let mut from_point = SweepPoint::new(ev, &tr, &vec![0.0; m]);
     for i in 1..=subs {
         let t = i as f64 / subs as f64;
-        let (pose, cond) = if i == subs {
-            (*b, to.clone())
+        let point = SweepPoint::new(ev, &tr, &vec![t; m]);
+        lumen = lumen.min(tr.sweep_between(ev, &from_point, &point));
+        let (pose, cond, lumen_margin) = if i == subs {
+            (*b, to.clone(), ev.lumen_margin(to))
         } else {
-            (ev.pose(a.insertion + advance * t), tr.at(&vec![t; m]))
+            let pose = ev.pose(a.insertion + advance * t);
+            (pose, point.cond.clone(), point.margin())
         };
-        lumen = lumen.min(tr.swept_lumen_margin(ev, &vec![t_prev; m], &vec![t; m]));
-        let s = ev.sample(&cond, &ev.sources(&cond), &pose, Some(&prev.eq));
+        let placed = Placed {
+            sources: ev.sources(&cond),
+            lumen_margin,
+        };
+        let s = ev.sample_placed(&cond, &placed, &pose, Some(&prev.eq));
         jump = jump.max(advance_jump(&prev, &s, advance / subs as f64));
         watch.see(&s);
         prev = s;
-        t_prev = t;
+        from_point = point;
     }
     TransitionResult {
         min_clearance: watch.min_clearance,
@@ -117,6 +127,35 @@ fn link_move_increments(from: &Condition, to: &Condition, ts: &TransitionSetting
     n.ceil()
 }
 
+/// Two equilibria this close (m, largest node distance) are the same state: the run
+/// followed on from one is the run followed on from the other (continuation converges to
+/// the same equilibrium from either).
+pub(super) const SAME_STATE: f64 = 1e-6;
+
+/// A run followed before ([`follow_path_again`]): its conditions, the samples it reached
+/// and its links.
+pub(super) struct Followed<'a> {
+    pub(super) conds: Vec<&'a Condition>,
+    pub(super) samples: &'a [SampleState],
+    pub(super) links: &'a [TransitionResult],
+}
+
+impl Followed<'_> {
+    /// Its link `k` where it is the link from `from` to `to` made from `start`'s state
+    /// ([`SAME_STATE`]).
+    fn link(
+        &self,
+        k: usize,
+        (from, to): (&Condition, &Condition),
+        start: &SampleState,
+    ) -> Option<&TransitionResult> {
+        let same = self.conds.get(k) == Some(&from)
+            && self.conds.get(k + 1) == Some(&to)
+            && start.eq.largest_node_distance(&self.samples[k].eq) <= SAME_STATE;
+        same.then(|| &self.links[k])
+    }
+}
+
 /// The path `conds` (one per pose) made as the rig makes it: the first sample from the
 /// centred shape, then every link in order ([`simulate_link`]). The samples and the links
 /// (one fewer).
@@ -128,21 +167,44 @@ pub fn follow_path(
     settings: &ContinuousSettings,
     tick: &dyn Fn(),
 ) -> (Vec<SampleState>, Vec<TransitionResult>) {
-    let first = ev.run_in_lumen(&conds[0], &poses[..1], None).remove(0);
+    follow_path_again(ev, conds, poses, ts, settings, &[], tick)
+}
+
+/// [`follow_path`], each link that one of the `earlier` runs made (the same two
+/// conditions, from the same state) taken from it: the path rounds change a few depths'
+/// conditions at a time, and the run before and after them is the one followed before.
+pub(super) fn follow_path_again(
+    ev: &Evaluator,
+    conds: &[Condition],
+    poses: &[SamplePose],
+    ts: &TransitionSettings,
+    settings: &ContinuousSettings,
+    earlier: &[Followed],
+    tick: &dyn Fn(),
+) -> (Vec<SampleState>, Vec<TransitionResult>) {
+    let first = earlier
+        .iter()
+        .find(|r| r.conds.first() == Some(&&conds[0]))
+        .map(|r| r.samples[0].clone())
+        .unwrap_or_else(|| ev.run_in_lumen(&conds[0], &poses[..1], None).remove(0));
     let mut samples = vec![first];
     let mut links = Vec::with_capacity(conds.len().saturating_sub(1));
     for k in 1..conds.len() {
         let start = samples.last().expect("a sample");
-        let link = simulate_link(
-            ev,
-            &conds[k - 1],
-            &conds[k],
-            &poses[k - 1],
-            &poses[k],
-            start,
-            ts,
-            settings,
-        );
+        let pair = (&conds[k - 1], &conds[k]);
+        let link = match earlier.iter().find_map(|r| r.link(k - 1, pair, start)) {
+            Some(made) => made.clone(),
+            None => simulate_link(
+                ev,
+                pair.0,
+                pair.1,
+                &poses[k - 1],
+                &poses[k],
+                start,
+                ts,
+                settings,
+            ),
+        };
         samples.push(link.end.clone());
         links.push(link);
         tick();

@@ -62,6 +62,7 @@ use crate::field::FieldModel;
 use crate::rig::Rig;
 use crate::rod::Robot;
 use held::Holding;
+use link::{Followed, follow_path_again};
 use path::{LinkPenalties, best_path, refine_path};
 use pools::{Node, pools as depth_pools};
 
@@ -228,7 +229,7 @@ fn choose_and_follow(
     let n = work.poses.len();
     let ts = &settings.transition;
     let mut penalties = LinkPenalties::new();
-    let mut best: Option<Run> = None;
+    let mut runs: Vec<Run> = Vec::new();
     for round in 0..=continuous.follow_rounds {
         let chosen = best_path(pools, &work.depths, continuous, &penalties);
         let mut path: Vec<(Condition, Option<f64>)> = chosen
@@ -240,9 +241,16 @@ fn choose_and_follow(
         refine_path(evs.fine, work, &mut path, continuous, ts.park_height);
         let conds: Vec<Condition> = path.iter().map(|(c, _)| c.clone()).collect();
         progress.stage(&format!("continuous run {}", round + 1), n as u64);
-        let (samples, links) = follow_path(evs.fin, &conds, &work.poses, ts, continuous, &|| {
-            progress.tick()
-        });
+        let earlier: Vec<Followed> = runs.iter().map(Run::followed).collect();
+        let (samples, links) = follow_path_again(
+            evs.fin,
+            &conds,
+            &work.poses,
+            ts,
+            continuous,
+            &earlier,
+            &|| progress.tick(),
+        );
         let snaps = |k: usize| links[k - 1].max_jump > ts.max_jump;
         let mut learnt = false;
         for k in 1..n {
@@ -273,17 +281,31 @@ fn choose_and_follow(
             links,
             standing,
         };
-        if best.as_ref().is_none_or(|b| run.standing > b.standing) {
-            best = Some(run);
-        }
+        runs.push(run);
         if !learnt {
             break;
         }
     }
-    best.expect("at least one round")
+    // The first of the runs of best standing.
+    let mut best = runs.remove(0);
+    for run in runs {
+        if run.standing > best.standing {
+            best = run;
+        }
+    }
+    best
 }
 
 impl Run {
+    /// The run as [`follow_path_again`] takes it.
+    fn followed(&self) -> Followed<'_> {
+        Followed {
+            conds: self.path.iter().map(|(c, _)| c).collect(),
+            samples: &self.samples,
+            links: &self.links,
+        }
+    }
+
     /// The run with the links it cannot make cleanly while advancing made with the
     /// insertion held where that ranks better ([`Holding::hold_links`]).
     fn held(self, holding: &Holding, progress: &dyn Progress) -> Run {

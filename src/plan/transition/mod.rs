@@ -18,7 +18,7 @@ use super::insertion::SamplePose;
 
 pub use route::Transition;
 pub use sweep::SWEEP_RESOLUTION;
-use sweep::SweepPoint;
+pub(crate) use sweep::SweepPoint;
 
 /// Settings of [`simulate`] (m, rad, T).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -17,7 +17,7 @@ impl Transition {
     }
 
     /// [`Transition::sweep`] from `a` to `b` over all of `a`'s magnets.
-    pub(super) fn sweep_between(&self, ev: &Evaluator, a: &SweepPoint, b: &SweepPoint) -> f64 {
+    pub(crate) fn sweep_between(&self, ev: &Evaluator, a: &SweepPoint, b: &SweepPoint) -> f64 {
         let open: Vec<usize> = a.cond.magnets.iter().map(|m| m.arm).collect();
         self.sweep(ev, a, b, &open, 0)
     }
@@ -86,15 +86,15 @@ fn footprint_travel(ev: &Evaluator, a: &PlacedMagnet, b: &PlacedMagnet) -> f64 {
 /// A point of a move that the keep-out sweep looks at: its fractions, its condition and
 /// each of its magnets' keep-out margin (m, in the condition's order; +∞ for a magnet not
 /// looked at).
-pub(super) struct SweepPoint {
+pub(crate) struct SweepPoint {
     t: Vec<f64>,
-    pub(super) cond: Condition,
+    pub(crate) cond: Condition,
     margins: Vec<f64>,
 }
 
 impl SweepPoint {
     /// The move at fractions `t`, every magnet looked at.
-    pub(super) fn new(ev: &Evaluator, tr: &Transition, t: &[f64]) -> Self {
+    pub(crate) fn new(ev: &Evaluator, tr: &Transition, t: &[f64]) -> Self {
         let cond = tr.at(t);
         let margins = cond.magnets.iter().map(|m| ev.magnet_margin(m)).collect();
         Self {
@@ -122,7 +122,7 @@ impl SweepPoint {
     }
 
     /// The smallest margin looked at, m.
-    pub(super) fn margin(&self) -> f64 {
+    pub(crate) fn margin(&self) -> f64 {
         self.margins.iter().copied().fold(f64::INFINITY, f64::min)
     }
 
