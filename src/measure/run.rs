@@ -10,6 +10,7 @@ use imageproc::drawing::{draw_filled_circle_mut, draw_hollow_circle_mut, draw_li
 use super::{Comparison, Measurement};
 use crate::report::pictures::{draw_label, draw_thick_segment};
 use crate::report::push_f64;
+use crate::units::m_to_mm;
 
 /// The header `FRAMES.csv` must have.
 pub const FRAMES_HEADER: [&str; 3] = ["frame", "step", "insertion_mm"];
@@ -254,125 +255,146 @@ const TOUCH_RED: Rgb<u8> = Rgb([214, 39, 40]);
 /// dots); frames where the robot touches a wall (centerline within `radius`, m) are red,
 /// with a red tick at the bottom.
 pub fn run_picture(rows: &[RunRow], radius: f64) -> RgbImage {
-    let (w, h) = (900u32, 520u32);
-    let (left, right, top, bottom) = (80i32, 20i32, 50i32, 60i32);
-    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
-    let mm = |v: f64| v * 1e3;
-    let values: Vec<f64> = rows
-        .iter()
-        .flat_map(|r| [r.free_min_wall, r.robot_min_wall, r.planned_min_wall])
-        .flatten()
-        .map(mm)
-        .collect();
-    let ymax = values.iter().copied().fold(1.0f64, f64::max).ceil();
-    let ymin = values.iter().copied().fold(0.0f64, f64::min).floor();
-    let xs = || rows.iter().map(|r| mm(r.insertion));
-    let (xmin, xmax) = (
-        xs().fold(f64::INFINITY, f64::min).floor(),
-        xs().fold(f64::NEG_INFINITY, f64::max).ceil(),
-    );
-    let xspan = (xmax - xmin).max(1.0);
-    let (pw, ph) = (
-        f64::from(w) - f64::from(left + right),
-        f64::from(h) - f64::from(top + bottom),
-    );
-    let xp = |x: f64| left as f32 + (pw * (x - xmin) / xspan) as f32;
-    let yp = |v: f64| top as f32 + (ph * (1.0 - (v - ymin) / (ymax - ymin))) as f32;
-    let tick = if ymax - ymin > 6.0 { 2.0 } else { 0.5 };
-    let mut v = ymin;
-    while v <= ymax + 1e-9 {
-        let y = yp(v);
-        draw_line_segment_mut(
-            &mut img,
-            (left as f32, y),
-            ((w as i32 - right) as f32, y),
-            GREY,
-        );
-        draw_label(&mut img, 20, y as i32 - 9, 16.0, BLACK, &format!("{v:.1}"));
-        v += tick;
-    }
-    let xtick = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
-        .into_iter()
-        .find(|t| xspan / t <= 10.0)
-        .unwrap_or(100.0);
-    let mut x = (xmin / xtick).ceil() * xtick;
-    while x <= xmax + 1e-9 {
-        let label = format!("{x:.0}");
-        draw_label(
-            &mut img,
-            xp(x) as i32 - 8,
-            h as i32 - bottom + 6,
-            16.0,
-            BLACK,
-            &label,
-        );
-        x += xtick;
-    }
+    let plot = RunPlot::new(rows);
+    let mut img = RgbImage::from_pixel(RUN_WIDTH, RUN_HEIGHT, Rgb([255, 255, 255]));
+    plot.draw_axes(&mut img);
     let mut planned: Vec<(f64, f64)> = rows
         .iter()
-        .filter_map(|r| Some((mm(r.planned_insertion), mm(r.planned_min_wall?))))
+        .filter_map(|r| Some((m_to_mm(r.planned_insertion), m_to_mm(r.planned_min_wall?))))
         .collect();
     planned.sort_by(|a, b| a.0.total_cmp(&b.0));
     for p in planned.windows(2) {
-        draw_thick_segment(
-            &mut img,
-            (xp(p[0].0), yp(p[0].1)),
-            (xp(p[1].0), yp(p[1].1)),
-            BLACK,
-            2.0,
+        let (a, b) = (
+            (plot.xp(p[0].0), plot.yp(p[0].1)),
+            (plot.xp(p[1].0), plot.yp(p[1].1)),
         );
+        draw_thick_segment(&mut img, a, b, BLACK, 2.0);
     }
     for r in rows {
-        let x = xp(mm(r.insertion)) as i32;
-        let touch = r.touches(radius);
-        if let Some(d) = r.robot_min_wall {
-            let c = if touch { TOUCH_RED } else { ROBOT_GREEN };
-            draw_filled_circle_mut(&mut img, (x, yp(mm(d)) as i32), 2, c);
-        }
-        if let Some(d) = r.free_min_wall {
-            let c = if touch { TOUCH_RED } else { MEASURED_BLUE };
-            draw_hollow_circle_mut(&mut img, (x, yp(mm(d)) as i32), 4, c);
-        }
-        if touch {
-            let yb = (h as i32 - bottom) as f32;
-            draw_thick_segment(
-                &mut img,
-                (x as f32, yb - 8.0),
-                (x as f32, yb),
-                TOUCH_RED,
-                3.0,
-            );
-        }
+        plot.draw_frame(&mut img, r, radius);
     }
-    let axis_bottom = (h as i32 - bottom) as f32;
-    draw_line_segment_mut(
-        &mut img,
-        (left as f32, top as f32),
-        (left as f32, axis_bottom),
-        BLACK,
-    );
-    let y0 = yp(0.0);
-    draw_line_segment_mut(
-        &mut img,
-        (left as f32, y0),
-        ((w as i32 - right) as f32, y0),
-        BLACK,
-    );
     let touching = rows.iter().filter(|r| r.touches(radius)).count();
     let title = format!(
         "minimum wall distance [mm] along the insertion: planned (black), measured free part (blue), whole robot (green); {touching} of {} frames touch (red)",
         rows.len()
     );
     draw_label(&mut img, 10, 6, 14.0, BLACK, &title);
-    draw_label(
-        &mut img,
-        w as i32 / 2 - 60,
-        h as i32 - 28,
-        16.0,
-        BLACK,
-        "insertion [mm]",
-    );
+    let (w, h) = (RUN_WIDTH as i32, RUN_HEIGHT as i32);
+    draw_label(&mut img, w / 2 - 60, h - 28, 16.0, BLACK, "insertion [mm]");
     img
+}
+
+/// [`run_picture`]'s size, px.
+const RUN_WIDTH: u32 = 900;
+const RUN_HEIGHT: u32 = 520;
+/// Its plot's margins, px.
+const RUN_LEFT: i32 = 80;
+const RUN_RIGHT: i32 = 20;
+const RUN_TOP: i32 = 50;
+const RUN_BOTTOM: i32 = 60;
+
+/// [`run_picture`]'s plot: insertion (mm) across, wall distance (mm) up, each range
+/// rounded out to whole millimetres.
+struct RunPlot {
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+}
+
+impl RunPlot {
+    /// The plot sized to every frame's insertion and wall distances.
+    fn new(rows: &[RunRow]) -> Self {
+        let values: Vec<f64> = rows
+            .iter()
+            .flat_map(|r| [r.free_min_wall, r.robot_min_wall, r.planned_min_wall])
+            .flatten()
+            .map(m_to_mm)
+            .collect();
+        let ymax = values.iter().copied().fold(1.0f64, f64::max).ceil();
+        let ymin = values.iter().copied().fold(0.0f64, f64::min).floor();
+        let xs = || rows.iter().map(|r| m_to_mm(r.insertion));
+        let xmin = xs().fold(f64::INFINITY, f64::min).floor();
+        let xmax = xs().fold(f64::NEG_INFINITY, f64::max).ceil();
+        Self {
+            x_range: (xmin, xmax),
+            y_range: (ymin, ymax),
+        }
+    }
+
+    fn x_span(&self) -> f64 {
+        (self.x_range.1 - self.x_range.0).max(1.0)
+    }
+
+    /// The pixel column of insertion `x` (mm).
+    fn xp(&self, x: f64) -> f32 {
+        let pw = f64::from(RUN_WIDTH) - f64::from(RUN_LEFT + RUN_RIGHT);
+        RUN_LEFT as f32 + (pw * (x - self.x_range.0) / self.x_span()) as f32
+    }
+
+    /// The pixel row of wall distance `v` (mm).
+    fn yp(&self, v: f64) -> f32 {
+        let (ymin, ymax) = self.y_range;
+        let ph = f64::from(RUN_HEIGHT) - f64::from(RUN_TOP + RUN_BOTTOM);
+        RUN_TOP as f32 + (ph * (1.0 - (v - ymin) / (ymax - ymin))) as f32
+    }
+
+    /// Grid, tick labels and the axes.
+    fn draw_axes(&self, img: &mut RgbImage) {
+        let ((xmin, xmax), (ymin, ymax)) = (self.x_range, self.y_range);
+        let (left, right) = (RUN_LEFT as f32, (RUN_WIDTH as i32 - RUN_RIGHT) as f32);
+        let axis_bottom = RUN_HEIGHT as i32 - RUN_BOTTOM;
+        let tick = if ymax - ymin > 6.0 { 2.0 } else { 0.5 };
+        let mut v = ymin;
+        while v <= ymax + 1e-9 {
+            let y = self.yp(v);
+            draw_line_segment_mut(img, (left, y), (right, y), GREY);
+            draw_label(img, 20, y as i32 - 9, 16.0, BLACK, &format!("{v:.1}"));
+            v += tick;
+        }
+        let xtick = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+            .into_iter()
+            .find(|t| self.x_span() / t <= 10.0)
+            .unwrap_or(100.0);
+        let mut x = (xmin / xtick).ceil() * xtick;
+        while x <= xmax + 1e-9 {
+            let label = format!("{x:.0}");
+            draw_label(
+                img,
+                self.xp(x) as i32 - 8,
+                axis_bottom + 6,
+                16.0,
+                BLACK,
+                &label,
+            );
+            x += xtick;
+        }
+        draw_line_segment_mut(
+            img,
+            (left, RUN_TOP as f32),
+            (left, axis_bottom as f32),
+            BLACK,
+        );
+        let y0 = self.yp(0.0);
+        draw_line_segment_mut(img, (left, y0), (right, y0), BLACK);
+    }
+
+    /// One frame: the whole robot's minimum (dot) and the free part's (ring), red with a
+    /// tick on the axis where the robot touches.
+    fn draw_frame(&self, img: &mut RgbImage, r: &RunRow, radius: f64) {
+        let x = self.xp(m_to_mm(r.insertion)) as i32;
+        let touch = r.touches(radius);
+        if let Some(d) = r.robot_min_wall {
+            let c = if touch { TOUCH_RED } else { ROBOT_GREEN };
+            draw_filled_circle_mut(img, (x, self.yp(m_to_mm(d)) as i32), 2, c);
+        }
+        if let Some(d) = r.free_min_wall {
+            let c = if touch { TOUCH_RED } else { MEASURED_BLUE };
+            draw_hollow_circle_mut(img, (x, self.yp(m_to_mm(d)) as i32), 4, c);
+        }
+        if touch {
+            let yb = (RUN_HEIGHT as i32 - RUN_BOTTOM) as f32;
+            draw_thick_segment(img, (x as f32, yb - 8.0), (x as f32, yb), TOUCH_RED, 3.0);
+        }
+    }
 }
 
 #[cfg(test)]

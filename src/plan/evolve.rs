@@ -152,6 +152,12 @@ impl<'a> Genome<'a> {
         Self { rig, arms, genes }
     }
 
+    /// Gene `j` drawn uniformly over its range.
+    fn draw(&self, rng: &mut SplitMix, j: usize) -> f64 {
+        let (_, lo, hi) = self.genes[j];
+        lo + rng.uniform() * (hi - lo)
+    }
+
     /// The condition a member stands for, or `None` where a magnet is out of its arm's
     /// reach or inside the lumen.
     fn decode(&self, x: &[f64], ev: &Evaluator) -> Option<Condition> {
@@ -229,25 +235,50 @@ pub fn evolve(
         .centerline()
         .point_at(mid.base_s + mid.free_length / 2.0);
     let genome = Genome::new(ev.rig, strategy, em_allowed, centre, settings.half_width);
-    let dim = genome.genes.len();
-    let np = settings.population.max(4);
-    if dim == 0 {
+    if genome.genes.is_empty() {
         return out;
     }
-    // A member's minimum clearance over the step, followed along the insertion from
-    // `first`; the follow stops at the first sample that falls below `beat` (the
-    // member it would replace), since its minimum can then only lose: selection needs no
-    // more, and most trials lose within a sample or two.
-    let score = |x: &[f64], beat: f64| {
-        let Some(c) = genome.decode(x, ev) else {
+    let scorer = Scorer {
+        ev,
+        genome: &genome,
+        poses,
+        em_allowed,
+        first,
+    };
+    for run in 0..settings.runs.max(1) {
+        let mine = evolve_run(&scorer, settings, run, &mut out);
+        out.found.extend(mine);
+    }
+    out.found.sort_by(|a, b| b.score.total_cmp(&a.score));
+    out
+}
+
+/// What a member of the population is scored on: its condition held over the step's
+/// poses, followed along the insertion from `first`.
+struct Scorer<'a> {
+    ev: &'a Evaluator<'a>,
+    genome: &'a Genome<'a>,
+    poses: &'a [SamplePose],
+    em_allowed: bool,
+    first: Option<&'a Equilibrium>,
+}
+
+impl Scorer<'_> {
+    /// A member's minimum clearance over the step and its condition (`None` where it is
+    /// infeasible or lost to `beat`). The follow stops at the first sample that falls
+    /// below `beat` (the member it would replace), since its minimum can then only lose:
+    /// selection needs no more, and most trials lose within a sample or two.
+    fn score(&self, x: &[f64], beat: f64) -> (f64, Option<Condition>) {
+        let ev = self.ev;
+        let Some(c) = self.genome.decode(x, ev) else {
             return (f64::NEG_INFINITY, None);
         };
         let sources = ev.sources(&c);
         let mut min = f64::INFINITY;
         let mut last: Option<Equilibrium> = None;
-        for pose in poses {
-            let s = ev.sample(&c, &sources, pose, last.as_ref().or(first));
-            if !feasible(&s, &c, em_allowed) {
+        for pose in self.poses {
+            let s = ev.sample(&c, &sources, pose, last.as_ref().or(self.first));
+            if !feasible(&s, &c, self.em_allowed) {
                 return (f64::NEG_INFINITY, None);
             }
             min = min.min(s.clearance);
@@ -257,97 +288,106 @@ pub fn evolve(
             last = Some(s.eq);
         }
         (min, Some(c))
+    }
+}
+
+/// One run of the evolution from its own random stream, counted into `out`: its best
+/// distinct members ([`EvolveSettings::keep`] of them, best first).
+fn evolve_run(
+    scorer: &Scorer,
+    settings: &EvolveSettings,
+    run: usize,
+    out: &mut Evolved,
+) -> Vec<Candidate> {
+    let genome = scorer.genome;
+    let (dim, np) = (genome.genes.len(), settings.population.max(4));
+    let mut rng = run_stream(settings.seed, run);
+    let mut pop: Vec<Vec<f64>> = (0..np)
+        .map(|_| (0..dim).map(|j| genome.draw(&mut rng, j)).collect())
+        .collect();
+    let mut fit: Vec<(f64, Option<Condition>)> = pop
+        .par_iter()
+        .map(|x| scorer.score(x, f64::NEG_INFINITY))
+        .collect();
+    out.evaluations += np;
+    let best_of = |fit: &[(f64, Option<Condition>)]| {
+        fit.iter().map(|f| f.0).fold(f64::NEG_INFINITY, f64::max)
     };
-    for run in 0..settings.runs.max(1) {
-        let mut rng = run_stream(settings.seed, run);
-        let uniform = |rng: &mut SplitMix, j: usize| {
-            let (_, lo, hi) = genome.genes[j];
-            lo + rng.uniform() * (hi - lo)
-        };
-        let mut pop: Vec<Vec<f64>> = (0..np)
-            .map(|_| (0..dim).map(|j| uniform(&mut rng, j)).collect())
-            .collect();
-        let mut fit: Vec<(f64, Option<Condition>)> = pop
+    let mut best = best_of(&fit);
+    let mut since = 0;
+    for _ in 0..settings.generations {
+        let trials = trials(&pop, genome, &mut rng);
+        let scored: Vec<(f64, Option<Condition>)> = trials
             .par_iter()
-            .map(|x| score(x, f64::NEG_INFINITY))
+            .zip(&fit)
+            .map(|(x, f)| scorer.score(x, f.0))
             .collect();
         out.evaluations += np;
-        let best_of = |fit: &[(f64, Option<Condition>)]| {
-            fit.iter().map(|f| f.0).fold(f64::NEG_INFINITY, f64::max)
-        };
-        let mut best = best_of(&fit);
-        let mut since = 0;
-        for _ in 0..settings.generations {
-            // rand/1/bin with a dithered scale; a coordinate pushed out of its range is drawn
-            // again inside it.
-            let trials: Vec<Vec<f64>> = (0..np)
-                .map(|i| {
-                    let mut pick = |not: &[usize]| loop {
-                        let k = index(&mut rng, np);
-                        if !not.contains(&k) {
-                            break k;
-                        }
-                    };
-                    let a = pick(&[i]);
-                    let b = pick(&[i, a]);
-                    let c = pick(&[i, a, b]);
-                    let f = 0.5 + 0.3 * rng.uniform();
-                    let forced = index(&mut rng, dim);
-                    (0..dim)
-                        .map(|j| {
-                            if j == forced || rng.uniform() < 0.9 {
-                                let v = pop[a][j] + f * (pop[b][j] - pop[c][j]);
-                                let (_, lo, hi) = genome.genes[j];
-                                if (lo..=hi).contains(&v) {
-                                    v
-                                } else {
-                                    uniform(&mut rng, j)
-                                }
-                            } else {
-                                pop[i][j]
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
-            let scored: Vec<(f64, Option<Condition>)> = trials
-                .par_iter()
-                .zip(&fit)
-                .map(|(x, f)| score(x, f.0))
-                .collect();
-            out.evaluations += np;
-            out.generations += 1;
-            for (i, (x, f)) in trials.into_iter().zip(scored).enumerate() {
-                if f.1.is_some() && f.0 >= fit[i].0 {
-                    pop[i] = x;
-                    fit[i] = f;
-                }
-            }
-            let now = best_of(&fit);
-            if now > best + settings.improvement {
-                best = now;
-                since = 0;
-            } else {
-                since += 1;
-                if since >= settings.stall_generations {
-                    out.stalled += 1;
-                    break;
-                }
+        out.generations += 1;
+        for (i, (x, f)) in trials.into_iter().zip(scored).enumerate() {
+            if f.1.is_some() && f.0 >= fit[i].0 {
+                pop[i] = x;
+                fit[i] = f;
             }
         }
-        // This run's best distinct members: runs end in different basins, and within one
-        // the population crowds round its best.
-        let mut mine: Vec<Candidate> = fit
-            .into_iter()
-            .filter_map(|(score, c)| c.map(|condition| Candidate { condition, score }))
-            .collect();
-        mine.sort_by(|a, b| b.score.total_cmp(&a.score));
-        mine.dedup_by(|a, b| a.condition == b.condition);
-        mine.truncate(settings.keep);
-        out.found.extend(mine);
+        let now = best_of(&fit);
+        if now > best + settings.improvement {
+            best = now;
+            since = 0;
+        } else {
+            since += 1;
+            if since >= settings.stall_generations {
+                out.stalled += 1;
+                break;
+            }
+        }
     }
-    out.found.sort_by(|a, b| b.score.total_cmp(&a.score));
-    out
+    // This run's best distinct members: runs end in different basins, and within one the
+    // population crowds round its best.
+    let mut mine: Vec<Candidate> = fit
+        .into_iter()
+        .filter_map(|(score, c)| c.map(|condition| Candidate { condition, score }))
+        .collect();
+    mine.sort_by(|a, b| b.score.total_cmp(&a.score));
+    mine.dedup_by(|a, b| a.condition == b.condition);
+    mine.truncate(settings.keep);
+    mine
+}
+
+/// A generation's trials from `pop`: rand/1/bin with a dithered scale; a coordinate
+/// pushed out of its range is drawn again inside it.
+fn trials(pop: &[Vec<f64>], genome: &Genome, rng: &mut SplitMix) -> Vec<Vec<f64>> {
+    let (np, dim) = (pop.len(), genome.genes.len());
+    (0..np)
+        .map(|i| {
+            let mut pick = |not: &[usize]| loop {
+                let k = index(rng, np);
+                if !not.contains(&k) {
+                    break k;
+                }
+            };
+            let a = pick(&[i]);
+            let b = pick(&[i, a]);
+            let c = pick(&[i, a, b]);
+            let f = 0.5 + 0.3 * rng.uniform();
+            let forced = index(rng, dim);
+            (0..dim)
+                .map(|j| {
+                    if j == forced || rng.uniform() < 0.9 {
+                        let v = pop[a][j] + f * (pop[b][j] - pop[c][j]);
+                        let (_, lo, hi) = genome.genes[j];
+                        if (lo..=hi).contains(&v) {
+                            v
+                        } else {
+                            genome.draw(rng, j)
+                        }
+                    } else {
+                        pop[i][j]
+                    }
+                })
+                .collect()
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -4,8 +4,9 @@ use nalgebra::Point2;
 
 use super::bound::on_avoidable_wall;
 use super::condition::Condition;
+use super::evaluate::SampleState;
 use super::keep_out::magnet_clearance;
-use super::planner::{Plan, PlanSettings};
+use super::planner::{Plan, PlanSettings, PlannedStep};
 use super::robustness::StepRobustness;
 use super::transition::{Mover, TransitionResult};
 use crate::report::{
@@ -187,79 +188,7 @@ pub fn to_plan_file(
         .steps
         .iter()
         .enumerate()
-        .map(|(k, step)| {
-            let magnets = plan_magnets(&step.condition, rig);
-            let samples = step
-                .samples
-                .iter()
-                .enumerate()
-                .map(|(j, s)| {
-                    let bound = step.bound.get(j).and_then(Option::as_ref);
-                    let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
-                        Ok(d) => (
-                            d.tip_angle_rad.to_degrees(),
-                            d.tda_rad.to_degrees(),
-                            d.class.number(),
-                        ),
-                        Err(_) => (f64::NAN, f64::NAN, 10),
-                    };
-                    PlanSample {
-                        insertion_mm: m_to_mm(s.pose.insertion),
-                        base_mm: mm2(&s.pose.base),
-                        base_heading_deg: s.pose.heading.to_degrees(),
-                        free_length_mm: m_to_mm(s.pose.free_length),
-                        centerline_mm: s.eq.centerline.iter().map(mm2).collect(),
-                        tip_angle_deg: tip,
-                        tda_deg: tda,
-                        shape_class: class,
-                        min_wall_distance_mm: m_to_mm(s.clearance),
-                        converged: s.eq.converged,
-                        stable: s.eq.stable,
-                        off_route: s.off_route,
-                        wall_force_mn: (s.wall_force > 0.0).then(|| n_to_mn(s.wall_force)),
-                        best_possible_min_wall_distance_mm: bound.map(|b| m_to_mm(b.clearance)),
-                        best_possible_witness: bound.and_then(|b| b.witness.as_ref()).map(
-                            |(c, w)| PlanWitness {
-                                magnets: plan_magnets(c, rig),
-                                em_field_mt: em_mt(c),
-                                centerline_mm: w.eq.centerline.iter().map(mm2).collect(),
-                            },
-                        ),
-                        best_possible_from_robot: bound
-                            .filter(|b| on_avoidable_wall(s, b.clearance))
-                            .and_then(|b| b.from_robot.as_ref())
-                            .map(|f| PlanFromRobot {
-                                from_insertion_mm: (step.range.0 + j)
-                                    .checked_sub(1)
-                                    .map(|i| m_to_mm(plan.depths[i])),
-                                magnets: plan_magnets(&f.condition, rig),
-                                em_field_mt: em_mt(&f.condition),
-                                centerline_mm: f.state.eq.centerline.iter().map(mm2).collect(),
-                                min_wall_distance_mm: m_to_mm(f.state.clearance),
-                                feasible: f.feasible,
-                                transition: f.transition.as_ref().map(|t| plan_transition(t, rig)),
-                            }),
-                        robust_min_wall_distance_mm: None,
-                        robust_worst_case: None,
-                        robust_jumped: false,
-                        robust_centerline_mm: None,
-                    }
-                })
-                .collect();
-            PlanStep {
-                index: k + 1,
-                insertion_mm: [
-                    m_to_mm(plan.depths[step.range.0]),
-                    m_to_mm(plan.depths[step.range.1]),
-                ],
-                magnets,
-                em_field_mt: em_mt(&step.condition),
-                samples,
-                min_wall_distance_mm: m_to_mm(step.min_clearance),
-                transition: step.transition.as_ref().map(|t| plan_transition(t, rig)),
-                robust_min_wall_distance_mm: None,
-            }
-        })
+        .map(|(k, step)| plan_step(plan, k, step, rig))
         .collect();
     let mut file = PlanFile {
         format: PLAN_FORMAT.into(),
@@ -274,25 +203,115 @@ pub fn to_plan_file(
         rig: serde_json::to_value(rig).expect("a rig serialises"),
         strategy: plan.strategy.to_string(),
         steps,
-        summary: PlanSummary {
-            steps: plan.steps.len(),
-            mean_min_wall_distance_mm: m_to_mm(plan.mean_min_clearance()),
-            worst_min_wall_distance_mm: m_to_mm(plan.worst_min_clearance()),
-            ideal_mean_min_wall_distance_mm: m_to_mm(plan.ideal_mean_min_clearance()),
-            bound_mean_min_wall_distance_mm: plan.bound_mean_min_clearance().map(m_to_mm),
-            bound_worst_min_wall_distance_mm: plan.bound_worst_min_clearance().map(m_to_mm),
-            planning_time_s: plan.planning_time_s,
-            run_min_wall_distance_mm: None,
-            moves_touching: None,
-            settings: Some(file_settings(settings)),
-            robust_mean_min_wall_distance_mm: None,
-            robust_worst_min_wall_distance_mm: None,
-            uncertainty: None,
-            follow: None,
-        },
+        summary: plan_summary(plan, settings),
     };
     // The whole run's figures, by the file's own definitions.
     file.summary.run_min_wall_distance_mm = Some(file.run_min_wall_distance_mm());
     file.summary.moves_touching = Some(file.moves_touching());
     file
+}
+
+/// Step `k` of the plan as plan.json has it (its robust figures are added later).
+fn plan_step(plan: &Plan, k: usize, step: &PlannedStep, rig: &Rig) -> PlanStep {
+    let samples = step
+        .samples
+        .iter()
+        .enumerate()
+        .map(|(j, s)| plan_sample(plan, step, j, s, rig))
+        .collect();
+    PlanStep {
+        index: k + 1,
+        insertion_mm: [
+            m_to_mm(plan.depths[step.range.0]),
+            m_to_mm(plan.depths[step.range.1]),
+        ],
+        magnets: plan_magnets(&step.condition, rig),
+        em_field_mt: em_mt(&step.condition),
+        samples,
+        min_wall_distance_mm: m_to_mm(step.min_clearance),
+        transition: step.transition.as_ref().map(|t| plan_transition(t, rig)),
+        robust_min_wall_distance_mm: None,
+    }
+}
+
+/// Sample `j` of `step` as plan.json has it: the equilibrium, its shape and clearance,
+/// and the per-depth bound with its witnesses (its robust figures are added later).
+fn plan_sample(
+    plan: &Plan,
+    step: &PlannedStep,
+    j: usize,
+    s: &SampleState,
+    rig: &Rig,
+) -> PlanSample {
+    let bound = step.bound.get(j).and_then(Option::as_ref);
+    let (tip, tda, class) = match describe(&s.eq.centerline, s.pose.heading) {
+        Ok(d) => (
+            d.tip_angle_rad.to_degrees(),
+            d.tda_rad.to_degrees(),
+            d.class.number(),
+        ),
+        Err(_) => (f64::NAN, f64::NAN, 10),
+    };
+    PlanSample {
+        insertion_mm: m_to_mm(s.pose.insertion),
+        base_mm: mm2(&s.pose.base),
+        base_heading_deg: s.pose.heading.to_degrees(),
+        free_length_mm: m_to_mm(s.pose.free_length),
+        centerline_mm: s.eq.centerline.iter().map(mm2).collect(),
+        tip_angle_deg: tip,
+        tda_deg: tda,
+        shape_class: class,
+        min_wall_distance_mm: m_to_mm(s.clearance),
+        converged: s.eq.converged,
+        stable: s.eq.stable,
+        off_route: s.off_route,
+        wall_force_mn: (s.wall_force > 0.0).then(|| n_to_mn(s.wall_force)),
+        best_possible_min_wall_distance_mm: bound.map(|b| m_to_mm(b.clearance)),
+        best_possible_witness: bound
+            .and_then(|b| b.witness.as_ref())
+            .map(|(c, w)| PlanWitness {
+                magnets: plan_magnets(c, rig),
+                em_field_mt: em_mt(c),
+                centerline_mm: w.eq.centerline.iter().map(mm2).collect(),
+            }),
+        best_possible_from_robot: bound
+            .filter(|b| on_avoidable_wall(s, b.clearance))
+            .and_then(|b| b.from_robot.as_ref())
+            .map(|f| PlanFromRobot {
+                from_insertion_mm: (step.range.0 + j)
+                    .checked_sub(1)
+                    .map(|i| m_to_mm(plan.depths[i])),
+                magnets: plan_magnets(&f.condition, rig),
+                em_field_mt: em_mt(&f.condition),
+                centerline_mm: f.state.eq.centerline.iter().map(mm2).collect(),
+                min_wall_distance_mm: m_to_mm(f.state.clearance),
+                feasible: f.feasible,
+                transition: f.transition.as_ref().map(|t| plan_transition(t, rig)),
+            }),
+        robust_min_wall_distance_mm: None,
+        robust_worst_case: None,
+        robust_jumped: false,
+        robust_centerline_mm: None,
+    }
+}
+
+/// The plan's summary as plan.json has it, before the whole run's figures and the robust
+/// ones are added.
+fn plan_summary(plan: &Plan, settings: &PlanSettings) -> PlanSummary {
+    PlanSummary {
+        steps: plan.steps.len(),
+        mean_min_wall_distance_mm: m_to_mm(plan.mean_min_clearance()),
+        worst_min_wall_distance_mm: m_to_mm(plan.worst_min_clearance()),
+        ideal_mean_min_wall_distance_mm: m_to_mm(plan.ideal_mean_min_clearance()),
+        bound_mean_min_wall_distance_mm: plan.bound_mean_min_clearance().map(m_to_mm),
+        bound_worst_min_wall_distance_mm: plan.bound_worst_min_clearance().map(m_to_mm),
+        planning_time_s: plan.planning_time_s,
+        run_min_wall_distance_mm: None,
+        moves_touching: None,
+        settings: Some(file_settings(settings)),
+        robust_mean_min_wall_distance_mm: None,
+        robust_worst_min_wall_distance_mm: None,
+        uncertainty: None,
+        follow: None,
+    }
 }
