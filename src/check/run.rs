@@ -6,7 +6,8 @@
 //! plan's solver in the exact field, the moves along their recorded legs with the moves'
 //! rod; the first sample starts from the centred shape. A continuous plan's links are made
 //! as the file says: every axis linear with the insertion, or with the insertion held at
-//! a depth between its two samples ([`Made`]).
+//! a depth between its two samples ([`Made`]); the equilibrium a link reaches is the next
+//! sample, as in the planner's run.
 
 use std::path::Path;
 
@@ -346,7 +347,19 @@ impl PlanRun {
             let moved = self.make_link(ev, (&cond, &to), legs, (last, &next.poses[0]), step.made);
             out.unsound += usize::from(!moved.sound);
             out.moves.push(moved.min_clearance);
-            states = fin.run_in_lumen(&to, &next.poses, Some(&moved.end.eq));
+            states = if step.made != Made::Move && moved.end.pose == next.poses[0] {
+                // A link made as the robot advances reaches the next step's first sample
+                // (with the plan's own solver): that equilibrium is the sample, as in the
+                // planner's run, never solved afresh.
+                let rest = &next.poses[1..];
+                let mut reached = vec![moved.end.clone()];
+                if !rest.is_empty() {
+                    reached.extend(fin.run_in_lumen(&to, rest, Some(&moved.end.eq)));
+                }
+                reached
+            } else {
+                fin.run_in_lumen(&to, &next.poses, Some(&moved.end.eq))
+            };
             cond = to;
         }
         out

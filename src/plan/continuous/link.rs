@@ -211,3 +211,68 @@ pub(super) fn follow_path_again(
     }
     (samples, links)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::test_lumen::{ChannelBench, pull_through_wall};
+
+    /// The test's magnet moved `dy` (m) across the channel, `dx` along it.
+    fn moved(dx: f64, dy: f64) -> Condition {
+        let mut c = pull_through_wall();
+        c.magnets[0].center.x += dx;
+        c.magnets[0].center.y += dy;
+        c
+    }
+
+    #[test]
+    fn a_path_followed_again_is_the_path_followed_afresh() {
+        let bench = ChannelBench::new(-0.04);
+        let (_, walled) = bench.free_and_walled(2e-3);
+        let poses: Vec<SamplePose> = (0..7)
+            .map(|i| walled.pose(0.046 + i as f64 * 1e-3))
+            .collect();
+        let conds: Vec<Condition> = (0..7).map(|i| moved(i as f64 * 0.3e-3, 0.0)).collect();
+        // One depth's condition changed: the magnet 15 mm further from the channel.
+        let mut changed = conds.clone();
+        changed[3] = moved(0.9e-3, -15e-3);
+        let (ts, cs) = (TransitionSettings::default(), ContinuousSettings::default());
+        let (first_samples, first_links) = follow_path(&walled, &conds, &poses, &ts, &cs, &|| {});
+        let earlier = [Followed {
+            conds: conds.iter().collect(),
+            samples: &first_samples,
+            links: &first_links,
+        }];
+        // A link is taken only from the state it was made from: the robot elsewhere (here
+        // 0.01 mm across) under the same two conditions is not on the run followed before.
+        let pair = (&conds[1], &conds[2]);
+        assert!(earlier[0].link(1, pair, &first_samples[1]).is_some());
+        let mut elsewhere = first_samples[1].clone();
+        for p in elsewhere.eq.centerline.iter_mut() {
+            p.y += 1e-5;
+        }
+        assert!(earlier[0].link(1, pair, &elsewhere).is_none());
+        assert!(
+            earlier[0]
+                .link(1, (&conds[1], &changed[3]), &first_samples[1])
+                .is_none()
+        );
+        let (again, again_links) =
+            follow_path_again(&walled, &changed, &poses, &ts, &cs, &earlier, &|| {});
+        let (fresh, fresh_links) = follow_path(&walled, &changed, &poses, &ts, &cs, &|| {});
+        // The change moves the robot where it is made.
+        assert!(fresh[3].eq.largest_node_distance(&first_samples[3].eq) > 1e-5);
+        for (k, (a, f)) in again.iter().zip(&fresh).enumerate() {
+            let d = a.eq.largest_node_distance(&f.eq);
+            assert!(d < 1e-8, "sample {k}: {d} m from the fresh run");
+            assert!((a.clearance - f.clearance).abs() < 1e-8, "sample {k}");
+        }
+        for (k, (a, f)) in again_links.iter().zip(&fresh_links).enumerate() {
+            assert!(
+                (a.min_clearance - f.min_clearance).abs() < 1e-8
+                    && (a.max_jump - f.max_jump).abs() < 1e-8,
+                "link {k}"
+            );
+        }
+    }
+}
