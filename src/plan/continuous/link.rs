@@ -80,16 +80,16 @@ pub fn advancing_link(
         let point = SweepPoint::new(ev, &tr, &vec![t; m]);
         lumen = lumen.min(tr.sweep_between(ev, &from_point, &point));
         let (pose, cond, lumen_margin) = if i == subs {
-            (*b, to.clone(), ev.lumen_margin(to))
+            (*b, to, ev.lumen_margin(to))
         } else {
             let pose = ev.pose(a.insertion + advance * t);
-            (pose, point.cond.clone(), point.margin())
+            (pose, &point.cond, point.margin())
         };
         let placed = Placed {
-            sources: ev.sources(&cond),
+            sources: ev.sources(cond),
             lumen_margin,
         };
-        let s = ev.sample_placed(&cond, &placed, &pose, Some(&prev.eq));
+        let s = ev.sample_placed(cond, &placed, &pose, Some(&prev.eq));
         jump = jump.max(advance_jump(&prev, &s, advance / subs as f64));
         watch.see(&s);
         prev = s;
