@@ -348,9 +348,9 @@ impl PlanRun {
             out.unsound += usize::from(!moved.sound);
             out.moves.push(moved.min_clearance);
             states = if step.made != Made::Move && moved.end.pose == next.poses[0] {
-                // A link made as the robot advances reaches the next step's first sample
-                // (with the plan's own solver): that equilibrium is the sample, as in the
-                // planner's run, never solved afresh.
+                // A continuous plan's link (advancing, or held and then advanced) ends at
+                // the next step's first sample with the plan's own solver: that
+                // equilibrium is the sample, as in the planner's run, never solved afresh.
                 let rest = &next.poses[1..];
                 let mut reached = vec![moved.end.clone()];
                 if !rest.is_empty() {
